@@ -1,0 +1,42 @@
+"""The ``robustwf`` command line: one subcommand per stage of the synthesis cycle.
+
+Each subcommand lives in the module that holds its work and registers itself through a
+``register(subparsers)`` function listed in :data:`COMMANDS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from robustwf.errors import RobustWFError
+
+#: module path of each subcommand; the module defines ``register(subparsers)`` which adds a
+#: parser whose ``func`` default takes the parsed arguments and returns an exit code.
+COMMANDS = {
+    "evaluate": "robustwf.commands.evaluate",
+    "serve": "robustwf.link.cli",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="robustwf", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for module in COMMANDS.values():
+        importlib.import_module(module).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except RobustWFError as err:
+        print(f"robustwf {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

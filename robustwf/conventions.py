@@ -1,0 +1,129 @@
+"""Units, angle frames and array dimension names: the one place they are defined.
+
+Units
+-----
+SI everywhere: lengths [m], speeds [m/s], power [W], time [s]. Angles are in degrees [deg] at
+every public boundary and in radians only inside formulas.
+
+Angle frames
+------------
+Wind direction
+    Meteorological: the direction the wind blows *from*, clockwise from north [deg].
+    270 deg is a westerly wind, flowing along +x (x east, y north).
+Yaw (the surrogate's, equal to FLORIS's)
+    Misalignment of the rotor axis relative to the wind direction [deg], positive
+    counter-clockwise seen from above. For wind from 270 deg a positive yaw deflects the wake
+    towards -y. Yaw angles pass between robustwf and FLORIS unchanged.
+Nacelle heading
+    Compass direction the rotor faces [deg] (clockwise from north; 270 = facing west).
+    For a turbine facing into the wind with yaw ``gamma``:
+    ``heading = wind_direction - gamma``.
+SOWFA compass yaw
+    SOWFA's ``nacYaw`` setpoint is the nacelle heading in compass degrees; the 2019 tutorial
+    controller sent ``270 - gamma`` for wind from 270 deg, which is the same relation.
+SOWFA standard frame
+    SOWFA's internal frame: ``standard = (270 - compass) mod 360``.
+The paper / FLORISSE_M yaw
+    FLORISSE_M measures yaw with the opposite sign: ``gamma_paper = -gamma``.
+
+Array dimension suffixes
+------------------------
+``_s`` scenario, ``_t`` turbine, ``_p`` rotor point, ``_k`` time step, ``_c`` flow case,
+``_x``/``_y``/``_z`` grid axes. ``u_stp`` is a velocity per scenario, turbine and rotor point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = [
+    "wrap_360",
+    "wrap_180",
+    "angle_difference",
+    "heading_from_yaw",
+    "yaw_from_heading",
+    "compass_from_yaw",
+    "yaw_from_compass",
+    "standard_from_compass",
+    "compass_from_standard",
+    "paper_yaw_from_yaw",
+    "yaw_from_paper_yaw",
+    "wind_frame_rotation",
+]
+
+
+def wrap_360(angle: ArrayLike) -> np.ndarray:
+    """Wrap an angle [deg] into [0, 360)."""
+    return np.mod(np.asarray(angle, dtype=float), 360.0)
+
+
+def wrap_180(angle: ArrayLike) -> np.ndarray:
+    """Wrap an angle [deg] into [-180, 180)."""
+    return np.mod(np.asarray(angle, dtype=float) + 180.0, 360.0) - 180.0
+
+
+def angle_difference(a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """Smallest signed difference ``a - b`` [deg], in [-180, 180)."""
+    return wrap_180(np.asarray(a, dtype=float) - np.asarray(b, dtype=float))
+
+
+def heading_from_yaw(yaw: ArrayLike, wind_direction: ArrayLike) -> np.ndarray:
+    """Nacelle heading [deg, compass] of a rotor with yaw ``yaw`` [deg] in wind from
+    ``wind_direction`` [deg, meteorological]."""
+    return wrap_360(np.asarray(wind_direction, dtype=float) - np.asarray(yaw, dtype=float))
+
+
+def yaw_from_heading(heading: ArrayLike, wind_direction: ArrayLike) -> np.ndarray:
+    """Yaw misalignment [deg] of a nacelle at ``heading`` [deg, compass] in wind from
+    ``wind_direction`` [deg, meteorological], in [-180, 180)."""
+    return angle_difference(wind_direction, heading)
+
+
+def compass_from_yaw(yaw: ArrayLike, wind_direction: ArrayLike = 270.0) -> np.ndarray:
+    """SOWFA compass yaw setpoint [deg] for surrogate yaw ``yaw`` [deg].
+
+    With the default westerly wind this is the 2019 tutorial's ``270 - gamma``.
+    """
+    return heading_from_yaw(yaw, wind_direction)
+
+
+def yaw_from_compass(compass: ArrayLike, wind_direction: ArrayLike = 270.0) -> np.ndarray:
+    """Surrogate yaw [deg] of a SOWFA compass nacelle angle ``compass`` [deg]."""
+    return yaw_from_heading(compass, wind_direction)
+
+
+def standard_from_compass(compass: ArrayLike) -> np.ndarray:
+    """SOWFA's internal "standard" frame angle [deg] of a compass angle [deg]."""
+    return wrap_360(270.0 - np.asarray(compass, dtype=float))
+
+
+def compass_from_standard(standard: ArrayLike) -> np.ndarray:
+    """Compass angle [deg] of a SOWFA "standard" frame angle [deg] (the map is its own inverse)."""
+    return wrap_360(270.0 - np.asarray(standard, dtype=float))
+
+
+def paper_yaw_from_yaw(yaw: ArrayLike) -> np.ndarray:
+    """Yaw in the paper's / FLORISSE_M sign [deg] from the surrogate's (FLORIS) sign [deg]."""
+    return -np.asarray(yaw, dtype=float)
+
+
+def yaw_from_paper_yaw(yaw_paper: ArrayLike) -> np.ndarray:
+    """Surrogate (FLORIS) yaw [deg] from the paper's / FLORISSE_M sign [deg]."""
+    return -np.asarray(yaw_paper, dtype=float)
+
+
+def wind_frame_rotation(wind_direction: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Cosine and sine of the angle that rotates farm coordinates into the wind frame.
+
+    In the wind frame the flow runs along +x. A point (x, y) maps to
+    ``(x*c + y*s, -x*s + y*c)`` with ``c, s`` returned here, i.e. a rotation by
+    ``theta = 270 deg - wind_direction`` clockwise... see :func:`robustwf.farm` for use.
+
+    Returns
+    -------
+    cos, sin
+        Arrays shaped like ``wind_direction`` [-].
+    """
+    theta = np.deg2rad(270.0 - np.asarray(wind_direction, dtype=float))
+    return np.cos(theta), np.sin(theta)

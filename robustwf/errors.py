@@ -1,0 +1,93 @@
+"""Typed errors of robustwf.
+
+Every error that comes from bad input names the field, what was expected and what was
+received, so a user can fix the call without reading the source.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "RobustWFError",
+    "InputError",
+    "ConfigError",
+    "DataError",
+    "LinkError",
+    "ProtocolError",
+    "check_finite",
+    "check_range",
+]
+
+
+class RobustWFError(Exception):
+    """Base class of every error robustwf raises on purpose."""
+
+
+class InputError(RobustWFError, ValueError):
+    """A function argument has the wrong shape, type or value.
+
+    Parameters
+    ----------
+    field
+        Name of the offending argument or field.
+    expected
+        What was expected, in words (``"a finite number in [0, 1]"``).
+    received
+        What was received (its ``repr`` is shown, shortened).
+    """
+
+    def __init__(self, field: str, expected: str, received: Any):
+        self.field = field
+        self.expected = expected
+        self.received = received
+        text = repr(received)
+        if len(text) > 200:
+            text = text[:197] + "..."
+        super().__init__(f"{field}: expected {expected}, received {text}")
+
+
+class ConfigError(InputError):
+    """A configuration file or mapping (case, parameters, layout) is invalid."""
+
+
+class DataError(InputError):
+    """A data file or dataset lacks a variable, or holds one of the wrong kind."""
+
+
+class LinkError(RobustWFError):
+    """The controller link cannot be set up (bad address, refused security settings)."""
+
+
+class ProtocolError(InputError):
+    """A message on the controller link does not follow the declared field layout."""
+
+
+def check_finite(field: str, value: Any) -> None:
+    """Raise :class:`InputError` if ``value`` holds NaN or infinity."""
+    import numpy as np
+
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise InputError(field, "finite numbers (no NaN or inf)", value)
+
+
+def check_range(field: str, value: Any, low: float, high: float, *, closed: str = "both") -> None:
+    """Raise :class:`InputError` unless every element of ``value`` lies in the interval.
+
+    Parameters
+    ----------
+    closed
+        ``"both"`` for [low, high], ``"neither"`` for (low, high), ``"left"`` for [low, high),
+        ``"right"`` for (low, high].
+    """
+    import numpy as np
+
+    arr = np.asarray(value, dtype=float)
+    check_finite(field, arr)
+    lo_ok = arr >= low if closed in ("both", "left") else arr > low
+    hi_ok = arr <= high if closed in ("both", "right") else arr < high
+    if not np.all(lo_ok & hi_ok):
+        lb = "[" if closed in ("both", "left") else "("
+        rb = "]" if closed in ("both", "right") else ")"
+        raise InputError(field, f"values in {lb}{low}, {high}{rb}", value)
