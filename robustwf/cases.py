@@ -1,0 +1,150 @@
+"""Case files: a farm, its turbine, the wake model and the ambient conditions in one YAML.
+
+A case is loaded from a shipped name (``"acc2019"`` -> ``data/cases/acc2019.yaml``) or a path.
+Unknown top-level keys are errors; sections other than ``farm``, ``turbine``, ``model`` and
+``inflow`` (``controller``, ``simulation`` ...) are kept as plain mappings for the stages that
+read them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from robustwf.datafiles import data_path
+from robustwf.errors import ConfigError
+from robustwf.farm import Farm
+from robustwf.solver import Inflow
+from robustwf.turbine import Turbine, load_windio_turbine, nrel5mw
+from robustwf.wake.models import WakeModel, get_model
+from robustwf.wake.params import WakeParams
+
+__all__ = ["Case", "load_case", "build_model"]
+
+_TOP_KEYS = {"name", "farm", "turbine", "model", "inflow", "controller", "simulation", "plant",
+             "estimator", "optimizer"}
+
+
+@dataclass(frozen=True)
+class Case:
+    """A loaded case.
+
+    Attributes
+    ----------
+    name
+        Case name.
+    farm
+        Layout and turbine type.
+    model
+        The surrogate wake model with its parameters.
+    inflow
+        The nominal (true) ambient conditions.
+    sections
+        The remaining sections as mappings (``controller``, ``simulation``, ...).
+    """
+
+    name: str
+    farm: Farm
+    model: WakeModel
+    inflow: Inflow
+    sections: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_turbines(self) -> int:
+        return self.farm.n_turbines
+
+    @property
+    def wind_direction(self) -> float:
+        """Nominal wind direction [deg, meteorological]."""
+        return float(self.inflow.wind_direction)
+
+
+def _turbine(spec: Any, where: Path | None) -> Turbine:
+    if spec is None:
+        return nrel5mw()
+    if not isinstance(spec, dict):
+        raise ConfigError("turbine", "a mapping", spec)
+    spec = dict(spec)
+    kind = spec.pop("type", "nrel5mw")
+    if kind == "nrel5mw":
+        unknown = set(spec) - {"rotor_diameter", "hub_height"}
+        if unknown:
+            raise ConfigError("turbine", "keys among ['type', 'rotor_diameter', 'hub_height']",
+                              sorted(unknown))
+        return nrel5mw(**spec)
+    if kind == "windio":
+        if "file" not in spec:
+            raise ConfigError("turbine.file", "a windIO turbine YAML path (missing)", sorted(spec))
+        path = Path(spec["file"])
+        if where is not None and not path.is_absolute():
+            path = where.parent / path
+        return load_windio_turbine(path)
+    raise ConfigError("turbine.type", "'nrel5mw' or 'windio'", kind)
+
+
+def build_model(spec: Any) -> WakeModel:
+    """A wake model from a case's ``model`` section: ``{name, params}``, where ``params`` is a
+    set name or a mapping with an optional ``base`` set name and overrides."""
+    if spec is None:
+        return get_model()
+    if isinstance(spec, str):
+        return get_model(spec)
+    if not isinstance(spec, dict):
+        raise ConfigError("model", "a model name or a mapping", spec)
+    unknown = set(spec) - {"name", "params"}
+    if unknown:
+        raise ConfigError("model", "keys among ['name', 'params']", sorted(unknown))
+    name = spec.get("name", "bastankhah2016")
+    params = spec.get("params")
+    if isinstance(params, dict):
+        params = dict(params)
+        base = params.pop("base", None)
+        default = get_model(name).params if base is None else get_model(name, base).params
+        params = default.with_overrides(params)
+    elif params is not None and not isinstance(params, (str, WakeParams)):
+        raise ConfigError("model.params", "a set name or a mapping", params)
+    return get_model(name, params)
+
+
+def load_case(source: str | Path | dict) -> Case:
+    """Load a case by shipped name (``"acc2019"``), YAML path or mapping."""
+    path: Path | None = None
+    if isinstance(source, dict):
+        data = source
+    else:
+        path = Path(source)
+        if not path.exists():
+            shipped = data_path(f"cases/{source}.yaml")
+            if not shipped.exists():
+                raise ConfigError("case", "a shipped case name ('acc2019') or an existing YAML file",
+                                  str(source))
+            path = shipped
+        data = yaml.safe_load(path.read_text())
+    if not isinstance(data, dict):
+        raise ConfigError("case", "a mapping", type(data).__name__)
+    unknown = set(data) - _TOP_KEYS
+    if unknown:
+        raise ConfigError("case", f"keys among {sorted(_TOP_KEYS)}", sorted(unknown))
+    if "farm" not in data:
+        raise ConfigError("case.farm", "a mapping with x and y (missing)", sorted(data))
+    farm_spec = data["farm"]
+    if not isinstance(farm_spec, dict) or set(farm_spec) - {"x", "y"} or not {"x", "y"} <= set(farm_spec):
+        raise ConfigError("case.farm", "a mapping with exactly x and y [m]", farm_spec)
+    turbine = _turbine(data.get("turbine"), path)
+    farm = Farm(farm_spec["x"], farm_spec["y"], turbine, name=str(data.get("name", "case")))
+    inflow_spec = data.get("inflow", {}) or {}
+    if not isinstance(inflow_spec, dict):
+        raise ConfigError("case.inflow", "a mapping", inflow_spec)
+    allowed = {"wind_speed", "wind_direction", "turbulence_intensity", "air_density",
+               "shear_exponent", "reference_height"}
+    unknown = set(inflow_spec) - allowed
+    if unknown:
+        raise ConfigError("case.inflow", f"keys among {sorted(allowed)}", sorted(unknown))
+    inflow = Inflow(**inflow_spec)
+    inflow.arrays()
+    sections = {k: v for k, v in data.items() if k not in {"name", "farm", "turbine", "model", "inflow"}}
+    return Case(name=str(data.get("name", "case")), farm=farm, model=build_model(data.get("model")),
+                inflow=inflow, sections=sections)

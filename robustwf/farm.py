@@ -1,0 +1,119 @@
+"""Wind farm layouts: turbine positions and the turbine type, and windIO ``wind_farm`` files."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from robustwf.errors import ConfigError
+from robustwf.turbine import Turbine, nrel5mw
+
+__all__ = ["Farm", "load_windio_farm"]
+
+
+@dataclass(frozen=True)
+class Farm:
+    """Turbine positions [m] (x east, y north) and one turbine type.
+
+    Attributes
+    ----------
+    x, y
+        Turbine coordinates [m], shape (T,).
+    turbine
+        The turbine type of every turbine.
+    name
+        Identifier.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    turbine: Turbine = field(default_factory=nrel5mw)
+    name: str = "farm"
+
+    def __post_init__(self) -> None:
+        x = np.atleast_1d(np.asarray(self.x, dtype=float))
+        y = np.atleast_1d(np.asarray(self.y, dtype=float))
+        if x.ndim != 1 or x.shape != y.shape or x.size == 0:
+            raise ConfigError("farm.x/farm.y", "two 1-D coordinate lists of equal, non-zero length",
+                              (x.shape, y.shape))
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+            raise ConfigError("farm.x/farm.y", "finite coordinates [m]", (x, y))
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "y", y)
+
+    @property
+    def n_turbines(self) -> int:
+        """Number of turbines T."""
+        return int(self.x.size)
+
+    @classmethod
+    def grid(cls, n_rows: int, n_cols: int, spacing_x: float, spacing_y: float,
+             turbine: Turbine | None = None, name: str = "grid") -> Farm:
+        """A rectangular layout: ``n_cols`` columns along x (downstream for 270 deg) of
+        ``n_rows`` turbines along y; spacings in metres. Turbines are numbered column by column."""
+        xs, ys = np.meshgrid(np.arange(n_cols) * spacing_x, np.arange(n_rows) * spacing_y,
+                             indexing="xy")
+        return cls(x=xs.T.ravel(), y=ys.T.ravel(), turbine=turbine or nrel5mw(), name=name)
+
+    def with_turbine(self, turbine: Turbine) -> Farm:
+        """The same layout with another turbine type."""
+        return Farm(self.x, self.y, turbine, self.name)
+
+
+def load_windio_farm(source: str | Path | dict, turbine: Turbine | None = None) -> Farm:
+    """Load a layout from a windIO ``wind_farm`` YAML file or mapping.
+
+    Reads ``layouts.coordinates.x``/``y`` (or ``layouts`` as a list of such), optional
+    ``name`` and ``turbines`` (a windIO turbine mapping, loaded with
+    :func:`robustwf.turbine.load_windio_turbine`). Unknown keys raise :class:`ConfigError`.
+    """
+    from robustwf.turbine import load_windio_turbine
+
+    if isinstance(source, dict):
+        data: Any = source
+    else:
+        import yaml
+
+        data = yaml.safe_load(Path(source).read_text())
+    if not isinstance(data, dict):
+        raise ConfigError("wind_farm", "a mapping", type(data).__name__)
+    known = {"name", "layouts", "turbines", "electrical_substations", "electrical_collection_array",
+             "foundations"}
+    unknown = set(data) - known
+    if unknown:
+        raise ConfigError("wind_farm", f"keys among {sorted(known)}", sorted(unknown))
+    if "layouts" not in data:
+        raise ConfigError("wind_farm.layouts", "a layout with coordinates (missing)", sorted(data))
+    layout = data["layouts"]
+    if isinstance(layout, list):
+        if not layout:
+            raise ConfigError("wind_farm.layouts", "at least one layout", layout)
+        layout = layout[0]
+    if not isinstance(layout, dict) or "coordinates" not in layout:
+        raise ConfigError("wind_farm.layouts.coordinates", "a mapping with x and y", layout)
+    coords = layout["coordinates"]
+    if not isinstance(coords, dict):
+        raise ConfigError("wind_farm.layouts.coordinates", "a mapping with x and y", coords)
+    for key in ("x", "y"):
+        if key not in coords:
+            raise ConfigError(f"wind_farm.layouts.coordinates.{key}", "a list of numbers (missing)",
+                              sorted(coords))
+    unknown = set(coords) - {"x", "y"}
+    if unknown:
+        raise ConfigError("wind_farm.layouts.coordinates", "only x and y", sorted(unknown))
+    if turbine is None:
+        turbine = load_windio_turbine(data["turbines"]) if "turbines" in data else nrel5mw()
+    return Farm(x=_floats(coords["x"], "x"), y=_floats(coords["y"], "y"), turbine=turbine,
+                name=str(data.get("name", "windio")))
+
+
+def _floats(values: ArrayLike, name: str) -> np.ndarray:
+    try:
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"wind_farm.layouts.coordinates.{name}", "a list of numbers",
+                          values) from err

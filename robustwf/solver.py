@@ -1,0 +1,340 @@
+"""The steady-state farm solver: many scenarios, all turbines, one vectorised sweep.
+
+:func:`evaluate` takes a :class:`~robustwf.farm.Farm`, an :class:`Inflow` and
+:class:`Controls` broadcast over S scenarios, and returns a :class:`FarmResult` whose turbine
+arrays are shaped (S, T) in the farm's turbine order.
+
+Algorithm (FLORIS's sequential solver, vectorised over scenarios): the layout is rotated into
+each scenario's wind frame (flow along +x) and the turbines sorted from upstream to downstream
+per scenario; then for k = 0 .. T-1 the k-th most upstream turbine's rotor speed (cubic mean
+over its rotor points) is final, its thrust and induction follow, and its wake (deficit and
+added turbulence) is applied to the rotor points of every turbine after it. Deficits combine as
+the root sum of squares of ``deficit * u_initial`` (Katic et al. 1986).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from robustwf.conventions import yaw_from_heading
+from robustwf.errors import InputError
+from robustwf.farm import Farm
+from robustwf.turbine import power as turbine_power
+from robustwf.wake.models import Source, WakeModel, get_model
+
+__all__ = ["Inflow", "Controls", "RotorGrid", "FarmResult", "evaluate", "rotate_to_wind_frame"]
+
+
+def _as_1d(name: str, value: ArrayLike) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1:
+        raise InputError(name, "a scalar or a 1-D array over scenarios", np.shape(value))
+    if not np.all(np.isfinite(arr)):
+        raise InputError(name, "finite numbers (no NaN or inf)", value)
+    return arr
+
+
+@dataclass(frozen=True)
+class Inflow:
+    """Ambient conditions per scenario; scalars broadcast.
+
+    Attributes
+    ----------
+    wind_speed
+        Free-stream speed at the reference height [m/s], shape (S,) or scalar.
+    wind_direction
+        Meteorological wind direction [deg] (270 = from the west), (S,) or scalar.
+    turbulence_intensity
+        Ambient turbulence intensity [-] in [0, 1], (S,) or scalar.
+    air_density
+        [kg/m^3].
+    shear_exponent
+        Power-law shear exponent [-]: ``u(z) = U (z / z_ref)**shear_exponent``.
+    reference_height
+        z_ref [m]; ``None`` means the turbine hub height.
+    """
+
+    wind_speed: ArrayLike = 8.0
+    wind_direction: ArrayLike = 270.0
+    turbulence_intensity: ArrayLike = 0.06
+    air_density: float = 1.225
+    shear_exponent: float = 0.12
+    reference_height: float | None = None
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Validated, broadcast (S,) arrays of speed [m/s], direction [deg] and TI [-]."""
+        u = _as_1d("wind_speed", self.wind_speed)
+        wd = _as_1d("wind_direction", self.wind_direction)
+        ti = _as_1d("turbulence_intensity", self.turbulence_intensity)
+        if np.any(u < 0):
+            raise InputError("wind_speed", "non-negative speeds [m/s]", self.wind_speed)
+        if np.any((ti < 0) | (ti > 1)):
+            raise InputError("turbulence_intensity", "values in [0, 1]", self.turbulence_intensity)
+        if not (np.isfinite(self.air_density) and self.air_density > 0):
+            raise InputError("air_density", "a positive number [kg/m^3]", self.air_density)
+        try:
+            u, wd, ti = np.broadcast_arrays(u, wd, ti)
+        except ValueError as err:
+            raise InputError("inflow", "wind_speed, wind_direction and turbulence_intensity of "
+                             "equal length or scalars", (u.shape, wd.shape, ti.shape)) from err
+        return u, wd, ti
+
+
+@dataclass(frozen=True)
+class Controls:
+    """Turbine set-points per scenario and turbine; scalars and (T,) rows broadcast to (S, T).
+
+    Attributes
+    ----------
+    yaw
+        Yaw [deg]: the misalignment relative to the wind (FLORIS sign) when
+        ``yaw_frame == "wind"``, or the nacelle heading [deg, compass] when ``"heading"``.
+    pitch
+        Collective blade pitch above the optimal schedule [deg].
+    yaw_frame
+        ``"wind"`` (default) or ``"heading"``.
+    """
+
+    yaw: ArrayLike = 0.0
+    pitch: ArrayLike = 0.0
+    yaw_frame: str = "wind"
+
+
+@dataclass(frozen=True)
+class RotorGrid:
+    """Square grid of ``n x n`` rotor points spanning ``+-radius_ratio * R`` (FLORIS's
+    ``TurbineGrid``: n = 3, radius_ratio = 0.5)."""
+
+    n: int = 3
+    radius_ratio: float = 0.5
+
+    def offsets(self, diameter: float) -> tuple[np.ndarray, np.ndarray]:
+        """Lateral and vertical offsets of the P = n*n points [m], each shape (P,)."""
+        if self.n < 1:
+            raise InputError("rotor_grid.n", "a positive integer", self.n)
+        half = self.radius_ratio * diameter / 2.0
+        line = np.zeros(1) if self.n == 1 else np.linspace(-half, half, self.n)
+        dy, dz = np.meshgrid(line, line, indexing="ij")
+        return dy.ravel(), dz.ravel()
+
+
+@dataclass(frozen=True)
+class FarmResult:
+    """Result of :func:`evaluate`; turbine arrays are (S, T) in the farm's turbine order.
+
+    Attributes
+    ----------
+    rotor_speed
+        Rotor-averaged (cubic mean) speed [m/s].
+    turbulence_intensity
+        Turbine (rotor) turbulence intensity [-].
+    thrust_coefficient
+        Thrust coefficient used by the wake model [-].
+    axial_induction
+        Axial induction [-].
+    power
+        Electrical power [W].
+    yaw, pitch
+        Yaw relative to the wind [deg] and pitch [deg] that were evaluated.
+    wind_speed, wind_direction, ambient_ti
+        The scenarios' inflow, (S,).
+    model
+        The wake model's name.
+    """
+
+    rotor_speed: np.ndarray
+    turbulence_intensity: np.ndarray
+    thrust_coefficient: np.ndarray
+    axial_induction: np.ndarray
+    power: np.ndarray
+    yaw: np.ndarray
+    pitch: np.ndarray
+    wind_speed: np.ndarray
+    wind_direction: np.ndarray
+    ambient_ti: np.ndarray
+    model: str = ""
+    extra: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def farm_power(self) -> np.ndarray:
+        """Total power per scenario [W], (S,)."""
+        return self.power.sum(axis=-1)
+
+    @property
+    def n_scenarios(self) -> int:
+        return int(self.power.shape[0])
+
+    def to_xarray(self):
+        """The result as an :class:`xarray.Dataset` over (scenario, turbine) with units."""
+        import xarray as xr
+
+        dims = ("scenario", "turbine")
+        units = {
+            "rotor_speed": ("m/s", "rotor-averaged wind speed"),
+            "turbulence_intensity": ("1", "turbine turbulence intensity"),
+            "thrust_coefficient": ("1", "thrust coefficient"),
+            "axial_induction": ("1", "axial induction"),
+            "power": ("W", "electrical power"),
+            "yaw": ("deg", "yaw misalignment (FLORIS sign)"),
+            "pitch": ("deg", "blade pitch"),
+        }
+        data = {k: (dims, getattr(self, k), {"units": u, "long_name": n})
+                for k, (u, n) in units.items()}
+        data["farm_power"] = (("scenario",), self.farm_power, {"units": "W",
+                                                               "long_name": "farm power"})
+        coords = {
+            "wind_speed": ("scenario", self.wind_speed, {"units": "m/s"}),
+            "wind_direction": ("scenario", self.wind_direction, {"units": "deg"}),
+            "ambient_ti": ("scenario", self.ambient_ti, {"units": "1"}),
+        }
+        return xr.Dataset(data, coords=coords, attrs={"model": self.model})
+
+
+def rotate_to_wind_frame(x: np.ndarray, y: np.ndarray, wind_direction: np.ndarray,
+                         center: tuple[float, float] | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Rotate farm coordinates [m] into each scenario's wind frame (flow along +x).
+
+    The rotation is about ``center`` (default: the middle of the layout's bounding box, as
+    FLORIS does). Returns arrays shaped (S, N) for ``wind_direction`` (S,) and points (N,).
+    """
+    if center is None:
+        center = ((x.min() + x.max()) / 2.0, (y.min() + y.max()) / 2.0)
+    theta = np.deg2rad(wind_direction - 270.0)[:, None]
+    c, s = np.cos(theta), np.sin(theta)
+    dx, dy = x[None, :] - center[0], y[None, :] - center[1]
+    return dx * c - dy * s + center[0], dx * s + dy * c + center[1]
+
+
+def _controls(controls: Controls | None, n_s: int, n_t: int, wind_direction: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    controls = controls or Controls()
+    out = []
+    for name in ("yaw", "pitch"):
+        value = np.asarray(getattr(controls, name), dtype=float)
+        try:
+            arr = np.broadcast_to(value, (n_s, n_t))
+        except ValueError as err:
+            raise InputError(name, f"a scalar, ({n_t},) or ({n_s}, {n_t}) array",
+                             value.shape) from err
+        if not np.all(np.isfinite(arr)):
+            raise InputError(name, "finite numbers (no NaN or inf)", value)
+        out.append(arr)
+    yaw, pitch = out
+    if controls.yaw_frame == "heading":
+        yaw = yaw_from_heading(yaw, wind_direction[:, None])
+    elif controls.yaw_frame != "wind":
+        raise InputError("yaw_frame", "'wind' or 'heading'", controls.yaw_frame)
+    if np.any(np.abs(yaw) >= 90.0):
+        raise InputError("yaw", "misalignments with |yaw| < 90 deg", yaw)
+    return yaw, pitch
+
+
+def evaluate(
+    farm: Farm,
+    inflow: Inflow | None = None,
+    controls: Controls | None = None,
+    model: str | WakeModel | None = None,
+    rotor_grid: RotorGrid | None = None,
+) -> FarmResult:
+    """Evaluate the steady-state surrogate for every scenario.
+
+    Parameters
+    ----------
+    farm
+        Layout and turbine type.
+    inflow
+        Ambient conditions; arrays of length S define S scenarios.
+    controls
+        Yaw and pitch, broadcast to (S, T).
+    model
+        A wake model or its name (``"bastankhah2016"``, default; ``"floris-gauss"``).
+    rotor_grid
+        Rotor points for rotor averaging (default 3 x 3 within +-D/4).
+
+    Returns
+    -------
+    FarmResult
+        Turbine quantities (S, T) and the farm power (S,).
+    """
+    model = get_model(model)
+    inflow = inflow or Inflow()
+    rotor_grid = rotor_grid or RotorGrid()
+    u_s, wd_s, ti_s = inflow.arrays()
+    n_s, n_t = u_s.size, farm.n_turbines
+    yaw_st, pitch_st = _controls(controls, n_s, n_t, wd_s)
+    turbine = farm.turbine
+    diameter, hub = turbine.rotor_diameter, turbine.hub_height
+
+    xr_st, yr_st = rotate_to_wind_frame(farm.x, farm.y, wd_s)
+    order = np.argsort(xr_st, axis=1, kind="stable")
+    x_s = np.take_along_axis(xr_st, order, axis=1)
+    y_s = np.take_along_axis(yr_st, order, axis=1)
+    yaw_s = np.take_along_axis(yaw_st, order, axis=1)
+    pitch_s = np.take_along_axis(pitch_st, order, axis=1)
+
+    dy_p, dz_p = rotor_grid.offsets(diameter)
+    n_p = dy_p.size
+    z_p = hub + dz_p
+    z_ref = hub if inflow.reference_height is None else inflow.reference_height
+    profile_p = (z_p / z_ref) ** inflow.shear_exponent
+    u_init_sp = u_s[:, None] * profile_p[None, :]  # (S, P): same for every turbine
+    y_stp = y_s[:, :, None] + dy_p[None, None, :]
+    dz_src = (z_p - hub)[None, None, :]  # (1, 1, P): same hub height for all turbines
+
+    n_ti = n_p if model.ti_points is None else model.ti_points
+    ambient = ti_s[:, None, None]
+    ti_stq = np.broadcast_to(ambient, (n_s, n_t, n_ti)).copy()
+    wake_sq = np.zeros((n_s, n_t, n_p))
+    rotor_speed = np.empty((n_s, n_t))
+    ct_st = np.empty((n_s, n_t))
+    ai_st = np.empty((n_s, n_t))
+    d_s11 = np.full((n_s, 1, 1), diameter)
+    u_init_s1p = u_init_sp[:, None, :]
+
+    for k in range(n_t):
+        u_k = u_init_sp - np.sqrt(wake_sq[:, k, :])
+        rotor_speed[:, k] = np.cbrt(np.mean(u_k**3, axis=-1))
+        ct_k, ai_k = model.rotor(turbine, rotor_speed[:, k], yaw_s[:, k], pitch_s[:, k])
+        ct_st[:, k], ai_st[:, k] = ct_k, ai_k
+        if k == n_t - 1:
+            break
+        src = Source(
+            ct=ct_k[:, None, None],
+            ai=ai_k[:, None, None],
+            yaw=yaw_s[:, k, None, None],
+            ti=ti_stq[:, k : k + 1, :],
+            diameter=d_s11,
+            ambient_ti=ambient,
+        )
+        dx = (x_s[:, k + 1 :] - x_s[:, k : k + 1])[:, :, None]
+        dy = y_stp[:, k + 1 :, :] - y_s[:, k, None, None]
+        deficit, added = model.wake(src, dx, dy, dz_src, u_init_s1p)
+        wake_sq[:, k + 1 :, :] += (deficit * u_init_s1p) ** 2
+        ti_stq[:, k + 1 :, :] = model.combine_ti(ti_stq[:, k + 1 :, :], added, ambient)
+
+    ti_st = ti_stq.mean(axis=-1)
+    power_st = turbine_power(turbine, rotor_speed, yaw_s, pitch_s, inflow.air_density)
+
+    inverse = np.argsort(order, axis=1)
+
+    def unsort(a: np.ndarray) -> np.ndarray:
+        return np.take_along_axis(a, inverse, axis=1)
+
+    return FarmResult(
+        rotor_speed=unsort(rotor_speed),
+        turbulence_intensity=unsort(ti_st),
+        thrust_coefficient=unsort(ct_st),
+        axial_induction=unsort(ai_st),
+        power=unsort(power_st),
+        yaw=np.array(yaw_st),
+        pitch=np.array(pitch_st),
+        wind_speed=u_s,
+        wind_direction=wd_s,
+        ambient_ti=ti_s,
+        model=model.name,
+    )

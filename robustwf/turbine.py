@@ -1,0 +1,343 @@
+"""Turbine model: power, thrust coefficient and axial induction from tables.
+
+A :class:`Turbine` holds the power and thrust-coefficient curves versus hub-height wind speed
+and, optionally, Cp/Ct tables versus blade pitch for derating. The physics are the pure
+functions :func:`power`, :func:`thrust_coefficient` and :func:`axial_induction`; they take
+arrays of any shape and broadcast.
+
+Operation model (FLORIS's ``cosine-loss``):
+
+- rotor-effective speed for power ``u_p = u * (rho / rho_ref)**(1/3) * cos(gamma)**(pP/3)``
+  and ``P = P_curve(u_p) * r_Cp(pitch, u)`` [W], so that ``P ~ cos(gamma)**pP`` below rated
+  (pP = 1.88 default);
+- ``Ct = Ct_curve(u) * cos(gamma) * r_Ct(pitch, u)`` [-] (thrust along the rotor axis,
+  projected on the wind);
+- ``r_Cp``/``r_Ct`` are the derating ratios ``Cp(pitch, u) / Cp(0, u)`` of the pitch table
+  (FLORISSE_M), equal to 1 at zero pitch, so that at zero pitch the model is FLORIS's exactly.
+
+Sources: FLORIS v4.7 ``floris/core/turbine/operation_models.py`` (BSD-3-Clause);
+FLORISSE_M ``nrel5mw_cpct.m`` (MIT). Table licences are in ``data/LICENSES.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.interpolate import RegularGridInterpolator
+
+from robustwf.datafiles import data_path
+from robustwf.errors import ConfigError
+
+__all__ = [
+    "Turbine",
+    "PitchTable",
+    "power",
+    "thrust_coefficient",
+    "axial_induction",
+    "nrel5mw",
+    "load_windio_turbine",
+    "read_table",
+]
+
+
+def read_table(name: str) -> tuple[dict[str, np.ndarray], list[str]]:
+    """Read a shipped CSV table from ``data/``: columns as arrays and the ``#`` header lines."""
+    text = data_path(name).read_text()
+    comments = [line[1:].strip() for line in text.splitlines() if line.startswith("#")]
+    body = "\n".join(line for line in text.splitlines() if not line.startswith("#"))
+    rows = list(csv.reader(io.StringIO(body)))
+    header, values = rows[0], np.array(rows[1:], dtype=float)
+    return {h: values[:, i] for i, h in enumerate(header)}, comments
+
+
+@dataclass(frozen=True)
+class PitchTable:
+    """Cp and Ct versus blade pitch [deg] and wind speed [m/s] on a regular grid.
+
+    Used only through ratios to the zero-pitch row (derating).
+    """
+
+    pitch_deg: np.ndarray
+    wind_speed: np.ndarray
+    cp: np.ndarray  # shape (n_pitch, n_wind_speed)
+    ct: np.ndarray
+
+    def ratios(self, pitch: ArrayLike, wind_speed: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Derating ratios ``Cp(pitch, u)/Cp(0, u)`` and ``Ct(pitch, u)/Ct(0, u)`` [-]."""
+        p = np.clip(np.asarray(pitch, dtype=float), self.pitch_deg[0], self.pitch_deg[-1])
+        u = np.clip(np.asarray(wind_speed, dtype=float), self.wind_speed[0], self.wind_speed[-1])
+        p, u = np.broadcast_arrays(p, u)
+        pts = np.stack([p.ravel(), u.ravel()], axis=-1)
+        zero = np.stack([np.zeros(p.size), u.ravel()], axis=-1)
+        rcp = self._cp(pts) / self._cp(zero)
+        rct = self._ct(pts) / self._ct(zero)
+        return rcp.reshape(p.shape), rct.reshape(p.shape)
+
+    def __post_init__(self) -> None:
+        grid = (self.pitch_deg, self.wind_speed)
+        object.__setattr__(self, "_cp", RegularGridInterpolator(grid, self.cp))
+        object.__setattr__(self, "_ct", RegularGridInterpolator(grid, self.ct))
+
+
+@dataclass(frozen=True)
+class Turbine:
+    """A turbine type: geometry and performance tables.
+
+    Attributes
+    ----------
+    name
+        Identifier.
+    rotor_diameter
+        Rotor diameter D [m].
+    hub_height
+        Hub height [m].
+    wind_speed
+        Table wind speeds [m/s], increasing.
+    power
+        Electrical power at each table wind speed [W].
+    ct
+        Thrust coefficient at each table wind speed [-] (aligned rotor).
+    ref_air_density
+        Air density of the tables [kg/m^3].
+    cosine_loss_exponent
+        pP of the yaw loss ``cos(gamma)**pP`` on power [-].
+    pitch_table
+        Optional Cp/Ct versus pitch for derating; ``None`` ignores pitch.
+    """
+
+    name: str
+    rotor_diameter: float
+    hub_height: float
+    wind_speed: np.ndarray
+    power: np.ndarray
+    ct: np.ndarray
+    ref_air_density: float = 1.225
+    cosine_loss_exponent: float = 1.88
+    pitch_table: PitchTable | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("wind_speed", "power", "ct"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.ndim != 1 or arr.size < 2 or not np.all(np.isfinite(arr)):
+                raise ConfigError(f"turbine.{name}", "a 1-D table of at least 2 finite numbers", arr)
+            object.__setattr__(self, name, arr)
+        if not (self.wind_speed.size == self.power.size == self.ct.size):
+            raise ConfigError(
+                "turbine tables",
+                "wind_speed, power and ct of equal length",
+                (self.wind_speed.size, self.power.size, self.ct.size),
+            )
+        if np.any(np.diff(self.wind_speed) <= 0):
+            raise ConfigError("turbine.wind_speed", "strictly increasing values", self.wind_speed)
+        for name in ("rotor_diameter", "hub_height", "ref_air_density"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ConfigError(f"turbine.{name}", "a positive number", value)
+
+    @property
+    def rotor_area(self) -> float:
+        """Swept area [m^2]."""
+        return float(np.pi * self.rotor_diameter**2 / 4.0)
+
+    def replace(self, **changes: Any) -> Turbine:
+        """A copy with some attributes changed."""
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+
+def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, fill: float) -> np.ndarray:
+    return np.interp(x, xp, fp, left=fill, right=fill)
+
+
+def power(
+    turbine: Turbine,
+    rotor_speed: ArrayLike,
+    yaw: ArrayLike = 0.0,
+    pitch: ArrayLike = 0.0,
+    air_density: ArrayLike | None = None,
+) -> np.ndarray:
+    """Electrical power [W].
+
+    Parameters
+    ----------
+    rotor_speed
+        Rotor-averaged (cubic mean) wind speed [m/s].
+    yaw
+        Yaw misalignment [deg].
+    pitch
+        Collective blade pitch above the optimal schedule [deg]; needs a pitch table.
+    air_density
+        Air density [kg/m^3]; ``None`` means the tables' reference density.
+    """
+    u = np.asarray(rotor_speed, dtype=float)
+    gamma = np.deg2rad(np.asarray(yaw, dtype=float))
+    rho = turbine.ref_air_density if air_density is None else np.asarray(air_density, dtype=float)
+    u_eff = (
+        u
+        * np.cbrt(rho / turbine.ref_air_density)
+        * np.cos(gamma) ** (turbine.cosine_loss_exponent / 3.0)
+    )
+    p = _interp(u_eff, turbine.wind_speed, turbine.power, 0.0)
+    if turbine.pitch_table is not None and np.any(np.asarray(pitch) != 0):
+        p = p * turbine.pitch_table.ratios(pitch, u)[0]
+    return p
+
+
+def thrust_coefficient(
+    turbine: Turbine, rotor_speed: ArrayLike, yaw: ArrayLike = 0.0, pitch: ArrayLike = 0.0
+) -> np.ndarray:
+    """Thrust coefficient projected on the wind, ``Ct(u) * cos(gamma)`` [-], in [1e-4, 0.9999].
+
+    Parameters
+    ----------
+    rotor_speed
+        Rotor-averaged wind speed [m/s].
+    yaw
+        Yaw misalignment [deg].
+    pitch
+        Blade pitch [deg] (derating ratio of the pitch table).
+    """
+    u = np.asarray(rotor_speed, dtype=float)
+    ct = np.clip(_interp(u, turbine.wind_speed, turbine.ct, 1e-4), 1e-4, 0.9999)
+    if turbine.pitch_table is not None and np.any(np.asarray(pitch) != 0):
+        ct = np.clip(ct * turbine.pitch_table.ratios(pitch, u)[1], 1e-4, 0.9999)
+    return ct * np.cos(np.deg2rad(np.asarray(yaw, dtype=float)))
+
+
+def axial_induction(ct: ArrayLike, yaw: ArrayLike = 0.0) -> np.ndarray:
+    """Axial induction [-] from the projected thrust coefficient ``ct`` [-] and yaw [deg].
+
+    ``a = (1 - sqrt(1 - ct*cos(gamma))) / (2 cos(gamma))`` (FLORIS's cosine-loss model).
+    """
+    c = np.cos(np.deg2rad(np.asarray(yaw, dtype=float)))
+    return 0.5 / c * (1.0 - np.sqrt(1.0 - np.asarray(ct, dtype=float) * c))
+
+
+def _nrel5mw_pitch_table() -> PitchTable:
+    cols, _ = read_table("nrel5mw_cpct_pitch.csv")
+    pitch = np.unique(cols["pitch_deg"])
+    ws = np.unique(cols["wind_speed_m_s"])
+    shape = (pitch.size, ws.size)
+    order = np.lexsort((cols["wind_speed_m_s"], cols["pitch_deg"]))
+    if order.size != pitch.size * ws.size:
+        raise ConfigError("nrel5mw_cpct_pitch.csv", "a full pitch x wind-speed grid", order.size)
+    return PitchTable(
+        pitch_deg=pitch,
+        wind_speed=ws,
+        cp=cols["Cp"][order].reshape(shape),
+        ct=cols["Ct"][order].reshape(shape),
+    )
+
+
+def nrel5mw(rotor_diameter: float | None = None, hub_height: float = 90.0) -> Turbine:
+    """The NREL 5-MW reference turbine of FLORIS v4.7 (D = 125.88 m, hub 90 m).
+
+    Power and thrust curves from ``data/nrel5mw_power_thrust.csv`` (FLORIS, BSD-3-Clause);
+    pitch derating from ``data/nrel5mw_cpct_pitch.csv`` (FLORISSE_M, MIT).
+
+    Parameters
+    ----------
+    rotor_diameter
+        Override of the rotor diameter [m] (the paper's surrogate used 126.4 m).
+    hub_height
+        Hub height [m].
+    """
+    cols, _ = read_table("nrel5mw_power_thrust.csv")
+    return Turbine(
+        name="nrel_5MW",
+        rotor_diameter=125.88 if rotor_diameter is None else float(rotor_diameter),
+        hub_height=float(hub_height),
+        wind_speed=cols["wind_speed_m_s"],
+        power=cols["power_kW"] * 1e3,
+        ct=cols["thrust_coefficient"],
+        ref_air_density=1.225,
+        cosine_loss_exponent=1.88,
+        pitch_table=_nrel5mw_pitch_table(),
+    )
+
+
+_WINDIO_TURBINE_KEYS = {"name", "hub_height", "rotor_diameter", "performance", "cost", "description"}
+_WINDIO_PERFORMANCE_KEYS = {"power_curve", "Cp_curve", "Ct_curve", "rated_power", "cutin_wind_speed",
+                            "cutout_wind_speed", "rated_wind_speed"}
+
+
+def _curve(mapping: Any, where: str, xkey: str, ykey: str) -> tuple[np.ndarray, np.ndarray]:
+    if not isinstance(mapping, dict):
+        raise ConfigError(where, f"a mapping with {xkey!r} and {ykey!r}", mapping)
+    for key in (xkey, ykey):
+        if key not in mapping:
+            raise ConfigError(f"{where}.{key}", "a list of numbers (missing)", sorted(mapping))
+    unknown = set(mapping) - {xkey, ykey}
+    if unknown:
+        raise ConfigError(where, f"only {xkey!r} and {ykey!r}", sorted(unknown))
+    try:
+        x = np.asarray(mapping[xkey], dtype=float)
+        y = np.asarray(mapping[ykey], dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(where, "lists of numbers", mapping) from err
+    if x.shape != y.shape or x.ndim != 1:
+        raise ConfigError(where, f"{xkey} and {ykey} of equal length", (x.shape, y.shape))
+    return x, y
+
+
+def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.225) -> Turbine:
+    """Load a turbine from a windIO ``turbine`` YAML file or mapping.
+
+    Reads ``name``, ``hub_height`` [m], ``rotor_diameter`` [m] and ``performance`` with
+    ``Ct_curve`` (``Ct_wind_speeds``, ``Ct_values``) and either ``power_curve``
+    (``power_wind_speeds``, ``power_values`` [W]) or ``Cp_curve`` (``Cp_wind_speeds``,
+    ``Cp_values``). Unknown keys and missing fields raise :class:`ConfigError`.
+    """
+    if isinstance(source, dict):
+        data = source
+    else:
+        import yaml
+
+        data = yaml.safe_load(Path(source).read_text())
+    if not isinstance(data, dict):
+        raise ConfigError("turbine", "a mapping", type(data).__name__)
+    unknown = set(data) - _WINDIO_TURBINE_KEYS
+    if unknown:
+        raise ConfigError("turbine", f"keys among {sorted(_WINDIO_TURBINE_KEYS)}", sorted(unknown))
+    for key in ("hub_height", "rotor_diameter", "performance"):
+        if key not in data:
+            raise ConfigError(f"turbine.{key}", "a value (missing)", sorted(data))
+    perf = data["performance"]
+    if not isinstance(perf, dict):
+        raise ConfigError("turbine.performance", "a mapping", perf)
+    unknown = set(perf) - _WINDIO_PERFORMANCE_KEYS
+    if unknown:
+        raise ConfigError("turbine.performance", f"keys among {sorted(_WINDIO_PERFORMANCE_KEYS)}",
+                          sorted(unknown))
+    if "Ct_curve" not in perf:
+        raise ConfigError("turbine.performance.Ct_curve", "a Ct curve (missing)", sorted(perf))
+    d = float(data["rotor_diameter"])
+    ws_ct, ct = _curve(perf["Ct_curve"], "turbine.performance.Ct_curve", "Ct_wind_speeds", "Ct_values")
+    if "power_curve" in perf:
+        ws_p, p = _curve(perf["power_curve"], "turbine.performance.power_curve",
+                         "power_wind_speeds", "power_values")
+    elif "Cp_curve" in perf:
+        ws_p, cp = _curve(perf["Cp_curve"], "turbine.performance.Cp_curve",
+                          "Cp_wind_speeds", "Cp_values")
+        p = 0.5 * ref_air_density * np.pi * d**2 / 4.0 * cp * ws_p**3
+    else:
+        raise ConfigError("turbine.performance", "'power_curve' or 'Cp_curve' (both missing)",
+                          sorted(perf))
+    ws = np.union1d(ws_p, ws_ct)
+    return Turbine(
+        name=str(data.get("name", "windio")),
+        rotor_diameter=d,
+        hub_height=float(data["hub_height"]),
+        wind_speed=ws,
+        power=np.interp(ws, ws_p, p),
+        ct=np.interp(ws, ws_ct, ct),
+        ref_air_density=ref_air_density,
+    )
+
