@@ -1,0 +1,662 @@
+"""The ZeroMQ REP server SOWFA's super controller talks to.
+
+Guarantees
+----------
+* **Exactly one reply per request**, always. SOWFA blocks in ``zmq_recv`` with no timeout, so an
+  unanswered request hangs the LES. Anything that goes wrong with a request — it cannot be
+  decoded, has the wrong count, holds NaN/inf, goes back in time, is too long — is counted,
+  logged and answered with the held setpoints. Nothing raises out of the serving loop.
+* **The controller never delays a reply past** ``budget_s``. Its ``update`` runs in one worker
+  thread; if the result is not ready by the deadline, the held setpoints go out (zero-order
+  hold) and the result is used from the next request on. While an update is still running,
+  new measurements are not queued for it (counted as ``n_controller_busy``).
+* **End of run** is detected by an idle timeout (SOWFA sends no end message). The server then
+  shuts down cleanly: sockets closed with linger 0, authenticator stopped, recording written
+  with ``complete = 1``.
+
+A request whose time is earlier than the last accepted one is rejected, except the first one
+after a new client completed its handshake (a restarted SOWFA run starts its clock anew).
+
+Messages longer than ``max_message_bytes`` are refused by ZeroMQ itself (``ZMQ_MAXMSGSIZE``):
+the connection is dropped without a reply and the server never sees them; ``n_disconnections``
+counts it. Messages between ``max_request_bytes`` (9,900, SOWFA's size) and that limit are
+answered with the held setpoints and counted as ``oversize``.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from concurrent.futures import wait as wait_futures
+from dataclasses import dataclass, field, replace
+from os import PathLike
+from typing import Any, NamedTuple
+
+import numpy as np
+import zmq
+from zmq.utils.monitor import recv_monitor_message
+
+from robustwf.errors import InputError, LinkError, ProtocolError
+from robustwf.link.controller import (
+    Setpoints,
+    SupervisoryController,
+    measurements_from_values,
+    wire_values_from_setpoints,
+)
+from robustwf.link.protocol import (
+    MAX_MESSAGE_BYTES,
+    FieldLayout,
+    RejectReason,
+    RequestError,
+    decode_request,
+    encode_reply,
+    get_layout,
+    max_reply_bytes,
+)
+from robustwf.link.recorder import ExchangeRecord, ExchangeRecorder
+from robustwf.link.security import SecurityConfig, apply_security, check_bind
+
+__all__ = ["DEFAULT_BIND", "DEFAULT_MAX_MESSAGE_BYTES", "LinkStatistics", "LinkServer"]
+
+logger = logging.getLogger(__name__)
+
+#: Default endpoint: loopback only, SOWFA's example port.
+DEFAULT_BIND = "tcp://127.0.0.1:1876"
+
+#: Default ``ZMQ_MAXMSGSIZE`` [bytes]: slightly above SOWFA's 9,900-byte messages.
+DEFAULT_MAX_MESSAGE_BYTES = 10240
+
+_MONITOR_EVENTS = (
+    zmq.EVENT_HANDSHAKE_SUCCEEDED
+    | zmq.EVENT_HANDSHAKE_FAILED_AUTH
+    | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
+    | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL
+    | zmq.EVENT_DISCONNECTED
+)
+
+# Rejections of one kind logged at WARNING before the log switches to every N-th.
+_LOG_FIRST = 10
+_LOG_EVERY = 1000
+
+
+@dataclass
+class LinkStatistics:
+    """Counters of a :class:`LinkServer` (a snapshot from :meth:`LinkServer.statistics`).
+
+    Attributes
+    ----------
+    n_requests, n_replies
+        Requests received and replies sent; equal unless a send failed.
+    n_accepted
+        Requests decoded and passed on to the controller.
+    n_held
+        Replies that repeated setpoints not computed for their request (rejected request,
+        controller late, busy or failed).
+    n_rejected
+        Rejected requests by reason (:class:`~robustwf.link.protocol.RejectReason` name).
+    n_controller_updates
+        Calls of ``controller.update``.
+    n_controller_errors
+        Updates that raised or returned invalid setpoints.
+    n_controller_late
+        Replies sent while an update was still running.
+    n_controller_busy
+        Accepted requests whose measurements the controller did not get because an earlier
+        update was still running.
+    n_connections, n_disconnections
+        Client handshakes completed, client connections closed (including ones ZeroMQ dropped
+        for exceeding ``max_message_bytes``).
+    n_auth_failures
+        Handshakes refused by authentication (address not allowed, unknown CURVE key).
+    n_handshake_failures
+        Other failed handshakes (protocol errors).
+    n_send_errors, n_internal_errors
+        Replies that could not be sent; unexpected errors while handling a request.
+    """
+
+    n_requests: int = 0
+    n_replies: int = 0
+    n_accepted: int = 0
+    n_held: int = 0
+    n_rejected: dict[str, int] = field(default_factory=dict)
+    n_controller_updates: int = 0
+    n_controller_errors: int = 0
+    n_controller_late: int = 0
+    n_controller_busy: int = 0
+    n_connections: int = 0
+    n_disconnections: int = 0
+    n_auth_failures: int = 0
+    n_handshake_failures: int = 0
+    n_send_errors: int = 0
+    n_internal_errors: int = 0
+
+    @property
+    def n_rejected_total(self) -> int:
+        """All rejected requests."""
+        return sum(self.n_rejected.values())
+
+    def copy(self) -> LinkStatistics:
+        """An independent copy."""
+        return replace(self, n_rejected=dict(self.n_rejected))
+
+
+class _Held(NamedTuple):
+    setpoints: Setpoints
+    reply: bytes
+
+
+class _Worker:
+    """One daemon thread running submitted calls in order; returns :class:`Future` objects.
+
+    A daemon thread (unlike :class:`concurrent.futures.ThreadPoolExecutor`'s) cannot keep the
+    interpreter from exiting when a controller hangs forever.
+    """
+
+    def __init__(self) -> None:
+        self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._thread = threading.Thread(
+            target=self._run, name="robustwf-link-controller", daemon=True
+        )
+        self._thread.start()
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
+        future: Future = Future()
+        self._queue.put((future, fn, args))
+        return future
+
+    def shutdown(self) -> None:
+        self._queue.put(None)
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            future, fn, args = item
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                result = fn(*args)
+            except BaseException as err:
+                future.set_exception(err)
+            else:
+                future.set_result(result)
+
+
+def _positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(name, "a number of seconds", value)
+    value = float(value)
+    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise InputError(name, f"a finite number of seconds {bound}", value)
+    return value
+
+
+class LinkServer:
+    """ZeroMQ REP server speaking SOWFA's super-controller protocol.
+
+    Parameters
+    ----------
+    controller
+        The supervisory controller (see
+        :class:`~robustwf.link.controller.SupervisoryController`).
+    n_turbines
+        Number of turbines; every request must describe exactly this many.
+    bind
+        Endpoint to bind. Port ``0`` or ``*`` picks a free port (see :attr:`endpoint`).
+        Non-loopback endpoints need ``security.allow``.
+    layout
+        Field layout: ``"2019"``, ``"2020"`` or a :class:`~robustwf.link.protocol.FieldLayout`.
+    budget_s
+        Longest time [s] a reply waits for the controller after the request arrived.
+    idle_timeout_s
+        The run is over after this long [s] without a request.
+    first_request_timeout_s
+        How long [s] to wait for the very first request (SOWFA's start-up can take a while);
+        ``None`` means ``idle_timeout_s``.
+    record
+        NetCDF file to record every exchange to, or ``None``.
+    flush_interval_s
+        Seconds [s] between periodic rewrites of the recording.
+    security
+        Allow-list and CURVE settings; default: none (loopback only).
+    max_request_bytes
+        Longest request [bytes] the decoder accepts.
+    max_message_bytes
+        ``ZMQ_MAXMSGSIZE`` [bytes]: longer messages are dropped by ZeroMQ with the connection.
+    poll_interval_s
+        Longest wait [s] before the loop checks :meth:`stop` and the idle timeout.
+
+    Raises
+    ------
+    InputError
+        For invalid settings or initial setpoints.
+    LinkError
+        If the socket cannot be set up (address in use, exposed bind without allow-list).
+    """
+
+    def __init__(
+        self,
+        controller: SupervisoryController,
+        n_turbines: int,
+        *,
+        bind: str = DEFAULT_BIND,
+        layout: str | FieldLayout = "2019",
+        budget_s: float = 0.1,
+        idle_timeout_s: float = 600.0,
+        first_request_timeout_s: float | None = None,
+        record: str | PathLike[str] | None = None,
+        flush_interval_s: float = 2.0,
+        security: SecurityConfig | None = None,
+        max_request_bytes: int = MAX_MESSAGE_BYTES,
+        max_message_bytes: int = DEFAULT_MAX_MESSAGE_BYTES,
+        poll_interval_s: float = 0.05,
+    ):
+        if not isinstance(controller, SupervisoryController):
+            raise InputError(
+                "controller", "an object with initial_setpoints() and update(time_s, m)", controller
+            )
+        if isinstance(n_turbines, bool) or not isinstance(n_turbines, (int, np.integer)):
+            raise InputError("n_turbines", "a positive integer", n_turbines)
+        if n_turbines < 1:
+            raise InputError("n_turbines", "a positive integer", n_turbines)
+        self.controller = controller
+        self.n_turbines = int(n_turbines)
+        self.layout = get_layout(layout)
+        self.budget_s = _positive("budget_s", budget_s, allow_zero=True)
+        self.idle_timeout_s = _positive("idle_timeout_s", idle_timeout_s)
+        self.first_request_timeout_s = (
+            self.idle_timeout_s
+            if first_request_timeout_s is None
+            else _positive("first_request_timeout_s", first_request_timeout_s)
+        )
+        self.poll_interval_s = _positive("poll_interval_s", poll_interval_s)
+        self.security = security if security is not None else SecurityConfig()
+        if not isinstance(self.security, SecurityConfig):
+            raise InputError("security", "a SecurityConfig", security)
+        if not (isinstance(max_request_bytes, int) and max_request_bytes > 0):
+            raise InputError("max_request_bytes", "a positive integer [bytes]", max_request_bytes)
+        if not (isinstance(max_message_bytes, int) and max_message_bytes >= max_request_bytes):
+            raise InputError(
+                "max_message_bytes", f"an integer >= max_request_bytes ({max_request_bytes})",
+                max_message_bytes,
+            )
+        self.max_request_bytes = max_request_bytes
+        self.max_message_bytes = max_message_bytes
+        worst = max_reply_bytes(self.layout, self.n_turbines)
+        if worst > MAX_MESSAGE_BYTES:
+            raise InputError(
+                "n_turbines",
+                f"a farm whose reply fits SOWFA's {MAX_MESSAGE_BYTES}-byte buffer "
+                f"(layout {self.layout.name!r}: at most "
+                f"{(MAX_MESSAGE_BYTES - 2) // (16 * self.layout.n_outputs)} turbines)",
+                self.n_turbines,
+            )
+        initial = controller.initial_setpoints()
+        try:
+            self._held = self._make_held(initial)
+        except (InputError, ProtocolError) as err:
+            raise InputError("controller.initial_setpoints()", "valid setpoints", str(err)) from err
+
+        self._stats = LinkStatistics()
+        self._stop = threading.Event()
+        self._done = threading.Event()
+        self._serving = False
+        self._closed = False
+        self._thread: threading.Thread | None = None
+        self._pending: Future | None = None
+        self._last_time_s: float | None = None
+        self._new_peer = False
+        self._reject_log_counts: dict[RejectReason, int] = {}
+        self.end_reason = ""
+
+        check_bind(bind, self.security)
+        self._context = zmq.Context()
+        self._auth = None
+        self._monitor: zmq.Socket | None = None
+        self._socket = self._context.socket(zmq.REP)
+        try:
+            self._socket.linger = 0
+            self._socket.setsockopt(zmq.MAXMSGSIZE, self.max_message_bytes)
+            self._auth = apply_security(self._context, self._socket, self.security)
+            self._monitor = self._socket.get_monitor_socket(_MONITOR_EVENTS)
+            self._socket.bind(bind)
+            self.endpoint: str = self._socket.getsockopt_string(zmq.LAST_ENDPOINT)
+        except (zmq.ZMQError, InputError) as err:
+            self._close_sockets()
+            raise LinkError(f"bind: cannot serve on {bind!r}: {err}") from err
+
+        self._recorder: ExchangeRecorder | None = None
+        if record is not None:
+            try:
+                self._recorder = ExchangeRecorder(
+                    record,
+                    self.layout,
+                    self.n_turbines,
+                    flush_interval_s=flush_interval_s,
+                    attrs={
+                        "endpoint": self.endpoint,
+                        "controller": type(controller).__qualname__,
+                        "budget_s": self.budget_s,
+                    },
+                )
+            except Exception:
+                self._close_sockets()
+                raise
+        self._worker = _Worker()
+        logger.info(
+            "SOWFA link serving on %s: %d turbines, layout %s, budget %.3g s, idle timeout %.3g s",
+            self.endpoint, self.n_turbines, self.layout.name, self.budget_s, self.idle_timeout_s,
+        )
+
+    # ------------------------------------------------------------------ public API
+    @property
+    def held_setpoints(self) -> Setpoints:
+        """The setpoints the next reply would carry if nothing new arrives."""
+        return self._held.setpoints
+
+    @property
+    def recorder(self) -> ExchangeRecorder | None:
+        """The exchange recorder, if recording."""
+        return self._recorder
+
+    def statistics(self) -> LinkStatistics:
+        """A snapshot of the counters."""
+        return self._stats.copy()
+
+    def serve_forever(self) -> str:
+        """Serve until the idle timeout or :meth:`stop`, then shut down cleanly.
+
+        Returns
+        -------
+        str
+            Why it ended: ``"idle_timeout"`` or ``"stopped"`` (``"interrupted"`` is recorded
+            when a ``KeyboardInterrupt`` ends it, which is then re-raised).
+        """
+        if self._serving or self._closed:
+            raise LinkError("serve_forever: this server is already serving or closed")
+        self._serving = True
+        reason = "internal_error"
+        try:
+            reason = self._loop()
+        except KeyboardInterrupt:
+            reason = "interrupted"
+            raise
+        finally:
+            self._shutdown(reason)
+        return reason
+
+    def start(self) -> LinkServer:
+        """Serve in a background thread; returns ``self``."""
+        if self._thread is not None or self._closed:
+            raise LinkError("start: this server is already serving or closed")
+        self._thread = threading.Thread(
+            target=self.serve_forever, name="robustwf-link-server", daemon=True
+        )
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Ask the serving loop to finish (thread-safe; returns at once)."""
+        self._stop.set()
+
+    def join(self, timeout_s: float | None = None) -> bool:
+        """Wait until the server has shut down; returns whether it has."""
+        return self._done.wait(timeout_s)
+
+    def close(self, timeout_s: float = 10.0) -> None:
+        """Stop, wait for the shutdown and release everything (also if never served)."""
+        self.stop()
+        if self._serving:
+            self.join(timeout_s)
+        elif not self._closed:
+            self._shutdown("stopped")
+
+    def __enter__(self) -> LinkServer:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ the loop
+    def _loop(self) -> str:
+        poller = zmq.Poller()
+        poller.register(self._socket, zmq.POLLIN)
+        poller.register(self._monitor, zmq.POLLIN)
+        last_activity = time.monotonic()
+        timeout = self.first_request_timeout_s
+        poll_ms = max(1, int(self.poll_interval_s * 1000))
+        while True:
+            if self._stop.is_set():
+                return "stopped"
+            try:
+                ready = dict(poller.poll(poll_ms))
+            except zmq.ZMQError as err:
+                if err.errno == zmq.EINTR:
+                    continue
+                logger.exception("poll failed")
+                self._stats.n_internal_errors += 1
+                time.sleep(self.poll_interval_s)
+                continue
+            if self._monitor in ready:
+                self._drain_monitor()
+            if self._socket in ready:
+                self._serve_one()
+                last_activity = time.monotonic()
+                timeout = self.idle_timeout_s
+            elif time.monotonic() - last_activity > timeout:
+                logger.info("no request for %.3g s: end of run", timeout)
+                return "idle_timeout"
+
+    def _drain_monitor(self) -> None:
+        monitor = self._monitor
+        while monitor is not None:
+            try:
+                event = recv_monitor_message(monitor, zmq.NOBLOCK)
+            except zmq.Again:
+                return
+            except zmq.ZMQError:
+                logger.exception("monitor socket failed")
+                return
+            kind = event["event"]
+            if kind == zmq.EVENT_HANDSHAKE_SUCCEEDED:
+                self._stats.n_connections += 1
+                self._new_peer = True
+                logger.info("client connected (%d so far)", self._stats.n_connections)
+            elif kind == zmq.EVENT_DISCONNECTED:
+                self._stats.n_disconnections += 1
+                logger.info("client disconnected")
+            elif kind == zmq.EVENT_HANDSHAKE_FAILED_AUTH:
+                self._stats.n_auth_failures += 1
+                if self._stats.n_auth_failures <= _LOG_FIRST:
+                    logger.warning("client refused by authentication (%s)", event["endpoint"])
+            else:
+                self._stats.n_handshake_failures += 1
+                logger.warning("client handshake failed: event %s", event)
+
+    def _serve_one(self) -> None:
+        wall = time.time()
+        start = time.perf_counter()
+        try:
+            frames = self._socket.recv_multipart(zmq.NOBLOCK)
+        except zmq.Again:
+            return
+        except zmq.ZMQError:
+            logger.exception("receive failed")
+            self._stats.n_internal_errors += 1
+            return
+        self._stats.n_requests += 1
+        try:
+            reply, partial = self._process(frames, start)
+        except Exception:
+            self._stats.n_internal_errors += 1
+            logger.exception("unexpected error while handling a request; replying held setpoints")
+            reply = self._held.reply
+            partial = (float("nan"), None, int(RejectReason.ACCEPTED), True, False, False)
+        held_setpoints = self._held.setpoints
+        try:
+            self._socket.send(reply, copy=False)
+            self._stats.n_replies += 1
+        except zmq.ZMQError:
+            self._stats.n_send_errors += 1
+            logger.exception("sending the reply failed")
+        latency = time.perf_counter() - start
+        if self._recorder is not None:
+            time_s, values, rejected, held, late, error = partial
+            self._recorder.append(
+                ExchangeRecord(
+                    wall_time_s=wall,
+                    time_s=time_s,
+                    values_tm=values,
+                    setpoints=held_setpoints,
+                    rejected=rejected,
+                    held=held,
+                    controller_late=late,
+                    controller_error=error,
+                    latency_s=latency,
+                    request_bytes=sum(len(f) for f in frames),
+                )
+            )
+
+    def _process(
+        self, frames: list[bytes], start: float
+    ) -> tuple[bytes, tuple[float, np.ndarray | None, int, bool, bool, bool]]:
+        error = False
+        if self._pending is not None and self._pending.done():
+            error = not self._absorb()
+        try:
+            if len(frames) != 1:
+                raise RequestError(
+                    RejectReason.MULTIPART, "request", "a single-frame message",
+                    f"{len(frames)} frames",
+                )
+            time_s, values_tm = decode_request(
+                frames[0], self.layout, self.n_turbines, max_bytes=self.max_request_bytes
+            )
+            if self._last_time_s is not None and time_s < self._last_time_s and not self._new_peer:
+                raise RequestError(
+                    RejectReason.TIME_BACKWARDS, "time",
+                    f"a time >= the last accepted one ({self._last_time_s:g} s)", time_s,
+                )
+        except RequestError as err:
+            self._reject(err)
+            self._stats.n_held += 1
+            late = self._pending is not None
+            if late:
+                self._stats.n_controller_late += 1
+            return self._held.reply, (float("nan"), None, int(err.reason), True, late, error)
+
+        if self._new_peer and self._last_time_s is not None and time_s < self._last_time_s:
+            logger.info("new client: simulation time restarts at %g s", time_s)
+        self._new_peer = False
+        self._last_time_s = time_s
+        self._stats.n_accepted += 1
+        measurements = measurements_from_values(
+            time_s, values_tm, self.layout, self._held.setpoints.wind_direction_deg
+        )
+        deadline = start + self.budget_s
+        fresh = False
+        if self._pending is not None:
+            wait_futures([self._pending], timeout=max(0.0, deadline - time.perf_counter()))
+            if self._pending.done():
+                error = (not self._absorb()) or error
+        if self._pending is None:
+            self._stats.n_controller_updates += 1
+            self._pending = self._worker.submit(self.controller.update, time_s, measurements)
+            wait_futures([self._pending], timeout=max(0.0, deadline - time.perf_counter()))
+            if self._pending.done():
+                ok = self._absorb()
+                error = (not ok) or error
+                fresh = ok
+        else:
+            self._stats.n_controller_busy += 1
+        late = self._pending is not None
+        if late:
+            self._stats.n_controller_late += 1
+        if not fresh:
+            self._stats.n_held += 1
+        return self._held.reply, (time_s, values_tm, 0, not fresh, late, error)
+
+    # ------------------------------------------------------------------ helpers
+    def _make_held(self, setpoints: Any) -> _Held:
+        if not isinstance(setpoints, Setpoints):
+            raise InputError("setpoints", "a Setpoints instance", setpoints)
+        if setpoints.n_turbines != self.n_turbines:
+            raise InputError("setpoints", f"{self.n_turbines} turbines", setpoints.n_turbines)
+        wire = wire_values_from_setpoints(setpoints, self.layout)
+        return _Held(setpoints, encode_reply(wire, max_bytes=MAX_MESSAGE_BYTES))
+
+    def _absorb(self) -> bool:
+        """Take the finished update's result; returns ``False`` if it failed."""
+        future = self._pending
+        self._pending = None
+        if future is None:
+            return True
+        err = future.exception()
+        if err is not None:
+            self._stats.n_controller_errors += 1
+            logger.error(
+                "controller update raised; holding setpoints",
+                exc_info=(type(err), err, err.__traceback__),
+            )
+            return False
+        result = future.result()
+        if result is None:
+            return True
+        try:
+            self._held = self._make_held(result)
+        except (InputError, ProtocolError) as bad:
+            self._stats.n_controller_errors += 1
+            logger.error("controller returned invalid setpoints (%s); holding", bad)
+            return False
+        return True
+
+    def _reject(self, err: RequestError) -> None:
+        name = err.reason.name.lower()
+        self._stats.n_rejected[name] = self._stats.n_rejected.get(name, 0) + 1
+        count = self._reject_log_counts.get(err.reason, 0) + 1
+        self._reject_log_counts[err.reason] = count
+        if count <= _LOG_FIRST:
+            logger.warning("rejected request (%s): %s; replying held setpoints", name, err)
+        elif count % _LOG_EVERY == 0:
+            logger.warning("%d requests rejected as %s so far; latest: %s", count, name, err)
+
+    def _close_sockets(self) -> None:
+        if self._monitor is not None:
+            try:
+                self._socket.disable_monitor()
+            except zmq.ZMQError:
+                pass
+            self._monitor.close(linger=0)
+            self._monitor = None
+        self._socket.close(linger=0)
+        if self._auth is not None:
+            self._auth.stop()
+            self._auth = None
+        self._context.term()
+
+    def _shutdown(self, reason: str) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self.end_reason = reason
+        try:
+            self._close_sockets()
+        except Exception:
+            logger.exception("closing the sockets failed")
+        self._worker.shutdown()
+        if self._recorder is not None:
+            self._recorder.close(end_reason=reason)
+        stats = self._stats
+        logger.info(
+            "SOWFA link closed (%s): %d requests, %d replies, %d held, rejected %s, "
+            "%d controller errors",
+            reason, stats.n_requests, stats.n_replies, stats.n_held, stats.n_rejected or "none",
+            stats.n_controller_errors,
+        )
+        self._done.set()
