@@ -1,0 +1,227 @@
+"""``robustwf serve``: run the SOWFA super-controller link until the LES run ends.
+
+Registered by :mod:`robustwf.cli`; also runnable on its own as
+``python -m robustwf.link serve ...``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from robustwf.errors import ConfigError, InputError, RobustWFError
+from robustwf.link.controller import GreedyController, HoldController, Setpoints
+from robustwf.link.protocol import LAYOUTS, FieldLayout
+from robustwf.link.security import SecurityConfig
+from robustwf.link.server import DEFAULT_BIND, DEFAULT_MAX_MESSAGE_BYTES, LinkServer
+
+__all__ = ["register", "serve_command", "main"]
+
+logger = logging.getLogger(__name__)
+
+CONTROLLERS = ("greedy", "hold")
+
+
+def register(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``serve`` subcommand to an ``argparse`` subparsers object."""
+    parser = subparsers.add_parser(
+        "serve",
+        help="serve SOWFA's super-controller ZeroMQ link until the run ends",
+        description=(
+            "Serve SOWFA's super-controller ZeroMQ link (REP socket). Every request gets "
+            "exactly one reply within the budget; the run ends after --idle-timeout seconds "
+            "without a request."
+        ),
+    )
+    farm = parser.add_mutually_exclusive_group(required=True)
+    farm.add_argument("--case", help="case name or file (e.g. acc2019): number of turbines and "
+                      "reference wind direction")
+    farm.add_argument("--n-turbines", type=int, metavar="N", help="number of turbines (no case)")
+    parser.add_argument("--bind", default=DEFAULT_BIND,
+                        help=f"endpoint to bind (default {DEFAULT_BIND}; port 0 picks one)")
+    parser.add_argument("--layout", default="2019",
+                        help="field layout: 2019, 2020, or a YAML/JSON file with name, inputs, "
+                        "outputs (default 2019)")
+    parser.add_argument("--controller", choices=CONTROLLERS, default="greedy",
+                        help="greedy: yaw 0, pitch 0; hold: the fixed --yaw/--pitch "
+                        "(default greedy)")
+    parser.add_argument("--yaw", type=float, default=0.0, metavar="DEG",
+                        help="yaw setpoint of every turbine for --controller hold [deg, "
+                        "surrogate sign]")
+    parser.add_argument("--pitch", type=float, default=0.0, metavar="DEG",
+                        help="pitch setpoint for --controller hold [deg]")
+    parser.add_argument("--generator-torque", type=float, default=None, metavar="NM",
+                        help="generator torque setpoint [N m], needed by layouts that send it "
+                        "(2020)")
+    parser.add_argument("--wind-direction", type=float, default=None, metavar="DEG",
+                        help="reference wind direction of the compass conversion [deg] "
+                        "(default: the case's, else 270)")
+    parser.add_argument("--record", default=None, metavar="FILE.nc",
+                        help="record every exchange to this NetCDF file")
+    parser.add_argument("--flush-interval", type=float, default=2.0, metavar="S",
+                        help="seconds between rewrites of the recording (default 2)")
+    parser.add_argument("--idle-timeout", type=float, default=600.0, metavar="S",
+                        help="end of run after this many seconds without a request "
+                        "(default 600)")
+    parser.add_argument("--first-request-timeout", type=float, default=None, metavar="S",
+                        help="wait this long for the first request (default: --idle-timeout)")
+    parser.add_argument("--budget", type=float, default=0.1, metavar="S",
+                        help="longest wait for the controller per request [s] (default 0.1)")
+    parser.add_argument("--allow", action="append", default=[], metavar="IP",
+                        help="client address allowed to connect (repeat; required for a "
+                        "non-loopback --bind)")
+    parser.add_argument("--curve-cert", default=None, metavar="FILE",
+                        help="server CURVE secret certificate (zmq.auth format): clients must "
+                        "use CURVE")
+    parser.add_argument("--curve-clients", default=None, metavar="DIR",
+                        help="folder of allowed CURVE client public certificates (default: "
+                        "any client that knows the server key)")
+    parser.add_argument("--max-message-bytes", type=int, default=DEFAULT_MAX_MESSAGE_BYTES,
+                        metavar="B", help="ZMQ_MAXMSGSIZE: longer messages drop the connection "
+                        f"(default {DEFAULT_MAX_MESSAGE_BYTES})")
+    parser.add_argument("--log-level", default="INFO",
+                        choices=("DEBUG", "INFO", "WARNING", "ERROR"), help="default INFO")
+    parser.set_defaults(func=serve_command)
+    return parser
+
+
+def _load_layout(value: str) -> str | FieldLayout:
+    if value in LAYOUTS:
+        return value
+    path = Path(value)
+    if not path.is_file():
+        raise ConfigError("--layout", f"one of {sorted(LAYOUTS)} or a YAML/JSON file", value)
+    import yaml
+
+    try:
+        mapping = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError("--layout", "a readable YAML/JSON file", f"{value}: {err}") from err
+    return FieldLayout.from_mapping(mapping)
+
+
+def _farm(args: argparse.Namespace) -> tuple[int, float]:
+    if args.case is None:
+        wind = 270.0 if args.wind_direction is None else args.wind_direction
+        return args.n_turbines, wind
+    try:
+        from robustwf.cases import load_case
+    except ImportError as err:
+        raise ConfigError("--case", "robustwf.cases to be installed", str(err)) from err
+    case = load_case(args.case)
+    n_turbines = int(case.farm.n_turbines)
+    wind = float(case.wind_direction) if args.wind_direction is None else args.wind_direction
+    return n_turbines, wind
+
+
+def _security(args: argparse.Namespace) -> SecurityConfig:
+    import zmq.auth
+
+    secret = public = None
+    client_keys = None
+    if args.curve_cert is not None:
+        try:
+            public, secret = zmq.auth.load_certificate(args.curve_cert)
+        except (OSError, ValueError) as err:
+            raise ConfigError("--curve-cert", "a zmq secret certificate file", args.curve_cert) \
+                from err
+        if secret is None:
+            raise ConfigError("--curve-cert", "a certificate holding the secret key",
+                              args.curve_cert)
+    if args.curve_clients is not None:
+        folder = Path(args.curve_clients)
+        if not folder.is_dir():
+            raise ConfigError("--curve-clients", "a folder of public certificates", str(folder))
+        client_keys = tuple(zmq.auth.load_certificates(folder))
+    return SecurityConfig(
+        allow=tuple(args.allow),
+        curve_secret_key=secret,
+        curve_public_key=public,
+        curve_client_keys=client_keys,
+    )
+
+
+def _controller(args: argparse.Namespace, n_turbines: int, wind: float) -> HoldController:
+    torque = args.generator_torque
+    if args.controller == "greedy":
+        return GreedyController(n_turbines, wind_direction_deg=wind, generator_torque_Nm=torque)
+    return HoldController(
+        Setpoints.uniform(
+            n_turbines,
+            yaw_deg=args.yaw,
+            pitch_deg=args.pitch,
+            generator_torque_Nm=torque,
+            wind_direction_deg=wind,
+        )
+    )
+
+
+def serve_command(args: argparse.Namespace) -> int:
+    """Run ``robustwf serve``; returns the exit code (0 after a clean end of run)."""
+    level = getattr(logging, args.log_level)
+    if not logging.getLogger().handlers:
+        logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("robustwf").setLevel(level)
+    n_turbines, wind = _farm(args)
+    layout = _load_layout(args.layout)
+    controller = _controller(args, n_turbines, wind)
+    server = LinkServer(
+        controller,
+        n_turbines,
+        bind=args.bind,
+        layout=layout,
+        budget_s=args.budget,
+        idle_timeout_s=args.idle_timeout,
+        first_request_timeout_s=args.first_request_timeout,
+        record=args.record,
+        flush_interval_s=args.flush_interval,
+        security=_security(args),
+        max_message_bytes=args.max_message_bytes,
+    )
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, lambda signum, frame: server.stop())
+    print(f"robustwf serve: listening on {server.endpoint}", flush=True)
+    try:
+        reason = server.serve_forever()
+    except KeyboardInterrupt:
+        _summary(server, "interrupted")
+        return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    _summary(server, reason)
+    return 0
+
+
+def _summary(server: LinkServer, reason: str) -> None:
+    stats = server.statistics()
+    rejected = ", ".join(f"{k} {v}" for k, v in sorted(stats.n_rejected.items())) or "none"
+    print(
+        f"robustwf serve: {reason}: {stats.n_requests} requests, {stats.n_replies} replies, "
+        f"{stats.n_held} held, rejected: {rejected}, controller errors: "
+        f"{stats.n_controller_errors}, late: {stats.n_controller_late}",
+        flush=True,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m robustwf.link`` (only the ``serve`` subcommand)."""
+    parser = argparse.ArgumentParser(prog="python -m robustwf.link")
+    sub = parser.add_subparsers(dest="command", required=True)
+    register(sub)
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (RobustWFError, InputError) as err:
+        print(f"robustwf {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
