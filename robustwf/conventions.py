@@ -49,7 +49,6 @@ __all__ = [
     "compass_from_standard",
     "paper_yaw_from_yaw",
     "yaw_from_paper_yaw",
-    "wind_frame_rotation",
 ]
 
 
@@ -112,18 +111,3 @@ def yaw_from_paper_yaw(yaw_paper: ArrayLike) -> np.ndarray:
     """Surrogate (FLORIS) yaw [deg] from the paper's / FLORISSE_M sign [deg]."""
     return -np.asarray(yaw_paper, dtype=float)
 
-
-def wind_frame_rotation(wind_direction: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Cosine and sine of the angle that rotates farm coordinates into the wind frame.
-
-    In the wind frame the flow runs along +x. A point (x, y) maps to
-    ``(x*c + y*s, -x*s + y*c)`` with ``c, s`` returned here, i.e. a rotation by
-    ``theta = 270 deg - wind_direction`` clockwise... see :func:`robustwf.farm` for use.
-
-    Returns
-    -------
-    cos, sin
-        Arrays shaped like ``wind_direction`` [-].
-    """
-    theta = np.deg2rad(270.0 - np.asarray(wind_direction, dtype=float))
-    return np.cos(theta), np.sin(theta)

@@ -15,6 +15,7 @@ the root sum of squares of ``deficit * u_initial`` (Katic et al. 1986).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,8 @@ from robustwf.conventions import yaw_from_heading
 from robustwf.errors import InputError
 from robustwf.farm import Farm
 from robustwf.turbine import power as turbine_power
-from robustwf.wake.models import Source, WakeModel, get_model
+from robustwf.wake import kernel
+from robustwf.wake.models import WakeModel, get_model
 
 __all__ = ["Inflow", "Controls", "RotorGrid", "FarmResult", "evaluate", "rotate_to_wind_frame"]
 
@@ -114,12 +116,19 @@ class RotorGrid:
 
     def offsets(self, diameter: float) -> tuple[np.ndarray, np.ndarray]:
         """Lateral and vertical offsets of the P = n*n points [m], each shape (P,)."""
-        if self.n < 1:
+        if not (isinstance(self.n, (int, np.integer)) and self.n >= 1):
             raise InputError("rotor_grid.n", "a positive integer", self.n)
-        half = self.radius_ratio * diameter / 2.0
-        line = np.zeros(1) if self.n == 1 else np.linspace(-half, half, self.n)
-        dy, dz = np.meshgrid(line, line, indexing="ij")
-        return dy.ravel(), dz.ravel()
+        return _square_grid(int(self.n), float(self.radius_ratio), float(diameter))
+
+
+@lru_cache(maxsize=64)
+def _square_grid(n: int, radius_ratio: float, diameter: float) -> tuple[np.ndarray, np.ndarray]:
+    half = radius_ratio * diameter / 2.0
+    line = np.zeros(1) if n == 1 else np.linspace(-half, half, n)
+    dy, dz = np.meshgrid(line, line, indexing="ij")
+    dy.flags.writeable = False
+    dz.flags.writeable = False
+    return dy.ravel(), dz.ravel()
 
 
 @dataclass(frozen=True)
@@ -234,12 +243,27 @@ def _controls(controls: Controls | None, n_s: int, n_t: int, wind_direction: np.
     return yaw, pitch
 
 
+def _param_matrix(model: WakeModel, n_s: int, params: ArrayLike | None) -> np.ndarray:
+    if params is None:
+        return np.broadcast_to(model.param_vector(), (n_s, kernel.N_PARAMS))
+    arr = np.asarray(params, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != kernel.N_PARAMS or arr.shape[0] not in (1, n_s):
+        raise InputError("params", f"an array of shape ({kernel.N_PARAMS},), (1, "
+                         f"{kernel.N_PARAMS}) or ({n_s}, {kernel.N_PARAMS})", arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise InputError("params", "finite numbers", arr)
+    return np.broadcast_to(arr, (n_s, kernel.N_PARAMS))
+
+
 def evaluate(
     farm: Farm,
     inflow: Inflow | None = None,
     controls: Controls | None = None,
     model: str | WakeModel | None = None,
     rotor_grid: RotorGrid | None = None,
+    params: ArrayLike | None = None,
 ) -> FarmResult:
     """Evaluate the steady-state surrogate for every scenario.
 
@@ -255,6 +279,10 @@ def evaluate(
         A wake model or its name (``"bastankhah2016"``, default; ``"floris-gauss"``).
     rotor_grid
         Rotor points for rotor averaging (default 3 x 3 within +-D/4).
+    params
+        Optional wake parameters per scenario, shape (S, 10) in the order of
+        :func:`robustwf.wake.models.param_vector` (used to evaluate many parameter sets in one
+        call, e.g. in calibration); default: the model's own parameters.
 
     Returns
     -------
@@ -267,70 +295,38 @@ def evaluate(
     u_s, wd_s, ti_s = inflow.arrays()
     n_s, n_t = u_s.size, farm.n_turbines
     yaw_st, pitch_st = _controls(controls, n_s, n_t, wd_s)
+    params_sn = _param_matrix(model, n_s, params)
     turbine = farm.turbine
     diameter, hub = turbine.rotor_diameter, turbine.hub_height
 
     xr_st, yr_st = rotate_to_wind_frame(farm.x, farm.y, wd_s)
     order = np.argsort(xr_st, axis=1, kind="stable")
-    x_s = np.take_along_axis(xr_st, order, axis=1)
-    y_s = np.take_along_axis(yr_st, order, axis=1)
-    yaw_s = np.take_along_axis(yaw_st, order, axis=1)
-    pitch_s = np.take_along_axis(pitch_st, order, axis=1)
 
     dy_p, dz_p = rotor_grid.offsets(diameter)
-    n_p = dy_p.size
-    z_p = hub + dz_p
     z_ref = hub if inflow.reference_height is None else inflow.reference_height
-    profile_p = (z_p / z_ref) ** inflow.shear_exponent
-    u_init_sp = u_s[:, None] * profile_p[None, :]  # (S, P): same for every turbine
-    y_stp = y_s[:, :, None] + dy_p[None, None, :]
-    dz_src = (z_p - hub)[None, None, :]  # (1, 1, P): same hub height for all turbines
+    profile_p = ((hub + dz_p) / z_ref) ** inflow.shear_exponent
+    u_init_sp = u_s[:, None] * profile_p[None, :]
 
-    n_ti = n_p if model.ti_points is None else model.ti_points
-    ambient = ti_s[:, None, None]
-    ti_stq = np.broadcast_to(ambient, (n_s, n_t, n_ti)).copy()
-    wake_sq = np.zeros((n_s, n_t, n_p))
-    rotor_speed = np.empty((n_s, n_t))
-    ct_st = np.empty((n_s, n_t))
-    ai_st = np.empty((n_s, n_t))
-    d_s11 = np.full((n_s, 1, 1), diameter)
-    u_init_s1p = u_init_sp[:, None, :]
-
-    for k in range(n_t):
-        u_k = u_init_sp - np.sqrt(wake_sq[:, k, :])
-        rotor_speed[:, k] = np.cbrt(np.mean(u_k**3, axis=-1))
-        ct_k, ai_k = model.rotor(turbine, rotor_speed[:, k], yaw_s[:, k], pitch_s[:, k])
-        ct_st[:, k], ai_st[:, k] = ct_k, ai_k
-        if k == n_t - 1:
-            break
-        src = Source(
-            ct=ct_k[:, None, None],
-            ai=ai_k[:, None, None],
-            yaw=yaw_s[:, k, None, None],
-            ti=ti_stq[:, k : k + 1, :],
-            diameter=d_s11,
-            ambient_ti=ambient,
-        )
-        dx = (x_s[:, k + 1 :] - x_s[:, k : k + 1])[:, :, None]
-        dy = y_stp[:, k + 1 :, :] - y_s[:, k, None, None]
-        deficit, added = model.wake(src, dx, dy, dz_src, u_init_s1p)
-        wake_sq[:, k + 1 :, :] += (deficit * u_init_s1p) ** 2
-        ti_stq[:, k + 1 :, :] = model.combine_ti(ti_stq[:, k + 1 :, :], added, ambient)
-
-    ti_st = ti_stq.mean(axis=-1)
-    power_st = turbine_power(turbine, rotor_speed, yaw_s, pitch_s, inflow.air_density)
-
-    inverse = np.argsort(order, axis=1)
-
-    def unsort(a: np.ndarray) -> np.ndarray:
-        return np.take_along_axis(a, inverse, axis=1)
+    pt = turbine.pitch_table
+    if pt is None:
+        pitch_grid, pws_grid, ct_ratio = np.zeros(1), np.zeros(1), np.ones((1, 1))
+    else:
+        pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
+    out = [np.empty((n_s, n_t)) for _ in range(4)]
+    kernel.sweep(model.kind, np.ascontiguousarray(params_sn), order, xr_st, yr_st,
+                 np.ascontiguousarray(yaw_st), np.ascontiguousarray(pitch_st),
+                 u_init_sp, dy_p, dz_p, ti_s, float(diameter), float(model.ti_range),
+                 turbine.wind_speed, turbine.ct, pitch_grid, pws_grid, np.ascontiguousarray(ct_ratio),
+                 *out)
+    rotor_speed, ct_st, ai_st, ti_st = out
+    power_st = turbine_power(turbine, rotor_speed, yaw_st, pitch_st, inflow.air_density)
 
     return FarmResult(
-        rotor_speed=unsort(rotor_speed),
-        turbulence_intensity=unsort(ti_st),
-        thrust_coefficient=unsort(ct_st),
-        axial_induction=unsort(ai_st),
-        power=unsort(power_st),
+        rotor_speed=rotor_speed,
+        turbulence_intensity=ti_st,
+        thrust_coefficient=ct_st,
+        axial_induction=ai_st,
+        power=power_st,
         yaw=np.array(yaw_st),
         pitch=np.array(pitch_st),
         wind_speed=u_s,

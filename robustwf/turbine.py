@@ -60,7 +60,9 @@ def read_table(name: str) -> tuple[dict[str, np.ndarray], list[str]]:
 class PitchTable:
     """Cp and Ct versus blade pitch [deg] and wind speed [m/s] on a regular grid.
 
-    Used only through ratios to the zero-pitch row (derating).
+    Used only through the derating ratios ``Cp(pitch, u)/Cp(0, u)`` and
+    ``Ct(pitch, u)/Ct(0, u)``, tabulated on the same grid and interpolated bilinearly (clamped
+    to the grid).
     """
 
     pitch_deg: np.ndarray
@@ -68,21 +70,26 @@ class PitchTable:
     cp: np.ndarray  # shape (n_pitch, n_wind_speed)
     ct: np.ndarray
 
+    @property
+    def cp_ratio(self) -> np.ndarray:
+        """``Cp(pitch, u) / Cp(0, u)`` on the grid [-]."""
+        return self.cp / self.cp[0]
+
+    @property
+    def ct_ratio(self) -> np.ndarray:
+        """``Ct(pitch, u) / Ct(0, u)`` on the grid [-]."""
+        return self.ct / self.ct[0]
+
     def ratios(self, pitch: ArrayLike, wind_speed: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """Derating ratios ``Cp(pitch, u)/Cp(0, u)`` and ``Ct(pitch, u)/Ct(0, u)`` [-]."""
+        """Derating ratios of power and thrust [-] at ``pitch`` [deg] and ``wind_speed`` [m/s]."""
         p = np.clip(np.asarray(pitch, dtype=float), self.pitch_deg[0], self.pitch_deg[-1])
         u = np.clip(np.asarray(wind_speed, dtype=float), self.wind_speed[0], self.wind_speed[-1])
         p, u = np.broadcast_arrays(p, u)
         pts = np.stack([p.ravel(), u.ravel()], axis=-1)
-        zero = np.stack([np.zeros(p.size), u.ravel()], axis=-1)
-        rcp = self._cp(pts) / self._cp(zero)
-        rct = self._ct(pts) / self._ct(zero)
-        return rcp.reshape(p.shape), rct.reshape(p.shape)
-
-    def __post_init__(self) -> None:
         grid = (self.pitch_deg, self.wind_speed)
-        object.__setattr__(self, "_cp", RegularGridInterpolator(grid, self.cp))
-        object.__setattr__(self, "_ct", RegularGridInterpolator(grid, self.ct))
+        rcp = RegularGridInterpolator(grid, self.cp_ratio)(pts)
+        rct = RegularGridInterpolator(grid, self.ct_ratio)(pts)
+        return rcp.reshape(p.shape), rct.reshape(p.shape)
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,8 @@ when rejected), ``setpoint_yaw_deg``, ``setpoint_yaw_compass_deg``, ``setpoint_p
 if any were sent, ``setpoint_generator_torque_Nm`` (step, turbine) — what went out in the
 reply; ``setpoint_wind_direction_deg`` (step); flags ``held``, ``rejected`` (a
 :class:`~robustwf.link.protocol.RejectReason` code), ``controller_late``,
-``controller_error``; ``latency_s`` (step) receive-to-send time [s] and ``request_bytes``.
+``controller_error``; ``latency_s`` (step) time from receiving the request to the reply
+being ready [s] and ``request_bytes``.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ class ExchangeRecord:
     controller_error
         Whether a controller update raised or returned invalid setpoints during this request.
     latency_s
-        Time from receiving the request to sending the reply [s].
+        Time from receiving the request to the reply being ready [s].
     request_bytes
         Size of the request [bytes].
     """
@@ -289,7 +290,7 @@ class ExchangeRecorder:
         data["latency_s"] = (
             "step",
             col("latency_s", (), float),
-            {"units": "s", "long_name": "request receive to reply send"},
+            {"units": "s", "long_name": "request received to reply ready"},
         )
         data["request_bytes"] = ("step", col("request_bytes", (), np.int32), {"units": "bytes"})
         n = data["time"][1].shape[0]

@@ -203,8 +203,11 @@ def apply_security(
             if security.curve_client_keys is None:
                 auth.configure_curve(domain="*", location=zmq.auth.CURVE_ALLOW_ANY)
             else:
+                # pyzmq looks the provider up by the socket's ZAP domain ("*" only matches an
+                # empty domain).
                 auth.configure_curve_callback(
-                    domain="*", credentials_provider=_ClientKeys(security.curve_client_keys)
+                    domain=ZAP_DOMAIN,
+                    credentials_provider=_ClientKeys(security.curve_client_keys),
                 )
             socket.curve_secretkey = security.curve_secret_key
             socket.curve_publickey = security.curve_public_key

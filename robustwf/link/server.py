@@ -480,8 +480,6 @@ class LinkServer:
                 logger.warning("client handshake failed: event %s", event)
 
     def _serve_one(self) -> None:
-        wall = time.time()
-        start = time.perf_counter()
         try:
             frames = self._socket.recv_multipart(zmq.NOBLOCK)
         except zmq.Again:
@@ -490,6 +488,36 @@ class LinkServer:
             logger.exception("receive failed")
             self._stats.n_internal_errors += 1
             return
+        reply = self.handle_request(frames)
+        # Counted before the send so that a client that has its reply also sees it counted.
+        self._stats.n_replies += 1
+        try:
+            self._socket.send(reply, copy=False)
+        except zmq.ZMQError:
+            self._stats.n_replies -= 1
+            self._stats.n_send_errors += 1
+            logger.exception("sending the reply failed")
+
+    def handle_request(self, frames: list[bytes]) -> bytes:
+        """Process one request exactly as the serving loop does, without the socket.
+
+        Decodes or rejects the request, runs the controller within the budget, records the
+        exchange and returns the reply. Never raises: anything unexpected is logged, counted as
+        an internal error and answered with the held setpoints. The serving loop calls it for
+        every message; call it yourself only on a server that is not serving (tests, replays).
+
+        Parameters
+        ----------
+        frames
+            The message frames (SOWFA sends one).
+
+        Returns
+        -------
+        bytes
+            The reply to send.
+        """
+        wall = time.time()
+        start = time.perf_counter()
         self._stats.n_requests += 1
         try:
             reply, partial = self._process(frames, start)
@@ -498,30 +526,27 @@ class LinkServer:
             logger.exception("unexpected error while handling a request; replying held setpoints")
             reply = self._held.reply
             partial = (float("nan"), None, int(RejectReason.ACCEPTED), True, False, False)
-        held_setpoints = self._held.setpoints
-        try:
-            self._socket.send(reply, copy=False)
-            self._stats.n_replies += 1
-        except zmq.ZMQError:
-            self._stats.n_send_errors += 1
-            logger.exception("sending the reply failed")
-        latency = time.perf_counter() - start
         if self._recorder is not None:
             time_s, values, rejected, held, late, error = partial
-            self._recorder.append(
-                ExchangeRecord(
-                    wall_time_s=wall,
-                    time_s=time_s,
-                    values_tm=values,
-                    setpoints=held_setpoints,
-                    rejected=rejected,
-                    held=held,
-                    controller_late=late,
-                    controller_error=error,
-                    latency_s=latency,
-                    request_bytes=sum(len(f) for f in frames),
+            try:
+                self._recorder.append(
+                    ExchangeRecord(
+                        wall_time_s=wall,
+                        time_s=time_s,
+                        values_tm=values,
+                        setpoints=self._held.setpoints,
+                        rejected=rejected,
+                        held=held,
+                        controller_late=late,
+                        controller_error=error,
+                        latency_s=time.perf_counter() - start,
+                        request_bytes=sum(len(f) for f in frames),
+                    )
                 )
-            )
+            except Exception:
+                self._stats.n_internal_errors += 1
+                logger.exception("recording the exchange failed")
+        return reply
 
     def _process(
         self, frames: list[bytes], start: float

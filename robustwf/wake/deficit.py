@@ -1,9 +1,10 @@
-"""Gaussian wake velocity deficit, as pure vectorised functions.
+"""Gaussian wake velocity deficit.
 
-The deficit is the fraction ``1 - u/u_inf`` [-] of the local free-stream speed a single wake
-removes. Source quantities broadcast as ``(S, 1, 1)`` or ``(S, 1, P)`` against target points
-``(S, T, P)``; ``dx`` is the distance downstream of the source [m], ``dy = y - y_src - delta``
-and ``dz = z - z_hub`` the offsets from the wake centre [m].
+Each function is written once for scalars and compiled twice (see :mod:`robustwf.wake._jit`):
+from Python it is a NumPy ufunc that broadcasts; ``fn.scalar`` is the kernel version. The
+deficit is the fraction ``1 - u/u_inf`` [-] of the local free-stream speed one wake removes.
+``dx`` is the distance downstream of the source [m]; ``dy`` and ``dz`` the lateral and vertical
+offsets from the (deflected) wake centre [m].
 
 References
 ----------
@@ -14,32 +15,39 @@ FLORIS v4.7 ``floris/core/wake_velocity/gauss.py`` (the ``floris-gauss`` formula
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
+from robustwf.wake._jit import elementwise
 
 __all__ = [
     "near_wake_length_bastankhah2016",
     "near_wake_length_floris",
     "deficit_bastankhah2016",
+    "within_two_sigma_bastankhah2016",
     "deficit_floris",
 ]
 
-_SQRT2 = np.sqrt(2.0)
+_SQRT2 = math.sqrt(2.0)
 
 
+@elementwise
 def near_wake_length_bastankhah2016(diameter, yaw_deg, ct, ti, alpha, beta):
-    """Length x0 [m] of the near wake (the paper's Eq.):
+    """Near-wake length x0 [m] (the paper's Eq.):
     ``x0/D = cos(gamma) (1 + sqrt(1-Ct)) / (sqrt(2) (alpha I + beta (1 - sqrt(1-Ct))))``."""
-    s = np.sqrt(1.0 - ct)
-    return diameter * np.cos(np.deg2rad(yaw_deg)) * (1.0 + s) / (
+    s = math.sqrt(1.0 - ct)
+    return diameter * math.cos(math.radians(yaw_deg)) * (1.0 + s) / (
         _SQRT2 * (alpha * ti + beta * (1.0 - s))
     )
 
 
+@elementwise
 def near_wake_length_floris(diameter, yaw_deg, ct, ti, alpha, beta):
-    """FLORIS v4.7's near-wake length [m]: as the paper's with ``4 alpha`` and ``2 beta``."""
-    return near_wake_length_bastankhah2016(diameter, yaw_deg, ct, ti, 4.0 * alpha, 2.0 * beta)
+    """FLORIS v4.7's near-wake length [m]: the paper's form with ``4 alpha`` and ``2 beta``."""
+    return near_wake_length_bastankhah2016(diameter, yaw_deg, ct, ti, 4.0 * alpha,
+                                                  2.0 * beta)
 
 
+@elementwise
 def deficit_bastankhah2016(dx, dy, dz, x0, yaw_deg, ct, diameter, k):
     """Velocity deficit [-] of the paper's single-wake model.
 
@@ -49,33 +57,39 @@ def deficit_bastankhah2016(dx, dy, dz, x0, yaw_deg, ct, diameter, k):
 
     Near wake (0 < dx < x0): the linearly converging potential core of B&PA 2016 Eq. 6.13. In
     the elliptic radius ``rho = sqrt((dy/(R cos gamma))^2 + (dz/R)^2)`` the core has radius
-    ``1 - dx/x0``, holds the deficit ``C0 = 1 - sqrt(1 - Ct)`` (equal to C at x0, so the field is
-    continuous), and is surrounded by a Gaussian shell of width ``sigma_0 dx/x0``.
-
-    Returns
-    -------
-    deficit, sigma_y, sigma_z
-        The deficit [-] and the far-wake widths [m] used by the deflection model.
+    ``1 - dx/x0`` and holds the deficit ``C0 = 1 - sqrt(1 - Ct)`` (equal to C at x0, so the
+    field is continuous); around it a Gaussian shell of width ``sigma_0 dx/x0``.
     """
-    gamma = np.deg2rad(yaw_deg)
-    cg = np.cos(gamma)
-    sigma_z0 = diameter / (2.0 * _SQRT2)
-    sigma_y0 = sigma_z0 * cg
-    beyond = np.maximum(dx - x0, 0.0)
-    sigma_y = sigma_y0 + k * beyond
-    sigma_z = sigma_z0 + k * beyond
-    ratio = sigma_y0 * sigma_z0 / (sigma_y * sigma_z)
-    c = 1.0 - np.sqrt(np.clip(1.0 - ct * ratio, 0.0, 1.0))
-    far = c * np.exp(-0.5 * (dy * dy / (sigma_y * sigma_y) + dz * dz / (sigma_z * sigma_z)))
+    if dx <= 0.0:
+        return 0.0
+    cg = math.cos(math.radians(yaw_deg))
+    if dx >= x0:
+        sigma_z0 = diameter / (2.0 * _SQRT2)
+        sigma_y0 = sigma_z0 * cg
+        grow = k * (dx - x0)
+        sigma_y = sigma_y0 + grow
+        sigma_z = sigma_z0 + grow
+        c = 1.0 - math.sqrt(max(1.0 - ct * sigma_y0 * sigma_z0 / (sigma_y * sigma_z), 0.0))
+        return c * math.exp(-0.5 * (dy * dy / (sigma_y * sigma_y) + dz * dz / (sigma_z * sigma_z)))
     radius = 0.5 * diameter
-    rho = np.sqrt((dy / (radius * cg)) ** 2 + (dz / radius) ** 2)
-    frac = np.clip(dx / x0, 1e-9, 1.0)
-    shell = np.maximum(rho - (1.0 - frac), 0.0)
-    near = (1.0 - np.sqrt(1.0 - ct)) * np.exp(-shell * shell / (frac * frac))
-    deficit = np.where(dx >= x0, far, np.where(dx > 0.0, near, 0.0))
-    return deficit, sigma_y, sigma_z
+    rho = math.sqrt((dy / (radius * cg)) ** 2 + (dz / radius) ** 2)
+    frac = dx / x0
+    shell = max(rho - (1.0 - frac), 0.0)
+    return (1.0 - math.sqrt(1.0 - ct)) * math.exp(-shell * shell / (frac * frac))
 
 
+@elementwise
+def within_two_sigma_bastankhah2016(dx, dy, dz, x0, yaw_deg, diameter, k):
+    """1.0 where a point lies inside the 2-sigma ellipse of the paper's far wake (or the
+    rotor-sized near wake), else 0.0; downstream only. Used for the added-TI overlap."""
+    if dx <= 0.0:
+        return 0.0
+    sigma_z = diameter / (2.0 * _SQRT2) + k * max(dx - x0, 0.0)
+    sigma_y = diameter / (2.0 * _SQRT2) * math.cos(math.radians(yaw_deg)) + k * max(dx - x0, 0.0)
+    return 1.0 if (dy / sigma_y) ** 2 + (dz / sigma_z) ** 2 <= 4.0 else 0.0
+
+
+@elementwise
 def deficit_floris(dx, dy, dz, yaw_deg, ct, ti, diameter, alpha, beta, ka, kb):
     """Velocity deficit [-] of FLORIS v4.7's ``gauss`` model, reproduced from its code.
 
@@ -83,22 +97,23 @@ def deficit_floris(dx, dy, dz, yaw_deg, ct, ti, diameter, alpha, beta, ka, kb):
     core: between the rotor (dx > 0.1 m) and x0 the widths ramp linearly from
     ``0.501 D sqrt(Ct/2)`` to ``sigma_0``; ``C = 1 - sqrt(1 - Ct cos(gamma) D^2/(8 sy sz))``
     everywhere; ``ct`` is FLORIS's projected thrust coefficient ``Ct(u) cos(gamma)``.
-    ``dy`` already includes the deflection.
     """
-    cg = np.cos(np.deg2rad(yaw_deg))
-    s = np.sqrt(1.0 - ct)
-    ur = ct / (2.0 * (1.0 - s))
-    sigma_z0 = diameter * 0.5 * np.sqrt(ur / (1.0 + s))
+    if dx <= 0.1:
+        return 0.0
+    cg = math.cos(math.radians(yaw_deg))
+    s = math.sqrt(1.0 - ct)
+    sigma_z0 = diameter * 0.5 * math.sqrt(ct / (2.0 * (1.0 - s)) / (1.0 + s))
     sigma_y0 = sigma_z0 * cg
     x0 = near_wake_length_floris(diameter, yaw_deg, ct, ti, alpha, beta)
-    k = ka * ti + kb
-    near = (dx > 0.1) & (dx < x0)
-    ramp_up = np.clip(dx / x0, 0.0, 1.0)
-    sigma_rotor = 0.501 * diameter * np.sqrt(ct / 2.0)
-    beyond = np.maximum(dx - x0, 0.0)
-    sigma_y = np.where(near, (1.0 - ramp_up) * sigma_rotor + ramp_up * sigma_y0, k * beyond + sigma_y0)
-    sigma_z = np.where(near, (1.0 - ramp_up) * sigma_rotor + ramp_up * sigma_z0, k * beyond + sigma_z0)
-    d = np.clip(1.0 - ct * cg / (8.0 * sigma_y * sigma_z / (diameter * diameter)), 0.0, 1.0)
-    c = 1.0 - np.sqrt(d)
+    if dx < x0:
+        up = dx / x0
+        sigma_rotor = 0.501 * diameter * math.sqrt(ct / 2.0)
+        sigma_y = (1.0 - up) * sigma_rotor + up * sigma_y0
+        sigma_z = (1.0 - up) * sigma_rotor + up * sigma_z0
+    else:
+        k = ka * ti + kb
+        sigma_y = k * (dx - x0) + sigma_y0
+        sigma_z = k * (dx - x0) + sigma_z0
+    d = min(max(1.0 - ct * cg / (8.0 * sigma_y * sigma_z / (diameter * diameter)), 0.0), 1.0)
     r2 = dy * dy / (2.0 * sigma_y * sigma_y) + dz * dz / (2.0 * sigma_z * sigma_z)
-    return np.where(near | (dx >= x0), c * np.exp(-r2), 0.0)
+    return (1.0 - math.sqrt(d)) * math.exp(-r2)

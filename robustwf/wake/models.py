@@ -1,13 +1,9 @@
 """The two named wake formulations and their registry.
 
-A wake model bundles a parameter set with the sub-models of one formulation; it holds no
-state and no equations of its own beyond wiring the pure functions of
+A wake model is a frozen bundle of a parameter set and the choice of formulation; it holds no
+equations. The compiled sweep (:mod:`robustwf.wake.kernel`) wires the scalar physics of
 :mod:`robustwf.wake.deficit`, :mod:`~robustwf.wake.deflection` and
-:mod:`~robustwf.wake.turbulence` together. The solver calls, for each source turbine:
-
-- :meth:`rotor` -> thrust coefficient and axial induction of the source,
-- :meth:`wake` -> its velocity deficit at the target points and the turbulence it adds,
-- :meth:`combine_ti` -> the targets' turbine TI after this source.
+:mod:`~robustwf.wake.turbulence` together according to :attr:`kind`.
 
 Differences between the formulations (all deliberate, each from its source):
 
@@ -37,29 +33,13 @@ from typing import Protocol
 import numpy as np
 
 from robustwf.errors import ConfigError
-from robustwf.turbine import Turbine, axial_induction, thrust_coefficient
-from robustwf.wake import deficit as _deficit
-from robustwf.wake import deflection as _deflection
+from robustwf.wake import kernel
 from robustwf.wake.params import WakeParams, parameter_set
-from robustwf.wake.turbulence import crespo_hernandez
 
 __all__ = ["WakeModel", "Bastankhah2016", "FlorisGauss", "MODELS", "get_model"]
 
-
-@dataclass(frozen=True)
-class Source:
-    """State of the source turbine of one solver step, shaped to broadcast on targets.
-
-    ``ct``, ``ai``, ``yaw`` [-, -, deg] are ``(S, 1, 1)``; ``ti`` [-] is ``(S, 1, Pti)``;
-    ``diameter`` [m] and ``hub_height`` [m] are ``(S, 1, 1)``.
-    """
-
-    ct: np.ndarray
-    ai: np.ndarray
-    yaw: np.ndarray
-    ti: np.ndarray
-    diameter: np.ndarray
-    ambient_ti: np.ndarray
+_PARAM_ORDER = ("alpha", "beta", "ka", "kb", "ad", "bd", "ti_constant", "ti_ai", "ti_initial",
+                "ti_downstream")
 
 
 class WakeModel(Protocol):
@@ -67,16 +47,17 @@ class WakeModel(Protocol):
 
     name: str
     params: WakeParams
-    #: number of TI values kept per turbine: 1 (per rotor) or ``None`` (per rotor point)
-    ti_points: int | None
+    #: kernel formulation id (:mod:`robustwf.wake.kernel`)
+    kind: int
+    #: reach of the added turbulence [D]
+    ti_range: float
 
-    def rotor(self, turbine: Turbine, u: np.ndarray, yaw: np.ndarray, pitch: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]: ...
+    def param_vector(self) -> np.ndarray: ...
 
-    def wake(self, src: Source, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
-             u_initial: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
-    def combine_ti(self, ti: np.ndarray, added: np.ndarray, ambient: np.ndarray) -> np.ndarray: ...
+def param_vector(params: WakeParams) -> np.ndarray:
+    """The parameters in the kernel's order, shape (N_PARAMS,)."""
+    return np.array([getattr(params, k) for k in _PARAM_ORDER])
 
 
 @dataclass(frozen=True)
@@ -101,7 +82,6 @@ class Bastankhah2016:
     ti_combination: str = "max"
     ti_range: float = 15.0
     name: str = field(default="bastankhah2016", init=False)
-    ti_points: int | None = field(default=1, init=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.params, str):
@@ -109,38 +89,12 @@ class Bastankhah2016:
         if self.ti_combination not in ("max", "sum-of-squares"):
             raise ConfigError("ti_combination", "'max' or 'sum-of-squares'", self.ti_combination)
 
-    def rotor(self, turbine, u, yaw, pitch):
-        """Thrust coefficient ``Ct(u) cos^2(gamma)`` [-] and induction ``(1-sqrt(1-Ct))/2`` [-]."""
-        ct = thrust_coefficient(turbine, u, yaw, pitch) * np.cos(np.deg2rad(yaw))
-        return ct, 0.5 * (1.0 - np.sqrt(1.0 - ct))
+    @property
+    def kind(self) -> int:
+        return kernel.BASTANKHAH_MAX if self.ti_combination == "max" else kernel.BASTANKHAH_SOS
 
-    def wake(self, src, dx, dy, dz, u_initial):
-        p = self.params
-        d = src.diameter
-        k = p.ka * src.ti + p.kb
-        x0 = _deficit.near_wake_length_bastankhah2016(d, src.yaw, src.ct, src.ti, p.alpha, p.beta)
-        sigma0 = d / (2.0 * np.sqrt(2.0))
-        sigma_y0 = sigma0 * np.cos(np.deg2rad(src.yaw))
-        beyond = np.maximum(dx - x0, 0.0)
-        delta = _deflection.deflection_bastankhah2016(
-            dx, x0, src.yaw, src.ct, d, k, sigma_y0 + k * beyond, sigma0 + k * beyond,
-            sigma_y0, sigma0, p.ad, p.bd,
-        )
-        dyc = dy - delta
-        deficit, sigma_y, sigma_z = _deficit.deficit_bastankhah2016(
-            dx, dyc, dz, x0, src.yaw, src.ct, d, k
-        )
-        inside = (dyc / sigma_y) ** 2 + (dz / sigma_z) ** 2 <= 4.0
-        overlap = np.mean(inside, axis=-1, keepdims=True)
-        added = crespo_hernandez(src.ai, src.ti, dx / d, p.ti_constant, p.ti_ai, p.ti_initial,
-                                 p.ti_downstream)
-        added = overlap * added * (dx < self.ti_range * d)
-        return deficit, added
-
-    def combine_ti(self, ti, added, ambient):
-        if self.ti_combination == "max":
-            return np.maximum(ti, np.sqrt(ambient**2 + added**2))
-        return np.sqrt(ti**2 + added**2)
+    def param_vector(self) -> np.ndarray:
+        return param_vector(self.params)
 
 
 @dataclass(frozen=True)
@@ -158,40 +112,22 @@ class FlorisGauss:
 
     params: WakeParams | str = "floris_v4"
     name: str = field(default="floris-gauss", init=False)
-    ti_points: int | None = field(default=None, init=False)
+    kind: int = field(default=kernel.FLORIS_GAUSS, init=False)
+    ti_range: float = field(default=15.0, init=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.params, str):
             object.__setattr__(self, "params", parameter_set("floris-gauss", self.params))
 
-    def rotor(self, turbine, u, yaw, pitch):
-        """FLORIS's cosine-loss thrust ``Ct(u) cos(gamma)`` [-] and induction [-]."""
-        ct = thrust_coefficient(turbine, u, yaw, pitch)
-        return ct, axial_induction(ct, yaw)
-
-    def wake(self, src, dx, dy, dz, u_initial):
-        p = self.params
-        d = src.diameter
-        delta = _deflection.deflection_floris(dx, src.yaw, src.ct, src.ti, d, p.alpha, p.beta,
-                                              p.ka, p.kb, p.ad, p.bd)
-        deficit = _deficit.deficit_floris(dx, dy - delta, dz, src.yaw, src.ct, src.ti, d,
-                                          p.alpha, p.beta, p.ka, p.kb)
-        overlap = np.mean(deficit * u_initial > 0.05, axis=-1, keepdims=True)
-        dxe = np.where(dx > -0.1, dx, 0.0) + (dx <= 0.1)
-        added = crespo_hernandez(src.ai, src.ambient_ti, dxe / d, p.ti_constant, p.ti_ai,
-                                 p.ti_initial, p.ti_downstream)
-        added = overlap * added * ((dx > 0.0) & (dx <= 15.0 * d)) * (np.abs(dy) < 2.0 * d)
-        return deficit, added
-
-    def combine_ti(self, ti, added, ambient):
-        return np.maximum(np.sqrt(added**2 + ambient**2), ti)
+    def param_vector(self) -> np.ndarray:
+        return param_vector(self.params)
 
 
 #: Registry of formulations by name.
 MODELS: dict[str, type] = {"bastankhah2016": Bastankhah2016, "floris-gauss": FlorisGauss}
 
 
-def get_model(model: str | WakeModel | None = None, params: WakeParams | str | None = None
+def get_model(model: "str | WakeModel | None" = None, params: "WakeParams | str | None" = None
               ) -> WakeModel:
     """A wake model from a name (``"bastankhah2016"`` default, ``"floris-gauss"``) or itself."""
     if model is None:

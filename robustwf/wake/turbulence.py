@@ -1,5 +1,8 @@
 """Wake-added turbulence (Crespo & Hernandez 1996) and its combination rules.
 
+Written once for scalars, compiled as NumPy ufuncs and kernel functions
+(:mod:`robustwf.wake._jit`).
+
 References
 ----------
 Crespo & Hernandez (1996), J. Wind Eng. Ind. Aerodyn. 61, 71-85,
@@ -10,27 +13,33 @@ doi:10.3390/en9090741; FLORIS v4.7 ``wake_turbulence/crespo_hernandez.py`` and
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
+from robustwf.wake._jit import elementwise
 
 __all__ = ["crespo_hernandez", "combine_max", "combine_sum_of_squares"]
 
 
+@elementwise
 def crespo_hernandez(axial_induction, ti_upstream, dx_over_d, constant, ai, initial, downstream):
     """Added turbulence intensity [-] at ``dx_over_d`` rotor diameters downstream.
 
-    ``dI = constant * a**ai * I**initial * (x/D)**downstream``, zero where ``dx_over_d <= 0``.
+    ``dI = constant a^ai I^initial (x/D)^downstream``, zero where ``dx_over_d <= 0``.
     FLORIS input-file constants 0.5, 0.8, 0.1, -0.32; FLORISSE_M 0.73, 0.8325, 0.0325, -0.32.
     """
-    x = np.where(dx_over_d > 0.0, dx_over_d, 1.0)
-    ti = constant * axial_induction**ai * ti_upstream**initial * x**downstream
-    return np.where(dx_over_d > 0.0, ti, 0.0)
+    if dx_over_d <= 0.0:
+        return 0.0
+    return constant * axial_induction**ai * ti_upstream**initial * dx_over_d**downstream
 
 
-def combine_max(ambient_ti, added_ti_j):
-    """Niayifar & Porte-Agel (2016): ``sqrt(I0^2 + max_j(dI_j)^2)`` over sources axis -1."""
-    return np.sqrt(ambient_ti**2 + np.max(added_ti_j, axis=-1) ** 2)
+@elementwise
+def combine_max(ti, added, ambient):
+    """Niayifar & Porte-Agel (2016): a target's TI after one more source,
+    ``max(ti, sqrt(I0^2 + dI^2))`` -- so that the result is ``sqrt(I0^2 + max_j dI_j^2)``."""
+    return max(ti, math.sqrt(ambient * ambient + added * added))
 
 
-def combine_sum_of_squares(ambient_ti, added_ti_j):
-    """FLORISSE_M: ``sqrt(I0^2 + sum_j dI_j^2)`` over sources axis -1."""
-    return np.sqrt(ambient_ti**2 + np.sum(added_ti_j**2, axis=-1))
+@elementwise
+def combine_sum_of_squares(ti, added, ambient):
+    """FLORISSE_M: ``sqrt(ti^2 + dI^2)`` -- so that the result is ``sqrt(I0^2 + sum_j dI_j^2)``."""
+    return math.sqrt(ti * ti + added * added)

@@ -1,0 +1,106 @@
+"""Options shared by the subcommands: how a farm, a model and an inflow are chosen."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robustwf.errors import ConfigError, InputError
+
+__all__ = ["add_farm_options", "farm_and_model", "float_list", "print_json"]
+
+
+def float_list(text: str) -> list[float]:
+    """Parse a comma-separated list of numbers (``"0,5,-3"``)."""
+    try:
+        return [float(v) for v in text.split(",") if v.strip() != ""]
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, received {text!r}"
+                                         ) from err
+
+
+def add_farm_options(parser: argparse.ArgumentParser) -> None:
+    """``--case``, ``--farm``, ``--x``/``--y``, ``--turbine``, ``--rotor-diameter``, ``--model``,
+    ``--params``."""
+    g = parser.add_argument_group("farm and model")
+    g.add_argument("--case", help="shipped case name (acc2019) or case YAML file")
+    g.add_argument("--farm", type=Path, help="windIO wind_farm YAML file")
+    g.add_argument("--x", type=float_list, help="turbine x coordinates [m], comma-separated")
+    g.add_argument("--y", type=float_list, help="turbine y coordinates [m], comma-separated")
+    g.add_argument("--turbine", default="nrel5mw",
+                   help="turbine: 'nrel5mw' or a windIO turbine YAML file")
+    g.add_argument("--rotor-diameter", type=float, help="override the rotor diameter [m]")
+    g.add_argument("--model", choices=["bastankhah2016", "floris-gauss"],
+                   help="wake formulation (default: the case's, else bastankhah2016)")
+    g.add_argument("--params", type=Path,
+                   help="YAML file of parameter overrides (keys of WakeParams; optional 'base')")
+
+
+def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
+    """The farm, wake model and nominal inflow chosen by :func:`add_farm_options`."""
+    import yaml
+
+    from robustwf.cases import build_model, load_case
+    from robustwf.farm import Farm, load_windio_farm
+    from robustwf.solver import Inflow
+    from robustwf.turbine import load_windio_turbine, nrel5mw
+
+    turbine = None
+    if args.turbine != "nrel5mw":
+        turbine = load_windio_turbine(Path(args.turbine))
+    sources = [args.case is not None, args.farm is not None, args.x is not None]
+    if sum(sources) != 1:
+        raise InputError("--case/--farm/--x", "exactly one way to give the farm",
+                         {"case": args.case, "farm": args.farm, "x": args.x})
+    inflow = Inflow()
+    model_spec: Any = None
+    if args.case is not None:
+        case = load_case(args.case)
+        farm, inflow = case.farm, case.inflow
+        model_spec = {"name": case.model.name, "params": case.model.params}
+        if turbine is not None:
+            farm = farm.with_turbine(turbine)
+    elif args.farm is not None:
+        farm = load_windio_farm(args.farm, turbine)
+    else:
+        if args.y is None or len(args.y) != len(args.x):
+            raise InputError("--y", f"{len(args.x)} coordinates like --x", args.y)
+        farm = Farm(args.x, args.y, turbine or nrel5mw())
+    if args.rotor_diameter is not None:
+        farm = farm.with_turbine(farm.turbine.replace(rotor_diameter=args.rotor_diameter))
+    if args.model is not None:
+        model_spec = {"name": args.model}
+    overrides = None
+    if args.params is not None:
+        overrides = yaml.safe_load(args.params.read_text()) or {}
+        if not isinstance(overrides, dict):
+            raise ConfigError(str(args.params), "a mapping of parameter overrides", overrides)
+    if overrides is not None:
+        spec = dict(model_spec or {"name": "bastankhah2016"})
+        base = spec.pop("params", None)
+        model = build_model(spec)
+        params = model.params if base is None else base
+        if "base" in overrides:
+            overrides = dict(overrides)
+            params = build_model({"name": model.name, "params": overrides.pop("base")}).params
+        model = build_model({"name": model.name, "params": params.with_overrides(overrides)})
+    else:
+        model = build_model(model_spec)
+    return farm, model, inflow
+
+
+def print_json(payload: dict[str, Any]) -> None:
+    """Print a mapping as JSON, converting NumPy arrays and scalars."""
+
+    def default(obj: Any) -> Any:
+        if isinstance(obj, np.ndarray):
+            return obj.tolist()
+        if isinstance(obj, np.generic):
+            return obj.item()
+        raise TypeError(type(obj).__name__)
+
+    print(json.dumps(payload, default=default, indent=2))

@@ -1,0 +1,156 @@
+"""``robustwf serve``: the real entry point in a subprocess, and argument handling in-process."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import selectors
+import signal
+import subprocess
+import sys
+import time
+import types
+
+import numpy as np
+import pytest
+from link_helpers import WAIT_S, values_2019, wait_until
+
+from robustwf.link import SowfaStandIn, open_record
+from robustwf.link.cli import main, register
+
+N = 3
+
+
+def start_serve(*args: str) -> tuple[subprocess.Popen, str]:
+    """Start ``python -m robustwf.link serve ...``; return it and the endpoint it printed."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robustwf.link", "serve", "--n-turbines", str(N),
+         "--bind", "tcp://127.0.0.1:0", "--log-level", "WARNING", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    selector = selectors.DefaultSelector()
+    selector.register(proc.stdout, selectors.EVENT_READ)
+    out = b""
+    deadline = time.monotonic() + 30.0
+    while b"\n" not in out and time.monotonic() < deadline:
+        if selector.select(timeout=0.5):
+            chunk = os.read(proc.stdout.fileno(), 4096)
+            if not chunk:
+                break
+            out += chunk
+    selector.close()
+    line = out.split(b"\n")[0].decode()
+    if "listening on " not in line:
+        proc.kill()
+        proc.wait(WAIT_S)
+        raise AssertionError(f"serve did not start: {line!r} {proc.stderr.read()!r}")
+    return proc, line.split("listening on ")[1].strip()
+
+
+def finish(proc: subprocess.Popen) -> tuple[int, str, str]:
+    try:
+        out, err = proc.communicate(timeout=20.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate(timeout=WAIT_S)
+    return proc.returncode, out.decode(), err.decode()
+
+
+def test_serve_runs_until_idle_timeout_and_records(tmp_path, rng):
+    record = tmp_path / "serve.nc"
+    proc, endpoint = start_serve("--idle-timeout", "0.5", "--record", str(record))
+    try:
+        with SowfaStandIn(endpoint, N, timeout_s=WAIT_S) as sowfa:
+            for k in range(20):
+                reply = sowfa.exchange(20000.0 + 0.5 * k, values_2019(N, rng))
+    finally:
+        code, out, err = finish(proc)
+    assert code == 0, err
+    np.testing.assert_allclose(reply, np.tile([270.0, 0.0], (N, 1)))
+    assert "idle_timeout: 20 requests, 20 replies, 0 held" in out
+    ds = open_record(record)
+    assert ds.attrs["complete"] == 1 and ds.sizes["step"] == 20
+
+
+def test_killed_server_leaves_a_complete_looking_file_marked_incomplete(tmp_path, rng):
+    record = tmp_path / "killed.nc"
+    proc, endpoint = start_serve("--idle-timeout", "60", "--record", str(record),
+                                 "--flush-interval", "0.1")
+    try:
+        with SowfaStandIn(endpoint, N, timeout_s=WAIT_S) as sowfa:
+            for k in range(25):
+                sowfa.exchange(float(k), values_2019(N, rng))
+
+        def recorded() -> int:
+            try:
+                return open_record(record).sizes["step"]
+            except (OSError, ValueError, KeyError):
+                return -1
+
+        assert wait_until(lambda: recorded() == 25)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        finish(proc)
+    ds = open_record(record)
+    assert ds.attrs["complete"] == 0
+    assert ds.sizes["step"] == 25
+    np.testing.assert_allclose(ds.time.values, np.arange(25.0))
+
+
+def test_sigterm_shuts_down_cleanly(tmp_path):
+    record = tmp_path / "term.nc"
+    proc, _ = start_serve("--idle-timeout", "60", "--record", str(record))
+    proc.send_signal(signal.SIGTERM)
+    code, out, err = finish(proc)
+    assert code == 0, err
+    ds = open_record(record)
+    assert ds.attrs["complete"] == 1 and ds.attrs["end_reason"] == "stopped"
+
+
+def test_register_adds_serve_with_a_func():
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["serve", "--n-turbines", "2", "--controller", "hold", "--yaw", "5"])
+    assert callable(args.func)
+    assert args.bind == "tcp://127.0.0.1:1876"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["serve", "--n-turbines", "2", "--case", "acc2019"])
+
+
+def test_exposed_bind_without_allow_list_exits_2(capsys):
+    code = main(["serve", "--n-turbines", "2", "--bind", "tcp://0.0.0.0:1876"])
+    assert code == 2
+    assert "allow-list" in capsys.readouterr().err
+
+
+def test_user_layout_file(tmp_path, capsys):
+    layout = tmp_path / "layout.yaml"
+    layout.write_text("name: mine\ninputs: [power_W, speed_rad_s]\noutputs: [yaw_compass_deg]\n")
+    args = ["serve", "--n-turbines", "2", "--bind", "tcp://127.0.0.1:0", "--idle-timeout", "0.1",
+            "--log-level", "WARNING", "--layout"]
+    assert main([*args, str(layout)]) == 0
+    layout.write_text("name: mine\ninputs: [power_W]\noutputs: [thrust]\n")
+    assert main([*args, str(layout)]) == 2
+    assert main([*args, str(tmp_path / "none.yaml")]) == 2
+    assert "layout" in capsys.readouterr().err
+
+
+def test_case_gives_turbine_count_and_wind_direction(tmp_path, monkeypatch):
+    case = types.SimpleNamespace(farm=types.SimpleNamespace(n_turbines=4), wind_direction=250.0)
+    fake = types.ModuleType("robustwf.cases")
+    fake.load_case = lambda name: case
+    monkeypatch.setitem(sys.modules, "robustwf.cases", fake)
+    record = tmp_path / "case.nc"
+    code = main(["serve", "--case", "anything", "--bind", "tcp://127.0.0.1:0", "--idle-timeout",
+                 "0.1", "--log-level", "WARNING", "--record", str(record)])
+    assert code == 0
+    assert open_record(record).attrs["n_turbines"] == 4
+
+
+def test_2020_layout_needs_a_generator_torque(capsys):
+    base = ["serve", "--n-turbines", "2", "--layout", "2020", "--bind", "tcp://127.0.0.1:0",
+            "--idle-timeout", "0.1", "--log-level", "WARNING"]
+    assert main(base) == 2
+    assert "generator_torque" in capsys.readouterr().err
+    assert main([*base, "--generator-torque", "40000"]) == 0
