@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
 import threading
 import time
 
 import numpy as np
 import pytest
 import zmq
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from link_helpers import WAIT_S, values_2019, wait_until
 
 from robustwf.conventions import standard_from_compass
@@ -21,7 +24,8 @@ from robustwf.link import (
     SupervisoryController,
     open_record,
 )
-from robustwf.link.protocol import encode_request
+from robustwf.link.protocol import MAX_MESSAGE_BYTES, encode_request
+from robustwf.link.sowfa_standin import stream_extract_floats
 
 N = 9
 
@@ -421,3 +425,60 @@ def test_invalid_settings_are_input_errors(kwargs, field):
     with pytest.raises(InputError) as info:
         LinkServer(GreedyController(2), 2, bind="tcp://127.0.0.1:0", **kwargs)
     assert info.value.field == field
+
+
+class Capricious:
+    """Raises, holds, returns garbage or new setpoints depending on the time it is given."""
+
+    def initial_setpoints(self):
+        return Setpoints.uniform(2)
+
+    def update(self, time_s, measurements):
+        choice = int(abs(time_s)) % 4
+        if choice == 0:
+            raise ZeroDivisionError("bad luck")
+        if choice == 1:
+            return None
+        if choice == 2:
+            return {"yaw": 1}
+        return Setpoints.uniform(2, yaw_deg=float(time_s % 30.0))
+
+
+_clock = itertools.count()
+_valid_texts = st.tuples(
+    st.lists(st.floats(-1e7, 1e7, width=32), min_size=6, max_size=6),
+    st.binary(max_size=64),
+).map(lambda t: encode_request(next(_clock), t[0]).encode() + b"\x00" + t[1])
+_backwards_texts = st.tuples(
+    st.floats(-1e6, -1.0, width=32),
+    st.lists(st.floats(-1e7, 1e7, width=32), min_size=6, max_size=6),
+).map(lambda t: encode_request(t[0], t[1]).encode())
+_payloads = st.one_of(
+    _valid_texts, _valid_texts, _backwards_texts, st.binary(max_size=10300),
+    st.just(b"1 2 3 4 5 6 7 " * 800),
+)
+_frames = st.one_of(
+    _payloads.map(lambda p: [p]),
+    _payloads.map(lambda p: [p]),
+    st.lists(_payloads, min_size=2, max_size=3),
+)
+
+
+def test_fuzz_decode_or_hold_path_always_returns_a_sowfa_readable_reply():
+    server = LinkServer(Capricious(), 2, bind="tcp://127.0.0.1:0", budget_s=0.5)
+
+    @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(frames=_frames)
+    def check(frames):
+        reply = server.handle_request(frames)
+        assert reply.endswith(b" \x00") and len(reply) <= MAX_MESSAGE_BYTES
+        values = stream_extract_floats(reply[:-1], 4)
+        assert np.isfinite(values).all()
+
+    try:
+        check()
+    finally:
+        server.close()
+    stats = server.statistics()
+    assert stats.n_internal_errors == 0
+    assert stats.n_requests == stats.n_accepted + stats.n_rejected_total
