@@ -1,0 +1,305 @@
+"""The fast default solver: a batched serial-refine sweep, then a gradient polish.
+
+The problem is non-convex and, without the rotor-induced offset ``ad``/``bd``, symmetric in the
+sign of the yaw, so a local method started at zero yaw sits on a saddle. The solver therefore
+
+1. **sweeps** the turbines from upstream to downstream in groups of (nearly) equal streamwise
+   position in the nominal wind frame (the columns of an aligned grid): every turbine of a group
+   tries ``sweep_points`` yaw values across its bounds with the others held, all of them and all
+   scenarios in *one* solver call; each turbine then takes its best value (serial refine,
+   Fleming et al. 2022, batched per group instead of per turbine);
+2. **polishes** the sweep's result with a quasi-Newton method on batched finite-difference
+   gradients (the point, its ``n`` or ``2n`` perturbations and all scenarios in one call):
+   L-BFGS-B for the smooth expected power, SLSQP on the epigraph form (worst case) or the
+   Rockafellar-Uryasev form (CVaR) otherwise, whose constraint Jacobian is the per-scenario
+   Jacobian of the same call.
+
+The best candidate evaluated anywhere is returned.
+
+References
+----------
+Fleming, King, Doekemeijer, Simley & Bay (2022), Serial-refine method for fast wake-steering
+yaw optimization, J. Phys.: Conf. Ser. 2265, 032109, doi:10.1088/1742-6596/2265/3/032109.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from robustwf.errors import InputError
+from robustwf.optimization.problem import YawProblem
+
+__all__ = ["solve_fast", "sweep", "SolverOutput"]
+
+
+@dataclass
+class SolverOutput:
+    """What a solver hands back to :func:`robustwf.optimization.optimize_yaw`."""
+
+    x: np.ndarray
+    iterations: int
+    status: str
+    success: bool
+    message: str
+
+
+def _check_positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (np.isfinite(value) and value > 0):
+        raise InputError(name, "a positive number", value)
+    return value
+
+
+def sweep(problem: YawProblem, x: np.ndarray, points: int = 5, passes: int = 1,
+          group_tolerance: float = 1.0, extra: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """Serial-refine sweep of the yaw set-points, one solver call per turbine group.
+
+    Parameters
+    ----------
+    problem
+        The problem.
+    x
+        Start vector [deg], (n,).
+    points
+        Yaw values tried per turbine in the first pass, equally spaced across its bounds.
+    passes
+        Further passes try ``x_t +- spacing / 2**p`` and ``+- spacing / 2**(p+1)``.
+    group_tolerance
+        Streamwise width of a group [rotor diameters].
+    extra
+        Candidates (M, n) evaluated with the first group (e.g. the baseline).
+
+    Returns
+    -------
+    x, calls
+        The swept vector and the number of solver calls used.
+    """
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
+        raise InputError("sweep_points", "an integer >= 2", points)
+    if isinstance(passes, bool) or not isinstance(passes, (int, np.integer)) or passes < 0:
+        raise InputError("sweep_passes", "an integer >= 0", passes)
+    lo, hi = problem.yaw_bounds.T
+    spacing = (hi - lo) / (points - 1)
+    groups = problem.streamwise_groups(group_tolerance)
+    x = x.copy()
+    calls = 0
+    for p in range(passes):
+        if p == 0:
+            offsets = None
+        else:
+            offsets = np.array([-1.0, -0.5, 0.5, 1.0]) / 2.0 ** (p - 1)
+        for g in groups:
+            rows, owners, values = [], [], []
+            for t in g:
+                if offsets is None:
+                    grid = np.linspace(lo[t], hi[t], points)
+                else:
+                    grid = np.clip(x[t] + offsets * spacing[t] / 2.0, lo[t], hi[t])
+                grid = np.unique(grid[grid != x[t]])
+                for v in grid:
+                    row = x.copy()
+                    row[t] = v
+                    rows.append(row)
+                    owners.append(t)
+                    values.append(v)
+            if not rows:
+                continue
+            batch = [x[None, :], np.array(rows)]
+            if extra is not None:
+                batch.append(np.atleast_2d(extra))
+                extra = None
+            val, _ = problem.evaluate(np.vstack(batch))
+            calls += 1
+            base = val[0]
+            cand = val[1 : 1 + len(rows)]
+            owners_a, values_a = np.array(owners), np.array(values)
+            new = x.copy()
+            for t in g:
+                mine = np.flatnonzero(owners_a == t)
+                if mine.size == 0:
+                    continue
+                k = mine[np.argmax(cand[mine])]
+                if cand[k] > base:
+                    new[t] = values_a[k]
+            x = new
+    return x, calls
+
+
+class _Cache:
+    """Batched evaluations per distinct point: the value alone (one candidate) or the value
+    with its finite-difference Jacobian (one batch), whichever is asked for first."""
+
+    def __init__(self, problem: YawProblem, step: float, scheme: str):
+        self.problem, self.step, self.scheme = problem, step, scheme
+        self.key: bytes | None = None
+        self.value: tuple[float, np.ndarray] | None = None
+        self.jac: np.ndarray | None = None
+
+    def _point(self, x: np.ndarray) -> np.ndarray:
+        lo, hi = self.problem.bounds.T
+        x = np.clip(np.asarray(x, dtype=float), lo, hi)
+        key = x.tobytes()
+        if key != self.key:
+            self.key, self.value, self.jac = key, None, None
+        return x
+
+    def values(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """Objective value [W] and scenario powers (S,) [W] at ``x``."""
+        x = self._point(x)
+        if self.value is None:
+            val, p_ks = self.problem.evaluate(x[None, :])
+            self.value = (float(val[0]), p_ks[0])
+        return self.value
+
+    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """Value [W], scenario powers (S,) [W] and their Jacobian (S, n) [W/deg] at ``x``."""
+        x = self._point(x)
+        if self.jac is None:
+            value, p_s, jac_sn, _ = self.problem.gradient_batch(x, self.step, self.scheme)
+            self.value, self.jac = (value, p_s), jac_sn
+        return self.value[0], self.value[1], self.jac
+
+
+def _penalty_gradient(problem: YawProblem, x: np.ndarray) -> np.ndarray:
+    grad = np.zeros_like(x)
+    n_t = problem.n_turbines
+    grad[:n_t] = 2.0 * problem.yaw_travel_penalty * (x[:n_t] - problem.current_yaw)
+    return grad
+
+
+def _polish_expected(problem: YawProblem, x: np.ndarray, cache: _Cache, scale_x: float,
+                     scale_f: float, maxiter: int, ftol: float, gtol: float):
+    w = problem.scenarios.weights
+
+    def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
+        xx = z * scale_x
+        value, _, jac = cache(xx)
+        grad = w @ jac - _penalty_gradient(problem, xx)
+        return -value / scale_f, -grad * scale_x / scale_f
+
+    bounds = problem.bounds / scale_x
+    return minimize(fun, x / scale_x, jac=True, method="L-BFGS-B", bounds=bounds,
+                    options={"maxiter": maxiter, "ftol": ftol, "gtol": gtol})
+
+
+def _polish_risk(problem: YawProblem, x: np.ndarray, cache: _Cache, scale_x: float,
+                 scale_f: float, maxiter: int, ftol: float):
+    """SLSQP on the epigraph (worst case) or Rockafellar-Uryasev (CVaR) form.
+
+    Variables ``[x / scale_x, (t - t0) / scale_t, z / scale_t]`` with ``scale_t`` the spread of
+    the scenario powers, so that every variable moves on a similar scale.
+    """
+    n = x.size
+    w = problem.scenarios.weights
+    worst = problem.objective == "worst" or problem.alpha >= 1.0
+    keep = w > 0 if worst else np.ones(w.size, dtype=bool)
+    n_s = int(keep.sum())
+    n_aux = 0 if worst else n_s
+    w_tail = w[keep] / (1.0 - problem.alpha) if not worst else None
+    _, p0 = cache.values(x)
+    q0 = p0[keep] / scale_f
+    t0 = float(q0.min())
+    scale_t = max(float(q0.max() - q0.min()), 1e-4)
+
+    def fun(v: np.ndarray) -> float:
+        xx = v[:n] * scale_x
+        out = -(t0 + scale_t * v[n]) + problem.penalty(xx[None, :])[0] / scale_f
+        if not worst:
+            out += scale_t * (w_tail @ v[n + 1 :])
+        return out
+
+    def jac(v: np.ndarray) -> np.ndarray:
+        g = np.zeros(v.size)
+        g[:n] = _penalty_gradient(problem, v[:n] * scale_x) * scale_x / scale_f
+        g[n] = -scale_t
+        if not worst:
+            g[n + 1 :] = scale_t * w_tail
+        return g
+
+    def cons(v: np.ndarray) -> np.ndarray:
+        _, p_s = cache.values(v[:n] * scale_x)
+        out = (p_s[keep] / scale_f - t0) / scale_t - v[n]
+        return out if worst else out + v[n + 1 :]
+
+    def cons_jac(v: np.ndarray) -> np.ndarray:
+        _, _, jac_sn = cache(v[:n] * scale_x)
+        blocks = [jac_sn[keep] * scale_x / scale_f / scale_t, -np.ones((n_s, 1))]
+        if not worst:
+            blocks.append(np.eye(n_s))
+        return np.hstack(blocks)
+
+    v0 = np.concatenate([x / scale_x, [0.0], np.zeros(n_aux)])
+    bounds = [tuple(b) for b in problem.bounds / scale_x] + [(None, None)] + [(0.0, None)] * n_aux
+    return minimize(fun, v0, jac=jac, method="SLSQP", bounds=bounds,
+                    constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+                    options={"maxiter": maxiter, "ftol": ftol})
+
+
+def solve_fast(
+    problem: YawProblem,
+    x0: np.ndarray | None = None,
+    *,
+    global_stage: bool = True,
+    sweep_points: int = 5,
+    sweep_passes: int = 1,
+    group_tolerance: float = 1.0,
+    fd_step: float = 0.01,
+    fd_scheme: str = "central",
+    maxiter: int = 100,
+    ftol: float | None = None,
+    gtol: float = 1e-8,
+) -> SolverOutput:
+    """Solve ``problem`` with the batched sweep and a finite-difference gradient polish.
+
+    Parameters
+    ----------
+    problem
+        The problem (its counters and best-seen candidate are updated).
+    x0
+        Start yaw [deg] (T,) or decision vector (n,); default zero yaw.
+    global_stage
+        Run the serial-refine sweep before the polish.
+    sweep_points, sweep_passes, group_tolerance
+        See :func:`sweep`.
+    fd_step
+        Finite-difference step [deg].
+    fd_scheme
+        ``"central"`` (2n + 1 candidates per gradient) or ``"forward"`` (n + 1).
+    maxiter
+        Iteration limit of the polish.
+    ftol
+        Objective tolerance of the polish, relative to the objective: L-BFGS-B's ``ftol``
+        (default 1e-10) or SLSQP's (default 1e-6; the surrogate's added-turbulence overlap
+        makes the objective jump by a few kW where a wake edge crosses a rotor point, and SLSQP
+        creeps along such steps for long at tighter tolerances).
+    gtol
+        Projected-gradient tolerance of L-BFGS-B (objective scaled by its best value, yaw by
+        10 deg).
+    """
+    fd_step = _check_positive("fd_step", fd_step)
+    x = problem.initial(x0)
+    baseline = problem.baseline()
+    iterations = 0
+    if global_stage:
+        x, calls = sweep(problem, x, sweep_points, sweep_passes, group_tolerance,
+                         extra=baseline[None, :])
+        iterations += calls
+    cache = _Cache(problem, fd_step, fd_scheme)
+    value, _ = cache.values(x)
+    if problem.best_x is not None and problem.best_value > value:
+        x = problem.best_x.copy()
+    scale_f = max(abs(problem.best_value), 1.0)
+    scale_x = 10.0
+    if problem.objective == "expected":
+        res = _polish_expected(problem, x, cache, scale_x, scale_f, maxiter,
+                               1e-10 if ftol is None else ftol, gtol)
+    else:
+        res = _polish_risk(problem, x, cache, scale_x, scale_f, maxiter,
+                           1e-6 if ftol is None else ftol)
+    iterations += int(res.nit)
+    status = "converged" if res.success else "stopped"
+    return SolverOutput(x=problem.best_x.copy(), iterations=iterations, status=status,
+                        success=bool(res.success), message=str(res.message))
