@@ -17,6 +17,7 @@ from robustwf.errors import RobustWFError
 COMMANDS = {
     "evaluate": "robustwf.commands.evaluate",
     "serve": "robustwf.link.cli",
+    "run": "robustwf.commands.run",
 }
 
 

@@ -1,0 +1,227 @@
+"""Closed-loop runs over the real ZeroMQ link: controller server here, plant in its own process.
+
+:func:`run_closed_loop` runs one controller variant against the plant emulator (or any plant
+with the same entry point); :func:`run_benchmark` runs the paper's four (greedy, open-loop,
+closed-loop deterministic, closed-loop robust) on the same seeded inflow and gathers the
+paper's comparison table.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import sys
+import threading
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import xarray as xr
+
+from robustwf.cases import Case
+from robustwf.control import VARIANTS, ControllerSettings, UpdateRecord, WindFarmController
+from robustwf.errors import InputError, LinkError
+from robustwf.link.server import LinkServer
+from robustwf.plant.emulator import EmulatorSettings, run_emulator
+
+__all__ = ["WINDOWS", "PAPER_TABLE_MW", "ClosedLoopRun", "run_closed_loop", "run_benchmark",
+           "window_means", "PLANTS"]
+
+#: the paper's comparison windows [s]
+WINDOWS = ((0.0, 600.0), (600.0, 900.0), (900.0, 1200.0), (1200.0, 1500.0), (1500.0, 1800.0),
+           (0.0, 2000.0))
+
+#: Doekemeijer et al. (2019) Table "Comparison": farm power [MW] per window, per controller
+PAPER_TABLE_MW = {
+    "greedy": (10.71, 9.78, 9.49, 9.54, 9.64, 10.07),
+    "open-loop": (10.71, 9.71, 9.80, 9.78, 9.92, 10.21),
+    "closed-loop": (10.71, 9.29, 10.44, 10.50, 10.32, 10.40),
+    "robust": (10.71, 9.40, 10.49, 10.45, 10.34, 10.45),
+}
+
+
+def _emulator_entry(address: str, farm: Any, settings: Any, out: str) -> None:
+    run_emulator(address, farm, settings, out=out)
+
+
+def _foxes_entry(address: str, farm: Any, settings: Any, out: str) -> None:
+    from robustwf.plant.foxes_plant import run_foxes_plant
+
+    run_foxes_plant(address, farm, settings, out=out)
+
+
+#: plant name -> entry point run in the plant's own process
+PLANTS: dict[str, Callable[..., None]] = {"emulator": _emulator_entry, "foxes": _foxes_entry}
+
+
+@dataclass(frozen=True)
+class ClosedLoopRun:
+    """One controller's run.
+
+    Attributes
+    ----------
+    variant
+        Controller variant.
+    plant
+        The plant's time series (dims time, turbine): true and measured power, yaw, inflow.
+    updates
+        The controller's updates (estimate, yaw, wall time).
+    n_exchanges
+        Requests answered by the server.
+    statistics
+        The server's counters (held, rejected ...).
+    wall_s
+        Wall time of the run [s].
+    paths
+        Output files written.
+    """
+
+    variant: str
+    plant: xr.Dataset
+    updates: list[UpdateRecord]
+    n_exchanges: int
+    statistics: dict[str, Any]
+    wall_s: float
+    paths: dict[str, str] = field(default_factory=dict)
+
+    def window_means_W(self) -> np.ndarray:
+        """Mean true farm power [W] in each of :data:`WINDOWS`."""
+        return window_means(self.plant)
+
+
+def window_means(plant: xr.Dataset, windows=WINDOWS) -> np.ndarray:
+    """Mean true farm power [W] over each ``(start, end)`` window [s] of a plant time series."""
+    farm = plant["true_power_W"].sum("turbine").values
+    t = plant["time"].values
+    out = np.full(len(windows), np.nan)
+    for w, (a, b) in enumerate(windows):
+        inside = (t >= a) & (t < b)
+        if inside.any():
+            out[w] = farm[inside].mean()
+    return out
+
+
+def run_closed_loop(
+    case: Case,
+    variant: str = "robust",
+    emulator: EmulatorSettings | None = None,
+    controller: ControllerSettings | None = None,
+    out_dir: str | Path | None = None,
+    plant: str = "emulator",
+    progress: Callable[[str, float], None] | None = None,
+    timeout_s: float = 600.0,
+) -> ClosedLoopRun:
+    """Run one controller variant in closed loop over a loopback ZeroMQ link.
+
+    The server answers in lockstep (its reply waits for the controller's update), so a run is
+    reproducible: the seed of ``emulator`` fixes the inflow and noise.
+
+    Parameters
+    ----------
+    case
+        Farm, surrogate and controller settings.
+    variant
+        One of :data:`robustwf.control.VARIANTS`.
+    emulator
+        Plant settings (duration, inflow, seed ...).
+    controller
+        Controller settings; default from the case with ``variant``.
+    out_dir
+        Folder for ``<variant>_plant.nc`` and ``<variant>_link.nc``; ``None`` writes nothing
+        but a temporary plant file.
+    plant
+        ``"emulator"`` (built in) or ``"foxes"``.
+    progress
+        Called with (variant, fraction done) about twice a second.
+    timeout_s
+        Longest wall time of the run [s].
+    """
+    import tempfile
+
+    if variant not in VARIANTS:
+        raise InputError("variant", f"one of {VARIANTS}", variant)
+    if plant not in PLANTS:
+        raise InputError("plant", f"one of {sorted(PLANTS)}", plant)
+    emulator = emulator or EmulatorSettings()
+    settings = controller or ControllerSettings.from_case(case, variant=variant)
+    if settings.variant != variant:
+        settings = replace(settings, variant=variant)
+    ctrl = WindFarmController(case, settings)
+    tmp = None
+    if out_dir is None:
+        tmp = tempfile.TemporaryDirectory(prefix="robustwf_")
+        folder = Path(tmp.name)
+    else:
+        folder = Path(out_dir)
+        folder.mkdir(parents=True, exist_ok=True)
+    plant_path = folder / f"{variant}_plant.nc"
+    link_path = folder / f"{variant}_link.nc" if out_dir is not None else None
+    server = LinkServer(ctrl, case.n_turbines, bind="tcp://127.0.0.1:0", budget_s=timeout_s,
+                        idle_timeout_s=timeout_s, record=link_path, flush_interval_s=5.0)
+    thread = threading.Thread(target=server.serve_forever, name=f"link-{variant}", daemon=True)
+    start = time.perf_counter()
+    thread.start()
+    ctx = mp.get_context("spawn")
+    proc = ctx.Process(target=PLANTS[plant], args=(server.endpoint, case.farm, emulator,
+                                                   str(plant_path)), daemon=True)
+    proc.start()
+    try:
+        n_total = emulator.n_steps
+        while proc.is_alive():
+            proc.join(0.5)
+            if progress is not None:
+                progress(variant, min(server.statistics().n_requests / n_total, 1.0))
+            if time.perf_counter() - start > timeout_s:
+                proc.terminate()
+                raise LinkError(f"{variant}: the plant did not finish within {timeout_s:g} s")
+        if proc.exitcode != 0:
+            raise LinkError(f"{variant}: the plant process exited with code {proc.exitcode}")
+    finally:
+        server.stop()
+        thread.join(30.0)
+    stats = server.statistics()
+    with xr.open_dataset(plant_path, engine="h5netcdf") as ds:
+        plant_ds = ds.load()
+    if tmp is not None:
+        tmp.cleanup()
+    paths = {"plant": str(plant_path)} if out_dir is not None else {}
+    if link_path is not None:
+        paths["link"] = str(link_path)
+    return ClosedLoopRun(
+        variant=variant,
+        plant=plant_ds,
+        updates=list(ctrl.updates),
+        n_exchanges=int(stats.n_replies),
+        statistics={k: v for k, v in vars(stats).items() if not k.startswith("_")},
+        wall_s=time.perf_counter() - start,
+        paths=paths,
+    )
+
+
+def _print_progress(variant: str, fraction: float) -> None:
+    width = 30
+    filled = int(round(width * fraction))
+    sys.stderr.write(f"\r{variant:>12} [{'#' * filled}{'.' * (width - filled)}] "
+                     f"{100 * fraction:5.1f} %")
+    if fraction >= 1.0:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def run_benchmark(
+    case: Case,
+    variants: tuple[str, ...] = VARIANTS,
+    emulator: EmulatorSettings | None = None,
+    out_dir: str | Path | None = None,
+    estimator: str = "batch",
+    plant: str = "emulator",
+    show_progress: bool = True,
+) -> dict[str, ClosedLoopRun]:
+    """Run several controller variants on the same seeded inflow."""
+    runs = {}
+    for variant in variants:
+        settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
+        runs[variant] = run_closed_loop(case, variant, emulator, settings, out_dir, plant,
+                                        _print_progress if show_progress else None)
+    return runs

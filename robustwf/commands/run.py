@@ -1,0 +1,146 @@
+"""``robustwf run``: the closed-loop benchmark (greedy, open-loop, closed-loop, robust)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from robustwf.commands.common import print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run", help="run the closed-loop benchmark on a plant over the ZeroMQ link",
+        description="Run the paper's four controllers (greedy, open-loop, closed-loop "
+                    "deterministic, closed-loop robust) against the plant over the real SOWFA "
+                    "link, on the same seeded inflow, and print the paper's comparison table.")
+    p.add_argument("case", nargs="?", default="acc2019", help="case name or YAML file")
+    p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (2000)")
+    p.add_argument("--seed", type=int, default=0, help="inflow and noise seed")
+    p.add_argument("--controllers", default=",".join(("greedy", "open-loop", "closed-loop",
+                                                       "robust")),
+                   help="comma-separated subset of greedy,open-loop,closed-loop,robust")
+    p.add_argument("--estimator", choices=["batch", "ukf"], default="batch",
+                   help="estimator of the closed-loop controllers")
+    p.add_argument("--plant", choices=["emulator", "foxes"], default="emulator",
+                   help="the plant (default: the built-in emulator)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.set_defaults(func=run)
+
+
+def _table(runs, names) -> str:
+    from robustwf.closed_loop import PAPER_TABLE_MW, WINDOWS
+
+    means = {n: runs[n].window_means_W() / 1e6 for n in names}
+    greedy = means.get("greedy")
+    head = f"{'window [s]':>12}" + "".join(f"{n:>22}" for n in names)
+    lines = [head, f"{'':>12}" + "".join(f"{'ours / paper [MW]':>22}" for _ in names)]
+    for w, (a, b) in enumerate(WINDOWS):
+        row = f"{f'{a:.0f}-{b:.0f}':>12}"
+        for n in names:
+            ours = means[n][w]
+            gain = "" if greedy is None or n == "greedy" else \
+                f" ({100 * (ours / greedy[w] - 1):+.1f}%)"
+            row += f"{f'{ours:.2f}{gain} / {PAPER_TABLE_MW[n][w]:.2f}':>22}"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from robustwf.cases import load_case
+    from robustwf.closed_loop import WINDOWS, run_benchmark
+    from robustwf.control import VARIANTS
+    from robustwf.errors import InputError
+    from robustwf.plant.emulator import emulator_settings_from_case
+
+    names = tuple(n.strip() for n in args.controllers.split(",") if n.strip())
+    unknown = set(names) - set(VARIANTS)
+    if unknown or not names:
+        raise InputError("--controllers", f"a comma-separated subset of {VARIANTS}", args.controllers)
+    case = load_case(args.case)
+    emulator = emulator_settings_from_case(case.sections, duration_s=args.duration, seed=args.seed)
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    runs = run_benchmark(case, names, emulator, out, args.estimator, args.plant,
+                         show_progress=not args.json)
+    wall = time.perf_counter() - start
+    figures = {}
+    if not args.no_figures:
+        figures = _figures(case, runs, names, emulator, out)
+    means = {n: runs[n].window_means_W() for n in names}
+    if args.json:
+        payload = {
+            "case": case.name,
+            "plant": args.plant,
+            "wall_s": wall,
+            "windows_s": [list(w) for w in WINDOWS],
+            "controllers": {
+                n: {
+                    "mean_farm_power_W": means[n],
+                    "gain_over_greedy_pct": (100 * (means[n] / means["greedy"] - 1)
+                                             if "greedy" in means else None),
+                    "updates": [{"time_s": u.time_s, "wind_speed_m_s": u.wind_speed_m_s,
+                                 "turbulence_intensity": u.turbulence_intensity,
+                                 "wind_direction_deg": u.wind_direction_deg,
+                                 "yaw_deg": u.yaw_deg, "wall_s": u.wall_s}
+                                for u in runs[n].updates],
+                    "exchanges": runs[n].n_exchanges,
+                    "paths": runs[n].paths,
+                }
+                for n in names
+            },
+            "figures": figures,
+        }
+        print_json(payload)
+        return 0
+    print(f"\nClosed-loop benchmark '{case.name}' on the {args.plant} plant "
+          f"({emulator.duration_s:.0f} s, dt {emulator.dt_s} s, seed {emulator.seed}); "
+          f"wall time {wall:.1f} s")
+    print("Mean farm power per window; in brackets the gain over greedy; after the slash the "
+          "paper's LES value.")
+    print(_table(runs, names))
+    for n in names:
+        for u in runs[n].updates:
+            print(f"  {n:>11} t={u.time_s:6.0f} s  Xi=[{u.wind_direction_deg - case.wind_direction:+5.1f}"
+                  f" deg, {100 * u.turbulence_intensity:4.1f} %, {u.wind_speed_m_s:5.2f} m/s]  "
+                  f"yaw={np.round(u.yaw_deg, 1).tolist()}  ({u.wall_s:.2f} s)")
+    print(f"Time series and figures in {out}/")
+    return 0
+
+
+def _figures(case, runs, names, emulator, out: Path) -> dict[str, str]:
+    from robustwf.flowfield import hub_plane
+    from robustwf.plotting import plot_closed_loop, plot_farm_power, plot_flow_field
+    from robustwf.solver import Controls, Inflow
+
+    figures = {"farm_power": str(plot_farm_power({n: runs[n] for n in names},
+                                                 out / "farm_power.png"))}
+    greedy = runs.get("greedy")
+    for n in names:
+        figures[f"{n}_timeseries"] = str(plot_closed_loop(runs[n], out / f"{n}_timeseries.png",
+                                                          greedy))
+    show = names[-1]
+    ds = runs[show].plant.sel(time=slice(900.0, 1200.0))
+    if ds.sizes.get("time", 0) > 0:
+        inflow = Inflow(wind_speed=float(ds["wind_speed"].mean()),
+                        wind_direction=float(ds["wind_direction"].mean()),
+                        turbulence_intensity=emulator.turbulence_intensity,
+                        shear_exponent=emulator.shear_exponent)
+        plane = hub_plane(case.farm, inflow, Controls(yaw=ds["yaw_deg"].mean("time").values),
+                          model=_plant_model(emulator))
+        figures["flow_field"] = str(plot_flow_field(
+            plane, out / f"{show}_flow_900-1200s.png", case.farm,
+            f"{show}: plant model, mean yaw and inflow of 900-1200 s"))
+    return figures
+
+
+def _plant_model(emulator):
+    from robustwf.wake.models import get_model
+
+    return get_model(emulator.model, emulator.params)

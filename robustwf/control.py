@@ -1,0 +1,259 @@
+"""The closed-loop wind farm controller of the 2019 tutorial: estimate, optimise, hold.
+
+:class:`WindFarmController` is a :class:`~robustwf.link.controller.SupervisoryController`: the
+link server calls :meth:`~WindFarmController.update` once per time step with the turbine
+measurements. The loop (Doekemeijer et al. 2019, Section "Closed-loop controller synthesis"):
+
+1. greedy (yaw 0 relative to the nominal wind direction) until the first update;
+2. every control period (600 s) from the first update: estimate the ambient state
+   Xi = [U, I, phi] from the last window of measurements (batch weighted least squares or
+   UKF), optimise the yaw angles for it (deterministic, sigma = 0, or robust over the wind
+   direction with sigma = 6 deg / sqrt(N_t)), then hold;
+3. the set-points move towards the new optimum at a limited rate (deg/s).
+
+Variants (:data:`VARIANTS`): ``greedy``; ``open-loop`` (one fixed, wrong Xi, sigma = 0);
+``closed-loop`` (deterministic); ``robust`` (closed loop, robust). Everything else comes from the
+case file's ``controller`` section.
+
+Per-turbine wind-direction readings: the 2019 field layout carries no wind direction. As in the
+published controller (florisSSC.m) each turbine's estimate is synthesised at each update as the
+case's nominal wind direction plus N(0, sigma_turbine^2) noise (sigma_turbine = 6 deg, the
+blade-load estimator of Bertele et al. 2017), from a seeded generator.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from robustwf.cases import Case
+from robustwf.errors import ConfigError, InputError
+from robustwf.link.controller import Measurements, Setpoints
+
+__all__ = ["ControllerSettings", "WindFarmController", "VARIANTS", "UpdateRecord"]
+
+log = logging.getLogger(__name__)
+
+VARIANTS = ("greedy", "open-loop", "closed-loop", "robust")
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Settings of the closed loop (units in brackets); defaults from the paper.
+
+    Attributes
+    ----------
+    variant
+        One of :data:`VARIANTS`.
+    estimator
+        ``"batch"`` (the paper's weighted least squares) or ``"ukf"``.
+    control_period_s, first_update_s
+        Re-optimisation period [s] and time of the first update [s] (600, 600).
+    sigma_deg
+        Wind-direction std of the robust optimisation [deg]; ``None`` means
+        ``sigma_turbine / sqrt(N_t)`` for ``robust`` and 0 otherwise.
+    sigma_turbine_deg
+        Std of each turbine's wind-direction estimate [deg] (6).
+    robust_points
+        Scenarios of the wind-direction distribution (5).
+    yaw_bounds
+        [deg] (-25, 25).
+    yaw_rate_deg_s
+        Rate limit of the set-points [deg/s] (1; the 2019 SOWFA yaw rate).
+    open_loop_xi
+        The open-loop controller's fixed Xi: wind-direction offset from nominal [deg],
+        TI [-], wind speed [m/s] (paper: 10 deg, 1 %, 6.5 m/s).
+    yaw_frame
+        Optimiser frame (``"heading"`` or ``"wind"``).
+    objective
+        ``"expected"``, ``"cvar"`` or ``"worst"``.
+    seed
+        Seed of the synthetic wind-direction readings.
+    """
+
+    variant: str = "robust"
+    estimator: str = "batch"
+    control_period_s: float = 600.0
+    first_update_s: float = 600.0
+    sigma_deg: float | None = None
+    sigma_turbine_deg: float = 6.0
+    robust_points: int = 5
+    yaw_bounds: tuple[float, float] = (-25.0, 25.0)
+    yaw_rate_deg_s: float = 1.0
+    open_loop_xi: tuple[float, float, float] = (10.0, 0.01, 6.5)
+    yaw_frame: str = "heading"
+    objective: str = "expected"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise InputError("variant", f"one of {VARIANTS}", self.variant)
+        if self.estimator not in ("batch", "ukf"):
+            raise InputError("estimator", "'batch' or 'ukf'", self.estimator)
+        for name in ("control_period_s", "first_update_s", "sigma_turbine_deg", "yaw_rate_deg_s"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(name, "a positive number", value)
+        if self.sigma_deg is not None and not (np.isfinite(self.sigma_deg) and self.sigma_deg >= 0):
+            raise InputError("sigma_deg", "a non-negative number [deg] or None", self.sigma_deg)
+
+    @classmethod
+    def from_case(cls, case: Case, **overrides: Any) -> ControllerSettings:
+        """Defaults from the case's ``controller`` section, then ``overrides``."""
+        section = case.sections.get("controller", {}) or {}
+        if not isinstance(section, dict):
+            raise ConfigError("case.controller", "a mapping", section)
+        spec: dict[str, Any] = {}
+        mapping = {"control_period": "control_period_s", "first_update": "first_update_s",
+                   "wind_direction_sigma_turbine": "sigma_turbine_deg",
+                   "robust_points": "robust_points"}
+        for key, name in mapping.items():
+            if key in section:
+                spec[name] = section[key]
+        if "yaw_bounds" in section:
+            spec["yaw_bounds"] = tuple(float(v) for v in section["yaw_bounds"])
+        if "open_loop_xi" in section:
+            xi = section["open_loop_xi"]
+            spec["open_loop_xi"] = (float(xi["wind_direction_offset"]),
+                                    float(xi["turbulence_intensity"]), float(xi["wind_speed"]))
+        spec.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**spec)
+
+    def robust_sigma(self, n_turbines: int) -> float:
+        """The optimiser's wind-direction std [deg] for this variant."""
+        if self.sigma_deg is not None:
+            return float(self.sigma_deg)
+        if self.variant == "robust":
+            return self.sigma_turbine_deg / math.sqrt(n_turbines)
+        return 0.0
+
+
+@dataclass(frozen=True)
+class UpdateRecord:
+    """One control update: when, what was estimated, what was optimised, how long it took."""
+
+    time_s: float
+    wind_speed_m_s: float
+    turbulence_intensity: float
+    wind_direction_deg: float
+    sigma_deg: float
+    yaw_deg: np.ndarray
+    expected_power_W: float
+    wall_s: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class WindFarmController:
+    """The supervisory controller of the 2019 tutorial (see the module docstring).
+
+    Parameters
+    ----------
+    case
+        The case: farm, surrogate model, nominal inflow and ``controller`` section.
+    settings
+        :class:`ControllerSettings`; default from the case.
+    """
+
+    def __init__(self, case: Case, settings: ControllerSettings | None = None):
+        self.case = case
+        self.settings = settings or ControllerSettings.from_case(case)
+        self.n_turbines = case.n_turbines
+        self.nominal_direction = case.wind_direction
+        self._rng = np.random.default_rng(self.settings.seed)
+        self.updates: list[UpdateRecord] = []
+        self._estimator = None if self.settings.variant in ("greedy", "open-loop") else \
+            self._make_estimator()
+        self.reset()
+
+    def _make_estimator(self):
+        from robustwf import estimation
+
+        if self.settings.estimator == "batch":
+            return estimation.BatchEstimator(self.case)
+        return estimation.UKFEstimator(self.case)
+
+    def reset(self) -> None:
+        """Back to greedy, with no measurements."""
+        self._t0: float | None = None
+        self._next_update = self.settings.first_update_s
+        self._target = np.zeros(self.n_turbines)
+        self._yaw = np.zeros(self.n_turbines)
+        self._direction = self.nominal_direction
+        self._last_t: float | None = None
+        self.updates = []
+        if self._estimator is not None:
+            self._estimator.reset()
+
+    def initial_setpoints(self) -> Setpoints:
+        return Setpoints(yaw_deg=np.zeros(self.n_turbines), pitch_deg=np.zeros(self.n_turbines),
+                         wind_direction_deg=self.nominal_direction)
+
+    # ------------------------------------------------------------------ the loop
+    def update(self, time_s: float, measurements: Measurements) -> Setpoints | None:
+        """Feed one time step; return the set-points for the next one."""
+        if self._t0 is None:
+            self._t0 = time_s
+        t = time_s - self._t0
+        dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
+        self._last_t = t
+        yaw_in_force = self._yaw_relative_to(self.nominal_direction)
+        if self._estimator is not None:
+            self._estimator.update(t, measurements.generator_power_W, yaw_in_force)
+        if t + 1e-9 >= self._next_update and self.settings.variant != "greedy":
+            self._control_update(t)
+            self._next_update += self.settings.control_period_s
+        step = self.settings.yaw_rate_deg_s * dt
+        self._yaw = self._yaw + np.clip(self._target - self._yaw, -step, step)
+        return Setpoints(yaw_deg=self._yaw, pitch_deg=np.zeros(self.n_turbines),
+                         wind_direction_deg=self._direction)
+
+    def _yaw_relative_to(self, direction: float) -> np.ndarray:
+        """Current set-points [deg] as misalignments from ``direction`` [deg]."""
+        return self._yaw + (direction - self._direction)
+
+    def _wind_direction_readings(self) -> np.ndarray:
+        return self.nominal_direction + self.settings.sigma_turbine_deg * self._rng.standard_normal(
+            self.n_turbines)
+
+    def _control_update(self, t: float) -> None:
+        from robustwf.optimization import optimize_yaw
+        from robustwf.optimization.scenarios import wind_direction_scenarios
+        from robustwf.solver import Inflow
+
+        start = time.perf_counter()
+        s = self.settings
+        if s.variant == "open-loop":
+            offset, ti, speed = s.open_loop_xi
+            direction = self.nominal_direction + offset
+        else:
+            readings = self._wind_direction_readings()
+            est = self._estimator.update(t, None, self._yaw_relative_to(self.nominal_direction),
+                                         wind_directions_deg=readings)
+            est = self._estimator.estimate()
+            speed, ti, direction = (est.wind_speed_m_s, est.turbulence_intensity,
+                                    est.wind_direction_deg)
+        sigma = s.robust_sigma(self.n_turbines)
+        inflow = Inflow(wind_speed=speed, wind_direction=direction, turbulence_intensity=ti,
+                        air_density=self.case.inflow.air_density,
+                        shear_exponent=self.case.inflow.shear_exponent,
+                        reference_height=self.case.inflow.reference_height)
+        scenarios = wind_direction_scenarios(inflow, sigma, n=s.robust_points)
+        result = optimize_yaw(self.case.farm, self.case.model, scenarios, s.objective,
+                              bounds=s.yaw_bounds, yaw_frame=s.yaw_frame)
+        # re-reference the current set-points to the new direction, then aim at the optimum
+        self._yaw = self._yaw_relative_to(direction)
+        self._direction = float(direction)
+        self._target = np.asarray(result.yaw_deg, dtype=float)
+        record = UpdateRecord(time_s=t, wind_speed_m_s=float(speed), turbulence_intensity=float(ti),
+                              wind_direction_deg=float(direction), sigma_deg=sigma,
+                              yaw_deg=self._target.copy(),
+                              expected_power_W=float(result.expected_power_W),
+                              wall_s=time.perf_counter() - start)
+        self.updates.append(record)
+        log.info("t=%.0f s: Xi=[%.2f deg, %.3f, %.2f m/s], sigma=%.2f deg, yaw=%s", t,
+                 direction, ti, speed, sigma, np.round(self._target, 1))
