@@ -9,7 +9,7 @@ from SOWFA's compass frame and nothing else does.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Protocol, runtime_checkable
 
@@ -125,6 +125,7 @@ class Measurements:
     ``rotor_torque_per_rho`` [m^5/s^2] and ``rotor_thrust_per_rho`` [m^4/s^2]; for 2020 also
     ``rotor_speed_filtered_rad_s`` [rad/s], ``azimuth_deg`` [deg], ``generator_torque_Nm``
     [N m], ``nacelle_yaw_standard_deg`` [deg, SOWFA standard frame] and ``pitch_deg`` [deg].
+    :attr:`fields` maps every field name to its column.
 
     Parameters
     ----------
@@ -134,8 +135,6 @@ class Measurements:
         The field layout of the request.
     values_tm
         The raw request values, shape ``(n_turbines, layout.n_inputs)``, read-only.
-    fields
-        Read-only mapping from each input field name to its ``(n_turbines,)`` column.
     yaw_deg
         Measured yaw misalignment [deg, surrogate frame] relative to ``wind_direction_deg``,
         converted from the nacelle orientation field if the layout has one, else ``None``.
@@ -146,20 +145,25 @@ class Measurements:
     time_s: float
     layout: FieldLayout
     values_tm: np.ndarray
-    fields: Mapping[str, np.ndarray] = field(repr=False)
     yaw_deg: np.ndarray | None = None
     wind_direction_deg: float = 270.0
 
     def __getattr__(self, name: str) -> np.ndarray:
-        if name.startswith("_") or name == "fields":
+        if name.startswith("_") or name in ("layout", "values_tm"):
             raise AttributeError(name)
-        try:
-            return self.fields[name]
-        except KeyError:
+        inputs = self.layout.inputs
+        if name not in inputs:
             raise AttributeError(
                 f"{type(self).__name__} of layout {self.layout.name!r} has no field {name!r}; "
-                f"fields: {list(self.layout.inputs)}"
-            ) from None
+                f"fields: {list(inputs)}"
+            )
+        return self.values_tm[:, inputs.index(name)]
+
+    @property
+    def fields(self) -> Mapping[str, np.ndarray]:
+        """Read-only mapping from each input field name to its ``(n_turbines,)`` column."""
+        values = self.values_tm
+        return MappingProxyType({name: values[:, j] for j, name in enumerate(self.layout.inputs)})
 
     @property
     def n_turbines(self) -> int:
@@ -191,11 +195,11 @@ def measurements_from_values(
     if values.ndim != 2 or values.shape[1] != lay.n_inputs:
         raise InputError("values_tm", f"shape (n_turbines, {lay.n_inputs})", values.shape)
     values.setflags(write=False)
-    columns = {name: values[:, j] for j, name in enumerate(lay.inputs)}
     yaw = None
     for name, frame in YAW_INPUT_FIELDS.items():
-        if name in columns:
-            compass = columns[name] if frame == "compass" else compass_from_standard(columns[name])
+        if name in lay.inputs:
+            column = values[:, lay.inputs.index(name)]
+            compass = column if frame == "compass" else compass_from_standard(column)
             yaw = yaw_from_compass(compass, wind_direction_deg)
             yaw.setflags(write=False)
             break
@@ -203,7 +207,6 @@ def measurements_from_values(
         time_s=float(time_s),
         layout=lay,
         values_tm=values,
-        fields=MappingProxyType(columns),
         yaw_deg=yaw,
         wind_direction_deg=float(wind_direction_deg),
     )

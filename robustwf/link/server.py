@@ -31,7 +31,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
-from concurrent.futures import wait as wait_futures
+from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field, replace
 from os import PathLike
 from typing import Any, NamedTuple
@@ -187,6 +187,14 @@ class _Worker:
                 future.set_result(result)
 
 
+def _wait(future: Future, timeout_s: float) -> None:
+    """Wait at most ``timeout_s`` [s] for ``future`` (cheaper than ``concurrent.futures.wait``)."""
+    try:
+        future.exception(timeout=max(0.0, timeout_s))
+    except FutureTimeout:
+        pass
+
+
 def _positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InputError(name, "a number of seconds", value)
@@ -306,6 +314,7 @@ class LinkServer:
         self._stats = LinkStatistics()
         self._stop = threading.Event()
         self._done = threading.Event()
+        self._state_lock = threading.Lock()
         self._serving = False
         self._closed = False
         self._thread: threading.Thread | None = None
@@ -372,31 +381,22 @@ class LinkServer:
     def serve_forever(self) -> str:
         """Serve until the idle timeout or :meth:`stop`, then shut down cleanly.
 
+        May be called from any thread, once per server.
+
         Returns
         -------
         str
             Why it ended: ``"idle_timeout"`` or ``"stopped"`` (``"interrupted"`` is recorded
             when a ``KeyboardInterrupt`` ends it, which is then re-raised).
         """
-        if self._serving or self._closed:
-            raise LinkError("serve_forever: this server is already serving or closed")
-        self._serving = True
-        reason = "internal_error"
-        try:
-            reason = self._loop()
-        except KeyboardInterrupt:
-            reason = "interrupted"
-            raise
-        finally:
-            self._shutdown(reason)
-        return reason
+        self._claim("serve_forever")
+        return self._serve()
 
     def start(self) -> LinkServer:
         """Serve in a background thread; returns ``self``."""
-        if self._thread is not None or self._closed:
-            raise LinkError("start: this server is already serving or closed")
+        self._claim("start")
         self._thread = threading.Thread(
-            target=self.serve_forever, name="robustwf-link-server", daemon=True
+            target=self._serve, name="robustwf-link-server", daemon=True
         )
         self._thread.start()
         return self
@@ -412,9 +412,12 @@ class LinkServer:
     def close(self, timeout_s: float = 10.0) -> None:
         """Stop, wait for the shutdown and release everything (also if never served)."""
         self.stop()
-        if self._serving:
+        with self._state_lock:
+            serving = self._serving
+            self._serving = True
+        if serving:
             self.join(timeout_s)
-        elif not self._closed:
+        else:
             self._shutdown("stopped")
 
     def __enter__(self) -> LinkServer:
@@ -424,6 +427,23 @@ class LinkServer:
         self.close()
 
     # ------------------------------------------------------------------ the loop
+    def _claim(self, caller: str) -> None:
+        with self._state_lock:
+            if self._serving or self._closed:
+                raise LinkError(f"{caller}: this server is already serving or closed")
+            self._serving = True
+
+    def _serve(self) -> str:
+        reason = "internal_error"
+        try:
+            reason = self._loop()
+        except KeyboardInterrupt:
+            reason = "interrupted"
+            raise
+        finally:
+            self._shutdown(reason)
+        return reason
+
     def _loop(self) -> str:
         poller = zmq.Poller()
         poller.register(self._socket, zmq.POLLIN)
@@ -484,15 +504,21 @@ class LinkServer:
             frames = self._socket.recv_multipart(zmq.NOBLOCK)
         except zmq.Again:
             return
-        except zmq.ZMQError:
-            logger.exception("receive failed")
+        except zmq.ZMQError as err:
             self._stats.n_internal_errors += 1
+            logger.exception("receive failed")
+            if err.errno == zmq.EFSM:
+                # The REP socket still owes a reply (a send failed earlier): pay it with the
+                # held setpoints so the state machine can receive again.
+                self._send(self._held.reply)
             return
-        reply = self.handle_request(frames)
+        self._send(self.handle_request(frames))
+
+    def _send(self, reply: bytes) -> None:
         # Counted before the send so that a client that has its reply also sees it counted.
         self._stats.n_replies += 1
         try:
-            self._socket.send(reply, copy=False)
+            self._socket.send(reply)
         except zmq.ZMQError:
             self._stats.n_replies -= 1
             self._stats.n_send_errors += 1
@@ -587,13 +613,13 @@ class LinkServer:
         deadline = start + self.budget_s
         fresh = False
         if self._pending is not None:
-            wait_futures([self._pending], timeout=max(0.0, deadline - time.perf_counter()))
+            _wait(self._pending, deadline - time.perf_counter())
             if self._pending.done():
                 error = (not self._absorb()) or error
         if self._pending is None:
             self._stats.n_controller_updates += 1
             self._pending = self._worker.submit(self.controller.update, time_s, measurements)
-            wait_futures([self._pending], timeout=max(0.0, deadline - time.perf_counter()))
+            _wait(self._pending, deadline - time.perf_counter())
             if self._pending.done():
                 ok = self._absorb()
                 error = (not ok) or error

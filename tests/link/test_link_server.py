@@ -482,3 +482,21 @@ def test_fuzz_decode_or_hold_path_always_returns_a_sowfa_readable_reply():
     stats = server.statistics()
     assert stats.n_internal_errors == 0
     assert stats.n_requests == stats.n_accepted + stats.n_rejected_total
+
+
+def test_start_then_close_at_once_is_race_free():
+    errors = []
+    previous = threading.excepthook
+    threading.excepthook = lambda args: errors.append(args.exc_value)
+    try:
+        for _ in range(20):
+            server = LinkServer(GreedyController(2), 2, bind="tcp://127.0.0.1:0",
+                                poll_interval_s=0.01)
+            server.start()
+            server.close()
+            assert server.join(WAIT_S)
+            with pytest.raises(LinkError):
+                server.start()
+    finally:
+        threading.excepthook = previous
+    assert errors == []

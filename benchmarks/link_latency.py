@@ -1,0 +1,223 @@
+"""Round-trip latency of the SOWFA link on loopback.
+
+The SOWFA stand-in runs in a separate process (as SOWFA does) and times each request/reply:
+from handing the 9,900-byte request to ZeroMQ until the reply is back. That round trip covers
+the server's work: receive, decode (parse), controller hand-off to the worker thread and back,
+encode, send. Formatting the request and parsing the reply on the client side are done outside
+the timed region (they are SOWFA's cost, not ours).
+
+Controllers
+-----------
+``hold``   :class:`~robustwf.link.HoldController`: ``update`` returns ``None``, the held reply's
+           bytes are reused (no encode per message).
+``fresh``  a trivial controller returning new setpoints every step, so every reply is encoded.
+
+A bare pyzmq REQ/REP echo with the same message sizes is measured as the transport floor.
+
+Usage::
+
+    python benchmarks/link_latency.py --steps 3000 --repeat 3 --turbines 9 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import platform
+import threading
+import time
+import timeit
+from typing import Any
+
+import numpy as np
+import zmq
+
+from robustwf.link import HoldController, LinkServer, Setpoints, SowfaStandIn
+from robustwf.link.protocol import decode_request, encode_reply
+
+
+class FreshController:
+    """New setpoints every step (yaw follows time), so every reply is re-encoded."""
+
+    def __init__(self, n_turbines: int):
+        self.n = n_turbines
+        self._pitch = np.zeros(n_turbines)
+
+    def initial_setpoints(self) -> Setpoints:
+        return Setpoints.uniform(self.n)
+
+    def update(self, time_s: float, measurements: Any) -> Setpoints:
+        return Setpoints(yaw_deg=np.full(self.n, time_s % 25.0), pitch_deg=self._pitch)
+
+
+def _values(n_turbines: int, rng: np.random.Generator) -> np.ndarray:
+    return np.column_stack(
+        [rng.uniform(0.5e6, 5e6, n_turbines), rng.uniform(1e5, 4e6, n_turbines),
+         rng.uniform(1e4, 6e5, n_turbines)]
+    )
+
+
+def client_process(endpoint: str, n_turbines: int, steps: int, warmup: int, conn: Any) -> None:
+    """Run in a child process: ``steps + warmup`` timed exchanges; send the RTTs back [s]."""
+    rng = np.random.default_rng(1)
+    rtt = np.empty(steps + warmup)
+    with SowfaStandIn(endpoint, n_turbines, timeout_s=10.0, seed=2) as sowfa:
+        for k in range(steps + warmup):
+            payload = sowfa.format_request(20000.0 + 0.5 * k, _values(n_turbines, rng))
+            start = time.perf_counter()
+            reply = sowfa.exchange_raw(payload)
+            rtt[k] = time.perf_counter() - start
+            sowfa.read_reply(reply)
+    conn.send(rtt[warmup:])
+    conn.close()
+
+
+def echo_client(endpoint: str, size: int, steps: int, warmup: int, conn: Any) -> None:
+    """Child process of the bare pyzmq baseline."""
+    context = zmq.Context()
+    sock = context.socket(zmq.REQ)
+    sock.linger = 0
+    sock.rcvtimeo = 10000
+    sock.connect(endpoint)
+    payload = b"1" * size
+    rtt = np.empty(steps + warmup)
+    for k in range(steps + warmup):
+        start = time.perf_counter()
+        sock.send(payload)
+        sock.recv()
+        rtt[k] = time.perf_counter() - start
+    sock.close()
+    context.term()
+    conn.send(rtt[warmup:])
+    conn.close()
+
+
+def _run_client(target: Any, *args: Any) -> np.ndarray:
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=target, args=(*args, child))
+    proc.start()
+    child.close()
+    if not parent.poll(600):
+        proc.kill()
+        raise RuntimeError("benchmark client did not finish within 600 s")
+    result = parent.recv()
+    proc.join(30)
+    return result
+
+
+def bench_server(n_turbines: int, controller_name: str, steps: int, warmup: int) -> np.ndarray:
+    controller = (
+        HoldController(Setpoints.uniform(n_turbines)) if controller_name == "hold"
+        else FreshController(n_turbines)
+    )
+    server = LinkServer(controller, n_turbines, bind="tcp://127.0.0.1:0", budget_s=0.1,
+                        idle_timeout_s=600.0, poll_interval_s=0.05)
+    server.start()
+    try:
+        rtt = _run_client(client_process, server.endpoint, n_turbines, steps, warmup)
+    finally:
+        server.close()
+    stats = server.statistics()
+    if stats.n_held or stats.n_rejected_total or stats.n_replies != steps + warmup:
+        raise RuntimeError(f"unexpected server statistics: {stats}")
+    return rtt
+
+
+def bench_echo(size: int, reply_size: int, steps: int, warmup: int) -> np.ndarray:
+    context = zmq.Context()
+    sock = context.socket(zmq.REP)
+    sock.linger = 0
+    port = sock.bind_to_random_port("tcp://127.0.0.1")
+    reply = b"2" * reply_size
+
+    def serve() -> None:
+        poller = zmq.Poller()
+        poller.register(sock, zmq.POLLIN)
+        for _ in range(steps + warmup):
+            if not poller.poll(10000):
+                return
+            sock.recv()
+            sock.send(reply)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        rtt = _run_client(echo_client, f"tcp://127.0.0.1:{port}", size, steps, warmup)
+    finally:
+        thread.join(15)
+        sock.close()
+        context.term()
+    return rtt
+
+
+def bench_codec(n_turbines: int) -> dict:
+    rng = np.random.default_rng(3)
+    with SowfaStandIn("inproc://none", n_turbines) as sowfa:
+        request = sowfa.format_request(20000.25, _values(n_turbines, rng))
+    wire = np.column_stack([rng.uniform(250, 290, n_turbines), np.zeros(n_turbines)])
+    n = 2000
+    decode = min(timeit.repeat(lambda: decode_request(request, "2019", n_turbines),
+                               number=n, repeat=5)) / n
+    encode = min(timeit.repeat(lambda: encode_reply(wire), number=n, repeat=5)) / n
+    return {"decode_us": decode * 1e6, "encode_us": encode * 1e6,
+            "reply_bytes": len(encode_reply(wire))}
+
+
+def _summary(rtt_s: np.ndarray) -> dict:
+    us = np.asarray(rtt_s) * 1e6
+    return {"n": us.size, "median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
+            "mean_us": float(us.mean()), "max_us": float(us.max())}
+
+
+CASES = ("bare pyzmq echo (transport floor)", "server, hold controller",
+         "server, fresh setpoints each step")
+
+
+def _run_case(case: str, n_turbines: int, steps: int, warmup: int) -> np.ndarray:
+    if case == CASES[0]:
+        reply_bytes = bench_codec(n_turbines)["reply_bytes"]
+        return bench_echo(9900, reply_bytes, steps, warmup)
+    return bench_server(n_turbines, "hold" if case == CASES[1] else "fresh", steps, warmup)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=3000, help="timed exchanges per run")
+    parser.add_argument("--warmup", type=int, default=300, help="untimed exchanges first")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="runs of every case, interleaved so that machine load hits all alike")
+    parser.add_argument("--turbines", type=int, nargs="+", default=[9, 100])
+    args = parser.parse_args()
+
+    print("# SOWFA link latency, loopback, client in a separate process\n")
+    print(f"python {platform.python_version()}, pyzmq {zmq.__version__}, libzmq "
+          f"{zmq.zmq_version()}, {platform.machine()}, {os.cpu_count()} CPUs; "
+          f"load average before: {os.getloadavg()[0]:.2f}")
+    rtts: dict[tuple[int, str], list[np.ndarray]] = {}
+    for _ in range(args.repeat):
+        for n_t in args.turbines:
+            for case in CASES:
+                rtts.setdefault((n_t, case), []).append(
+                    _run_case(case, n_t, args.steps, args.warmup)
+                )
+    print(f"load average after: {os.getloadavg()[0]:.2f}; {args.repeat} runs x {args.steps} "
+          f"timed exchanges per case (after {args.warmup} warm-up)\n")
+    print("| turbines | case | median [µs] | p99 [µs] | mean [µs] | max [µs] | "
+          "best run's median [µs] |")
+    print("|---:|---|---:|---:|---:|---:|---:|")
+    for (n_t, case), runs in rtts.items():
+        r = _summary(np.concatenate(runs))
+        best = min(float(np.median(run)) * 1e6 for run in runs)
+        print(f"| {n_t} | {case} | {r['median_us']:.0f} | {r['p99_us']:.0f} | "
+              f"{r['mean_us']:.0f} | {r['max_us']:.0f} | {best:.0f} |")
+    print("\n| turbines | decode_request [µs] | encode_reply [µs] | reply [bytes] |")
+    print("|---:|---:|---:|---:|")
+    for n_t in args.turbines:
+        c = bench_codec(n_t)
+        print(f"| {n_t} | {c['decode_us']:.1f} | {c['encode_us']:.1f} | {c['reply_bytes']} |")
+
+
+if __name__ == "__main__":
+    main()
