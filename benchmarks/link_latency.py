@@ -53,8 +53,11 @@ class FreshController:
 
 def _values(n_turbines: int, rng: np.random.Generator) -> np.ndarray:
     return np.column_stack(
-        [rng.uniform(0.5e6, 5e6, n_turbines), rng.uniform(1e5, 4e6, n_turbines),
-         rng.uniform(1e4, 6e5, n_turbines)]
+        [
+            rng.uniform(0.5e6, 5e6, n_turbines),
+            rng.uniform(1e5, 4e6, n_turbines),
+            rng.uniform(1e4, 6e5, n_turbines),
+        ]
     )
 
 
@@ -109,11 +112,18 @@ def _run_client(target: Any, *args: Any) -> np.ndarray:
 
 def bench_server(n_turbines: int, controller_name: str, steps: int, warmup: int) -> np.ndarray:
     controller = (
-        HoldController(Setpoints.uniform(n_turbines)) if controller_name == "hold"
+        HoldController(Setpoints.uniform(n_turbines))
+        if controller_name == "hold"
         else FreshController(n_turbines)
     )
-    server = LinkServer(controller, n_turbines, bind="tcp://127.0.0.1:0", budget_s=0.1,
-                        idle_timeout_s=600.0, poll_interval_s=0.05)
+    server = LinkServer(
+        controller,
+        n_turbines,
+        bind="tcp://127.0.0.1:0",
+        budget_s=0.1,
+        idle_timeout_s=600.0,
+        poll_interval_s=0.05,
+    )
     server.start()
     try:
         rtt = _run_client(client_process, server.endpoint, n_turbines, steps, warmup)
@@ -158,21 +168,34 @@ def bench_codec(n_turbines: int) -> dict:
         request = sowfa.format_request(20000.25, _values(n_turbines, rng))
     wire = np.column_stack([rng.uniform(250, 290, n_turbines), np.zeros(n_turbines)])
     n = 2000
-    decode = min(timeit.repeat(lambda: decode_request(request, "2019", n_turbines),
-                               number=n, repeat=5)) / n
+    decode = (
+        min(timeit.repeat(lambda: decode_request(request, "2019", n_turbines), number=n, repeat=5))
+        / n
+    )
     encode = min(timeit.repeat(lambda: encode_reply(wire), number=n, repeat=5)) / n
-    return {"decode_us": decode * 1e6, "encode_us": encode * 1e6,
-            "reply_bytes": len(encode_reply(wire))}
+    return {
+        "decode_us": decode * 1e6,
+        "encode_us": encode * 1e6,
+        "reply_bytes": len(encode_reply(wire)),
+    }
 
 
 def _summary(rtt_s: np.ndarray) -> dict:
     us = np.asarray(rtt_s) * 1e6
-    return {"n": us.size, "median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
-            "mean_us": float(us.mean()), "max_us": float(us.max())}
+    return {
+        "n": us.size,
+        "median_us": float(np.median(us)),
+        "p99_us": float(np.percentile(us, 99)),
+        "mean_us": float(us.mean()),
+        "max_us": float(us.max()),
+    }
 
 
-CASES = ("bare pyzmq echo (transport floor)", "server, hold controller",
-         "server, fresh setpoints each step")
+CASES = (
+    "bare pyzmq echo (transport floor)",
+    "server, hold controller",
+    "server, fresh setpoints each step",
+)
 
 
 def _run_case(case: str, n_turbines: int, steps: int, warmup: int) -> np.ndarray:
@@ -186,15 +209,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="timed exchanges per run")
     parser.add_argument("--warmup", type=int, default=300, help="untimed exchanges first")
-    parser.add_argument("--repeat", type=int, default=3,
-                        help="runs of every case, interleaved so that machine load hits all alike")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=3,
+        help="runs of every case, interleaved so that machine load hits all alike",
+    )
     parser.add_argument("--turbines", type=int, nargs="+", default=[9, 100])
     args = parser.parse_args()
 
     print("# SOWFA link latency, loopback, client in a separate process\n")
-    print(f"python {platform.python_version()}, pyzmq {zmq.__version__}, libzmq "
-          f"{zmq.zmq_version()}, {platform.machine()}, {os.cpu_count()} CPUs; "
-          f"load average before: {os.getloadavg()[0]:.2f}")
+    print(
+        f"python {platform.python_version()}, pyzmq {zmq.__version__}, libzmq "
+        f"{zmq.zmq_version()}, {platform.machine()}, {os.cpu_count()} CPUs; "
+        f"load average before: {os.getloadavg()[0]:.2f}"
+    )
     rtts: dict[tuple[int, str], list[np.ndarray]] = {}
     for _ in range(args.repeat):
         for n_t in args.turbines:
@@ -202,16 +231,22 @@ def main() -> None:
                 rtts.setdefault((n_t, case), []).append(
                     _run_case(case, n_t, args.steps, args.warmup)
                 )
-    print(f"load average after: {os.getloadavg()[0]:.2f}; {args.repeat} runs x {args.steps} "
-          f"timed exchanges per case (after {args.warmup} warm-up)\n")
-    print("| turbines | case | median [µs] | p99 [µs] | mean [µs] | max [µs] | "
-          "best run's median [µs] |")
+    print(
+        f"load average after: {os.getloadavg()[0]:.2f}; {args.repeat} runs x {args.steps} "
+        f"timed exchanges per case (after {args.warmup} warm-up)\n"
+    )
+    print(
+        "| turbines | case | median [µs] | p99 [µs] | mean [µs] | max [µs] | "
+        "best run's median [µs] |"
+    )
     print("|---:|---|---:|---:|---:|---:|---:|")
     for (n_t, case), runs in rtts.items():
         r = _summary(np.concatenate(runs))
         best = min(float(np.median(run)) * 1e6 for run in runs)
-        print(f"| {n_t} | {case} | {r['median_us']:.0f} | {r['p99_us']:.0f} | "
-              f"{r['mean_us']:.0f} | {r['max_us']:.0f} | {best:.0f} |")
+        print(
+            f"| {n_t} | {case} | {r['median_us']:.0f} | {r['p99_us']:.0f} | "
+            f"{r['mean_us']:.0f} | {r['max_us']:.0f} | {best:.0f} |"
+        )
     print("\n| turbines | decode_request [µs] | encode_reply [µs] | reply [bytes] |")
     print("|---:|---:|---:|---:|")
     for n_t in args.turbines:

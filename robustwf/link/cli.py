@@ -20,7 +20,7 @@ from robustwf.link.protocol import LAYOUTS, FieldLayout
 from robustwf.link.security import SecurityConfig
 from robustwf.link.server import DEFAULT_BIND, DEFAULT_MAX_MESSAGE_BYTES, LinkServer
 
-__all__ = ["register", "serve_command", "main"]
+__all__ = ["main", "register", "serve_command"]
 
 logger = logging.getLogger(__name__)
 
@@ -39,53 +39,125 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         ),
     )
     farm = parser.add_mutually_exclusive_group(required=True)
-    farm.add_argument("--case", help="case name or file (e.g. acc2019): number of turbines and "
-                      "reference wind direction")
+    farm.add_argument(
+        "--case",
+        help="case name or file (e.g. acc2019): number of turbines and reference wind direction",
+    )
     farm.add_argument("--n-turbines", type=int, metavar="N", help="number of turbines (no case)")
-    parser.add_argument("--bind", default=DEFAULT_BIND,
-                        help=f"endpoint to bind (default {DEFAULT_BIND}; port 0 picks one)")
-    parser.add_argument("--layout", default="2019",
-                        help="field layout: 2019, 2020, or a YAML/JSON file with name, inputs, "
-                        "outputs (default 2019)")
-    parser.add_argument("--controller", choices=CONTROLLERS, default="greedy",
-                        help="greedy: yaw 0, pitch 0; hold: the fixed --yaw/--pitch "
-                        "(default greedy)")
-    parser.add_argument("--yaw", type=float, default=0.0, metavar="DEG",
-                        help="yaw setpoint of every turbine for --controller hold [deg, "
-                        "surrogate sign]")
-    parser.add_argument("--pitch", type=float, default=0.0, metavar="DEG",
-                        help="pitch setpoint for --controller hold [deg]")
-    parser.add_argument("--generator-torque", type=float, default=None, metavar="NM",
-                        help="generator torque setpoint [N m], needed by layouts that send it "
-                        "(2020)")
-    parser.add_argument("--wind-direction", type=float, default=None, metavar="DEG",
-                        help="reference wind direction of the compass conversion [deg] "
-                        "(default: the case's, else 270)")
-    parser.add_argument("--record", default=None, metavar="FILE.nc",
-                        help="record every exchange to this NetCDF file")
-    parser.add_argument("--flush-interval", type=float, default=2.0, metavar="S",
-                        help="seconds between rewrites of the recording (default 2)")
-    parser.add_argument("--idle-timeout", type=float, default=600.0, metavar="S",
-                        help="end of run after this many seconds without a request "
-                        "(default 600)")
-    parser.add_argument("--first-request-timeout", type=float, default=None, metavar="S",
-                        help="wait this long for the first request (default: --idle-timeout)")
-    parser.add_argument("--budget", type=float, default=0.1, metavar="S",
-                        help="longest wait for the controller per request [s] (default 0.1)")
-    parser.add_argument("--allow", action="append", default=[], metavar="IP",
-                        help="client address allowed to connect (repeat; required for a "
-                        "non-loopback --bind)")
-    parser.add_argument("--curve-cert", default=None, metavar="FILE",
-                        help="server CURVE secret certificate (zmq.auth format): clients must "
-                        "use CURVE")
-    parser.add_argument("--curve-clients", default=None, metavar="DIR",
-                        help="folder of allowed CURVE client public certificates (default: "
-                        "any client that knows the server key)")
-    parser.add_argument("--max-message-bytes", type=int, default=DEFAULT_MAX_MESSAGE_BYTES,
-                        metavar="B", help="ZMQ_MAXMSGSIZE: longer messages drop the connection "
-                        f"(default {DEFAULT_MAX_MESSAGE_BYTES})")
-    parser.add_argument("--log-level", default="INFO",
-                        choices=("DEBUG", "INFO", "WARNING", "ERROR"), help="default INFO")
+    parser.add_argument(
+        "--bind",
+        default=DEFAULT_BIND,
+        help=f"endpoint to bind (default {DEFAULT_BIND}; port 0 picks one)",
+    )
+    parser.add_argument(
+        "--layout",
+        default="2019",
+        help="field layout: 2019, 2020, or a YAML/JSON file with name, inputs, "
+        "outputs (default 2019)",
+    )
+    parser.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        default="greedy",
+        help="greedy: yaw 0, pitch 0; hold: the fixed --yaw/--pitch (default greedy)",
+    )
+    parser.add_argument(
+        "--yaw",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="yaw setpoint of every turbine for --controller hold [deg, surrogate sign]",
+    )
+    parser.add_argument(
+        "--pitch",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="pitch setpoint for --controller hold [deg]",
+    )
+    parser.add_argument(
+        "--generator-torque",
+        type=float,
+        default=None,
+        metavar="NM",
+        help="generator torque setpoint [N m], needed by layouts that send it (2020)",
+    )
+    parser.add_argument(
+        "--wind-direction",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="reference wind direction of the compass conversion [deg] "
+        "(default: the case's, else 270)",
+    )
+    parser.add_argument(
+        "--record",
+        default=None,
+        metavar="FILE.nc",
+        help="record every exchange to this NetCDF file",
+    )
+    parser.add_argument(
+        "--flush-interval",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="seconds between rewrites of the recording (default 2)",
+    )
+    parser.add_argument(
+        "--idle-timeout",
+        type=float,
+        default=600.0,
+        metavar="S",
+        help="end of run after this many seconds without a request (default 600)",
+    )
+    parser.add_argument(
+        "--first-request-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wait this long for the first request (default: --idle-timeout)",
+    )
+    parser.add_argument(
+        "--budget",
+        type=float,
+        default=0.1,
+        metavar="S",
+        help="longest wait for the controller per request [s] (default 0.1)",
+    )
+    parser.add_argument(
+        "--allow",
+        action="append",
+        default=[],
+        metavar="IP",
+        help="client address allowed to connect (repeat; required for a non-loopback --bind)",
+    )
+    parser.add_argument(
+        "--curve-cert",
+        default=None,
+        metavar="FILE",
+        help="server CURVE secret certificate (zmq.auth format): clients must use CURVE",
+    )
+    parser.add_argument(
+        "--curve-clients",
+        default=None,
+        metavar="DIR",
+        help="folder of allowed CURVE client public certificates (default: "
+        "any client that knows the server key)",
+    )
+    parser.add_argument(
+        "--max-message-bytes",
+        type=int,
+        default=DEFAULT_MAX_MESSAGE_BYTES,
+        metavar="B",
+        help="ZMQ_MAXMSGSIZE: longer messages drop the connection "
+        f"(default {DEFAULT_MAX_MESSAGE_BYTES})",
+    )
+    parser.add_argument(
+        "--log-level",
+        default="INFO",
+        choices=("DEBUG", "INFO", "WARNING", "ERROR"),
+        help="default INFO",
+    )
     parser.set_defaults(func=serve_command)
     return parser
 
@@ -128,11 +200,13 @@ def _security(args: argparse.Namespace) -> SecurityConfig:
         try:
             public, secret = zmq.auth.load_certificate(args.curve_cert)
         except (OSError, ValueError) as err:
-            raise ConfigError("--curve-cert", "a zmq secret certificate file", args.curve_cert) \
-                from err
+            raise ConfigError(
+                "--curve-cert", "a zmq secret certificate file", args.curve_cert
+            ) from err
         if secret is None:
-            raise ConfigError("--curve-cert", "a certificate holding the secret key",
-                              args.curve_cert)
+            raise ConfigError(
+                "--curve-cert", "a certificate holding the secret key", args.curve_cert
+            )
     if args.curve_clients is not None:
         folder = Path(args.curve_clients)
         if not folder.is_dir():

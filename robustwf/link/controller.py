@@ -21,11 +21,11 @@ from robustwf.errors import InputError
 from robustwf.link.protocol import YAW_INPUT_FIELDS, FieldLayout, get_layout
 
 __all__ = [
+    "GreedyController",
+    "HoldController",
     "Measurements",
     "Setpoints",
     "SupervisoryController",
-    "HoldController",
-    "GreedyController",
     "measurements_from_values",
     "wire_values_from_setpoints",
 ]

@@ -31,17 +31,17 @@ from numpy.typing import ArrayLike
 from robustwf.errors import ConfigError, InputError, ProtocolError
 
 __all__ = [
+    "LAYOUTS",
     "MAX_MESSAGE_BYTES",
     "SETPOINT_FIELDS",
     "YAW_INPUT_FIELDS",
     "FieldLayout",
-    "LAYOUTS",
-    "get_layout",
     "RejectReason",
     "RequestError",
     "decode_request",
     "encode_reply",
     "encode_request",
+    "get_layout",
     "max_reply_bytes",
 ]
 
@@ -305,9 +305,7 @@ def decode_request(
     if not tokens:
         raise RequestError(RejectReason.NOT_TEXT, "request", "space-separated numbers", raw[:60])
     if "_" in text:
-        raise RequestError(
-            RejectReason.NOT_A_NUMBER, "request", "numbers without '_'", raw[:60]
-        )
+        raise RequestError(RejectReason.NOT_A_NUMBER, "request", "numbers without '_'", raw[:60])
     expected_count = 1 + n_t * lay.n_inputs
     if len(tokens) != expected_count:
         raise RequestError(

@@ -124,7 +124,7 @@ class ExchangeRecorder:
         self.n_turbines = int(n_turbines)
         self.flush_interval_s = float(flush_interval_s)
         self.attrs = dict(attrs or {})
-        self._created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        self._created = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         self._rows: list[ExchangeRecord] = []
         self._n_converted = 0
         self._chunks: dict[str, list[np.ndarray]] = {}
@@ -201,14 +201,13 @@ class ExchangeRecorder:
             "setpoint_pitch_deg": np.stack([r.setpoints.pitch_deg for r in rows]),
             "setpoint_generator_torque_Nm": np.stack(
                 [
-                    nan_t if r.setpoints.generator_torque_Nm is None
+                    nan_t
+                    if r.setpoints.generator_torque_Nm is None
                     else r.setpoints.generator_torque_Nm
                     for r in rows
                 ]
             ),
-            "setpoint_wind_direction_deg": np.array(
-                [r.setpoints.wind_direction_deg for r in rows]
-            ),
+            "setpoint_wind_direction_deg": np.array([r.setpoints.wind_direction_deg for r in rows]),
             "held": np.array([r.held for r in rows], dtype=np.int8),
             "rejected": np.array([r.rejected for r in rows], dtype=np.int8),
             "controller_late": np.array([r.controller_late for r in rows], dtype=np.int8),
@@ -242,7 +241,11 @@ class ExchangeRecorder:
                 col("wall_time", (), float),
                 {"units": "s", "long_name": "request arrival, seconds since 1970-01-01 UTC"},
             ),
-            "time": ("step", col("time", (), float), {"units": "s", "long_name": "simulation time"}),
+            "time": (
+                "step",
+                col("time", (), float),
+                {"units": "s", "long_name": "simulation time"},
+            ),
         }
         for j, name in enumerate(lay.inputs):
             data[f"measured_{name}"] = (

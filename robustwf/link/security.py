@@ -24,11 +24,11 @@ from robustwf.errors import InputError, LinkError
 __all__ = [
     "ZAP_DOMAIN",
     "SecurityConfig",
-    "endpoint_host",
-    "is_loopback_endpoint",
-    "check_bind",
     "apply_security",
+    "check_bind",
+    "endpoint_host",
     "generate_curve_keypair",
+    "is_loopback_endpoint",
 ]
 
 logger = logging.getLogger(__name__)

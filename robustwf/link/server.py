@@ -34,7 +34,7 @@ from concurrent.futures import Future
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field, replace
 from os import PathLike
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Self
 
 import numpy as np
 import zmq
@@ -60,7 +60,7 @@ from robustwf.link.protocol import (
 from robustwf.link.recorder import ExchangeRecord, ExchangeRecorder
 from robustwf.link.security import SecurityConfig, apply_security, check_bind
 
-__all__ = ["DEFAULT_BIND", "DEFAULT_MAX_MESSAGE_BYTES", "LinkStatistics", "LinkServer"]
+__all__ = ["DEFAULT_BIND", "DEFAULT_MAX_MESSAGE_BYTES", "LinkServer", "LinkStatistics"]
 
 logger = logging.getLogger(__name__)
 
@@ -181,7 +181,7 @@ class _Worker:
                 continue
             try:
                 result = fn(*args)
-            except BaseException as err:
+            except BaseException as err:  # noqa: BLE001 - every outcome must reach the future
                 future.set_exception(err)
             else:
                 future.set_result(result)
@@ -291,7 +291,8 @@ class LinkServer:
             raise InputError("max_request_bytes", "a positive integer [bytes]", max_request_bytes)
         if not (isinstance(max_message_bytes, int) and max_message_bytes >= max_request_bytes):
             raise InputError(
-                "max_message_bytes", f"an integer >= max_request_bytes ({max_request_bytes})",
+                "max_message_bytes",
+                f"an integer >= max_request_bytes ({max_request_bytes})",
                 max_message_bytes,
             )
         self.max_request_bytes = max_request_bytes
@@ -360,7 +361,11 @@ class LinkServer:
         self._worker = _Worker()
         logger.info(
             "SOWFA link serving on %s: %d turbines, layout %s, budget %.3g s, idle timeout %.3g s",
-            self.endpoint, self.n_turbines, self.layout.name, self.budget_s, self.idle_timeout_s,
+            self.endpoint,
+            self.n_turbines,
+            self.layout.name,
+            self.budget_s,
+            self.idle_timeout_s,
         )
 
     # ------------------------------------------------------------------ public API
@@ -420,7 +425,7 @@ class LinkServer:
         else:
             self._shutdown("stopped")
 
-    def __enter__(self) -> LinkServer:
+    def __enter__(self) -> Self:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
@@ -583,7 +588,9 @@ class LinkServer:
         try:
             if len(frames) != 1:
                 raise RequestError(
-                    RejectReason.MULTIPART, "request", "a single-frame message",
+                    RejectReason.MULTIPART,
+                    "request",
+                    "a single-frame message",
                     f"{len(frames)} frames",
                 )
             time_s, values_tm = decode_request(
@@ -591,8 +598,10 @@ class LinkServer:
             )
             if self._last_time_s is not None and time_s < self._last_time_s and not self._new_peer:
                 raise RequestError(
-                    RejectReason.TIME_BACKWARDS, "time",
-                    f"a time >= the last accepted one ({self._last_time_s:g} s)", time_s,
+                    RejectReason.TIME_BACKWARDS,
+                    "time",
+                    f"a time >= the last accepted one ({self._last_time_s:g} s)",
+                    time_s,
                 )
         except RequestError as err:
             self._reject(err)
@@ -707,7 +716,11 @@ class LinkServer:
         logger.info(
             "SOWFA link closed (%s): %d requests, %d replies, %d held, rejected %s, "
             "%d controller errors",
-            reason, stats.n_requests, stats.n_replies, stats.n_held, stats.n_rejected or "none",
+            reason,
+            stats.n_requests,
+            stats.n_replies,
+            stats.n_held,
+            stats.n_rejected or "none",
             stats.n_controller_errors,
         )
         self._done.set()

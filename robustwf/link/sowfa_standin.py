@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import re
 from types import TracebackType
+from typing import Self
 
 import numpy as np
 import zmq
@@ -64,7 +65,8 @@ def stream_extract_floats(text: bytes, count: int) -> np.ndarray:
         match = _FLOAT_RE.match(text, pos)
         if match is None:
             raise ProtocolError(
-                f"reply value {i}", "a number (as stringstream >> float reads it)",
+                f"reply value {i}",
+                "a number (as stringstream >> float reads it)",
                 text[pos : pos + 40] if pos < len(text) else "end of text",
             )
         out[i] = float(match.group())
@@ -133,7 +135,7 @@ class SowfaStandIn:
         self.request_bytes = request_bytes
         self.address = address
         if source_ip is not None and address.startswith("tcp://"):
-            self._connect_to = f"tcp://{source_ip}:0;{address[len('tcp://'):]}"
+            self._connect_to = f"tcp://{source_ip}:0;{address[len('tcp://') :]}"
         elif source_ip is not None:
             raise InputError("source_ip", "a tcp:// address to connect to", address)
         else:
@@ -296,7 +298,7 @@ class SowfaStandIn:
         if self._own_context:
             self._context.term()
 
-    def __enter__(self) -> SowfaStandIn:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(

@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-
 from link_helpers import WAIT_S
 
 from robustwf.link import GreedyController, LinkServer, SowfaStandIn

@@ -24,8 +24,19 @@ N = 3
 def start_serve(*args: str) -> tuple[subprocess.Popen, str]:
     """Start ``python -m robustwf.link serve ...``; return it and the endpoint it printed."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "robustwf.link", "serve", "--n-turbines", str(N),
-         "--bind", "tcp://127.0.0.1:0", "--log-level", "WARNING", *args],
+        [
+            sys.executable,
+            "-m",
+            "robustwf.link",
+            "serve",
+            "--n-turbines",
+            str(N),
+            "--bind",
+            "tcp://127.0.0.1:0",
+            "--log-level",
+            "WARNING",
+            *args,
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
@@ -75,8 +86,9 @@ def test_serve_runs_until_idle_timeout_and_records(tmp_path, rng):
 
 def test_killed_server_leaves_a_complete_looking_file_marked_incomplete(tmp_path, rng):
     record = tmp_path / "killed.nc"
-    proc, endpoint = start_serve("--idle-timeout", "60", "--record", str(record),
-                                 "--flush-interval", "0.1")
+    proc, endpoint = start_serve(
+        "--idle-timeout", "60", "--record", str(record), "--flush-interval", "0.1"
+    )
     try:
         with SowfaStandIn(endpoint, N, timeout_s=WAIT_S) as sowfa:
             for k in range(25):
@@ -102,7 +114,7 @@ def test_sigterm_shuts_down_cleanly(tmp_path):
     record = tmp_path / "term.nc"
     proc, _ = start_serve("--idle-timeout", "60", "--record", str(record))
     proc.send_signal(signal.SIGTERM)
-    code, out, err = finish(proc)
+    code, _out, err = finish(proc)
     assert code == 0, err
     ds = open_record(record)
     assert ds.attrs["complete"] == 1 and ds.attrs["end_reason"] == "stopped"
@@ -127,8 +139,18 @@ def test_exposed_bind_without_allow_list_exits_2(capsys):
 def test_user_layout_file(tmp_path, capsys):
     layout = tmp_path / "layout.yaml"
     layout.write_text("name: mine\ninputs: [power_W, speed_rad_s]\noutputs: [yaw_compass_deg]\n")
-    args = ["serve", "--n-turbines", "2", "--bind", "tcp://127.0.0.1:0", "--idle-timeout", "0.1",
-            "--log-level", "WARNING", "--layout"]
+    args = [
+        "serve",
+        "--n-turbines",
+        "2",
+        "--bind",
+        "tcp://127.0.0.1:0",
+        "--idle-timeout",
+        "0.1",
+        "--log-level",
+        "WARNING",
+        "--layout",
+    ]
     assert main([*args, str(layout)]) == 0
     layout.write_text("name: mine\ninputs: [power_W]\noutputs: [thrust]\n")
     assert main([*args, str(layout)]) == 2
@@ -142,15 +164,39 @@ def test_case_gives_turbine_count_and_wind_direction(tmp_path, monkeypatch):
     fake.load_case = lambda name: case
     monkeypatch.setitem(sys.modules, "robustwf.cases", fake)
     record = tmp_path / "case.nc"
-    code = main(["serve", "--case", "anything", "--bind", "tcp://127.0.0.1:0", "--idle-timeout",
-                 "0.1", "--log-level", "WARNING", "--record", str(record)])
+    code = main(
+        [
+            "serve",
+            "--case",
+            "anything",
+            "--bind",
+            "tcp://127.0.0.1:0",
+            "--idle-timeout",
+            "0.1",
+            "--log-level",
+            "WARNING",
+            "--record",
+            str(record),
+        ]
+    )
     assert code == 0
     assert open_record(record).attrs["n_turbines"] == 4
 
 
 def test_2020_layout_needs_a_generator_torque(capsys):
-    base = ["serve", "--n-turbines", "2", "--layout", "2020", "--bind", "tcp://127.0.0.1:0",
-            "--idle-timeout", "0.1", "--log-level", "WARNING"]
+    base = [
+        "serve",
+        "--n-turbines",
+        "2",
+        "--layout",
+        "2020",
+        "--bind",
+        "tcp://127.0.0.1:0",
+        "--idle-timeout",
+        "0.1",
+        "--log-level",
+        "WARNING",
+    ]
     assert main(base) == 2
     assert "generator_torque" in capsys.readouterr().err
     assert main([*base, "--generator-torque", "40000"]) == 0

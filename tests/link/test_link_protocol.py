@@ -212,7 +212,7 @@ def test_fuzz_arbitrary_bytes_decode_or_raise_request_error(payload, n_turbines)
 
 
 _token = st.one_of(
-    st.floats(allow_nan=True, allow_infinity=True, width=32).map(lambda v: "%g" % v),
+    st.floats(allow_nan=True, allow_infinity=True, width=32).map(lambda v: format(v, "g")),
     st.sampled_from(["nan", "-nan", "inf", "1e", "--1", ".", "e5", "1.2.3", "0x1p3", "1_0", ""]),
     st.text(alphabet="0123456789.eE+- \t\x00\xff", max_size=8),
 )

@@ -109,8 +109,9 @@ def test_curve_client_key_allow_list(serve, standin, rng):
             curve_secret_key=secret, curve_public_key=public, curve_client_keys=(known[0],)
         ),
     )
-    bad = standin(server.endpoint, N, curve_server_key=public, curve_keypair=stranger,
-                  timeout_s=0.5)
+    bad = standin(
+        server.endpoint, N, curve_server_key=public, curve_keypair=stranger, timeout_s=0.5
+    )
     with pytest.raises(LinkError):
         bad.exchange(1.0, values_2019(N, rng))
     good = standin(server.endpoint, N, curve_server_key=public, curve_keypair=known)

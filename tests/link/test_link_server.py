@@ -99,8 +99,9 @@ def test_full_exchange_of_many_steps(serve, standin, rng, tmp_path):
     np.testing.assert_allclose(
         ds.setpoint_yaw_compass_deg.values[:, 0], [r[0, 0] for r in replies], atol=1e-4
     )
-    np.testing.assert_allclose(ds.measured_generator_power_W.values, np.stack(sent)[:, :, 0],
-                               rtol=1e-5)
+    np.testing.assert_allclose(
+        ds.measured_generator_power_W.values, np.stack(sent)[:, :, 0], rtol=1e-5
+    )
     assert not (tmp_path / "run.nc.part").exists()
 
 
@@ -130,8 +131,12 @@ def test_2020_layout_converts_yaw_both_ways(serve, standin):
 
         def update(self, time_s, m):
             self.seen.append(m)
-            return Setpoints(yaw_deg=[20.0, -10.0, 0.0], pitch_deg=[1.0, 2.0, 3.0],
-                             generator_torque_Nm=[1e4, 2e4, 3e4], wind_direction_deg=260.0)
+            return Setpoints(
+                yaw_deg=[20.0, -10.0, 0.0],
+                pitch_deg=[1.0, 2.0, 3.0],
+                generator_torque_Nm=[1e4, 2e4, 3e4],
+                wind_direction_deg=260.0,
+            )
 
     controller = YawBack()
     server = serve(controller, n_turbines=n, layout="2020")
@@ -183,9 +188,7 @@ class GatedController:
         return Setpoints.uniform(self.n, yaw_deg=time_s)
 
 
-def test_slow_controller_never_delays_the_reply_and_its_result_is_used_later(
-    serve, standin, rng
-):
+def test_slow_controller_never_delays_the_reply_and_its_result_is_used_later(serve, standin, rng):
     controller = GatedController()
     server = serve(controller, budget_s=0.05)
     sowfa = standin(server.endpoint)
@@ -320,15 +323,12 @@ def test_message_above_max_message_size_is_dropped_by_zmq_and_server_stays_usabl
     np.testing.assert_allclose(reply[:, 0], 270.0)
 
 
-def test_time_restarts_only_for_a_new_client_and_a_dead_client_is_harmless(
-    serve, standin, rng
-):
+def test_time_restarts_only_for_a_new_client_and_a_dead_client_is_harmless(serve, standin, rng):
     class Blocking(GatedController):
         def update(self, time_s, measurements):
             if time_s == 100.0:
                 self.started.set()
                 self.gate.wait(WAIT_S)
-            return None
 
     controller = Blocking()
     server = serve(controller, budget_s=2.0)
@@ -371,8 +371,14 @@ def test_fuzzed_payloads_over_the_socket_each_get_one_reply(serve, standin, rng)
 # ---------------------------------------------------------------- lifetime
 def test_idle_timeout_ends_the_run_cleanly(tmp_path, standin, rng):
     record = tmp_path / "idle.nc"
-    server = LinkServer(GreedyController(2), 2, bind="tcp://127.0.0.1:0", idle_timeout_s=0.3,
-                        poll_interval_s=0.01, record=record)
+    server = LinkServer(
+        GreedyController(2),
+        2,
+        bind="tcp://127.0.0.1:0",
+        idle_timeout_s=0.3,
+        poll_interval_s=0.01,
+        record=record,
+    )
     server.start()
     standin(server.endpoint, 2).exchange(1.0, values_2019(2, rng))
     assert server.join(WAIT_S)
@@ -384,8 +390,14 @@ def test_idle_timeout_ends_the_run_cleanly(tmp_path, standin, rng):
 
 
 def test_first_request_timeout_and_blocking_serve_forever():
-    server = LinkServer(GreedyController(2), 2, bind="tcp://127.0.0.1:0", idle_timeout_s=60.0,
-                        first_request_timeout_s=0.1, poll_interval_s=0.01)
+    server = LinkServer(
+        GreedyController(2),
+        2,
+        bind="tcp://127.0.0.1:0",
+        idle_timeout_s=60.0,
+        first_request_timeout_s=0.1,
+        poll_interval_s=0.01,
+    )
     assert server.serve_forever() == "idle_timeout"
     with pytest.raises(LinkError):
         server.serve_forever()
@@ -454,7 +466,10 @@ _backwards_texts = st.tuples(
     st.lists(st.floats(-1e7, 1e7, width=32), min_size=6, max_size=6),
 ).map(lambda t: encode_request(t[0], t[1]).encode())
 _payloads = st.one_of(
-    _valid_texts, _valid_texts, _backwards_texts, st.binary(max_size=10300),
+    _valid_texts,
+    _valid_texts,
+    _backwards_texts,
+    st.binary(max_size=10300),
     st.just(b"1 2 3 4 5 6 7 " * 800),
 )
 _frames = st.one_of(
@@ -490,8 +505,9 @@ def test_start_then_close_at_once_is_race_free():
     threading.excepthook = lambda args: errors.append(args.exc_value)
     try:
         for _ in range(20):
-            server = LinkServer(GreedyController(2), 2, bind="tcp://127.0.0.1:0",
-                                poll_interval_s=0.01)
+            server = LinkServer(
+                GreedyController(2), 2, bind="tcp://127.0.0.1:0", poll_interval_s=0.01
+            )
             server.start()
             server.close()
             assert server.join(WAIT_S)
