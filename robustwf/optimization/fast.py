@@ -12,7 +12,11 @@ sign of the yaw, so a local method started at zero yaw sits on a saddle. The sol
    gradients (the point, its ``n`` or ``2n`` perturbations and all scenarios in one call):
    L-BFGS-B for the smooth expected power, SLSQP on the epigraph form (worst case) or the
    Rockafellar-Uryasev form (CVaR) otherwise, whose constraint Jacobian is the per-scenario
-   Jacobian of the same call.
+   Jacobian of the same call;
+3. **refines** with a batched coordinate pattern search (moves of +-1, +-0.25 and +-0.05 deg of
+   every variable, all in one call per round), because the surrogate's added-turbulence
+   overlap makes the objective jump by a few hundred W to a few kW where a wake edge crosses a
+   rotor point, and a gradient method stops on the near side of such a step.
 
 The best candidate evaluated anywhere is returned.
 
@@ -32,7 +36,7 @@ from scipy.optimize import minimize
 from robustwf.errors import InputError
 from robustwf.optimization.problem import YawProblem
 
-__all__ = ["solve_fast", "sweep", "SolverOutput"]
+__all__ = ["solve_fast", "sweep", "refine", "SolverOutput"]
 
 
 @dataclass
@@ -125,6 +129,57 @@ def sweep(problem: YawProblem, x: np.ndarray, points: int = 5, passes: int = 1,
                 if cand[k] > base:
                     new[t] = values_a[k]
             x = new
+    return x, calls
+
+
+def refine(problem: YawProblem, x: np.ndarray, steps: tuple[float, ...] = (1.0, 0.25, 0.05),
+           max_rounds: int = 20) -> tuple[np.ndarray, int]:
+    """Batched coordinate pattern search around ``x``.
+
+    For each step size in turn, every variable is moved by ``+-step`` [deg] (within bounds),
+    all moves plus the combination of the previous round's improving moves in one solver call;
+    the best candidate becomes the new point, until no move improves. This steps over the
+    jumps that the added-turbulence overlap puts into the objective, where a gradient method
+    stops on the near side.
+
+    Returns
+    -------
+    x, calls
+        The refined vector and the number of solver calls used.
+    """
+    lo, hi = problem.bounds.T
+    n = x.size
+    x = x.copy()
+    calls = 0
+    for step in steps:
+        combined = None
+        for _ in range(max_rounds):
+            up = np.repeat(x[None, :], n, axis=0)
+            up[np.arange(n), np.arange(n)] = np.minimum(x + step, hi)
+            down = np.repeat(x[None, :], n, axis=0)
+            down[np.arange(n), np.arange(n)] = np.maximum(x - step, lo)
+            moves = np.vstack([up, down])
+            moves = moves[np.any(moves != x[None, :], axis=1)]
+            rows = [x[None, :], moves] + ([combined[None, :]] if combined is not None else [])
+            batch = np.vstack(rows)
+            val, _ = problem.evaluate(batch)
+            calls += 1
+            gain = val[1 : 1 + len(moves)] - val[0]
+            better = gain > 1e-12 * max(abs(val[0]), 1.0)
+            best = int(np.argmax(val))
+            if best == 0:
+                break
+            combined = x.copy()
+            order = np.argsort(-gain)
+            taken = np.zeros(n, dtype=bool)
+            for k in order[better[order]]:
+                var = int(np.flatnonzero(moves[k] != x)[0])
+                if not taken[var]:
+                    combined[var] = moves[k, var]
+                    taken[var] = True
+            x = batch[best].copy()
+            if np.array_equal(combined, x):
+                combined = None
     return x, calls
 
 
@@ -248,6 +303,7 @@ def solve_fast(
     group_tolerance: float = 1.0,
     fd_step: float = 0.01,
     fd_scheme: str = "central",
+    refine_steps: tuple[float, ...] = (1.0, 0.25, 0.05),
     maxiter: int = 100,
     ftol: float | None = None,
     gtol: float = 1e-8,
@@ -268,6 +324,11 @@ def solve_fast(
         Finite-difference step [deg].
     fd_scheme
         ``"central"`` (2n + 1 candidates per gradient) or ``"forward"`` (n + 1).
+    refine_steps
+        Step sizes [deg] of the coordinate pattern search (:func:`refine`) after the polish
+        (``()`` skips it). A second gradient polish after it gains next to nothing: the
+        refined point usually sits on the edge of a jump, where finite differences point
+        across the jump and the line search fails.
     maxiter
         Iteration limit of the polish.
     ftol
@@ -300,6 +361,9 @@ def solve_fast(
         res = _polish_risk(problem, x, cache, scale_x, scale_f, maxiter,
                            1e-6 if ftol is None else ftol)
     iterations += int(res.nit)
+    if refine_steps:
+        x, calls = refine(problem, problem.best_x, tuple(refine_steps))
+        iterations += calls
     status = "converged" if res.success else "stopped"
     return SolverOutput(x=problem.best_x.copy(), iterations=iterations, status=status,
                         success=bool(res.success), message=str(res.message))

@@ -241,19 +241,21 @@ class YawProblem:
     def evaluate(self, x_kn: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Objective values (K,) [W] and scenario powers (K, S) [W] of candidates (K, n).
 
-        Remembers the best candidate seen so far (:attr:`best_x`, :attr:`best_value`) and the
-        scenario powers of the baseline when it is among the candidates
+        Remembers the best feasible candidate seen so far (:attr:`best_x`, :attr:`best_value`)
+        and the scenario powers of the baseline when it is among the candidates
         (:attr:`baseline_power_s`).
         """
         x_kn = np.atleast_2d(np.asarray(x_kn, dtype=float))
         p_ks = self.scenario_power(x_kn)
         val = self.values(p_ks, x_kn)
+        lo, hi = self.bounds.T
+        feasible = np.all((x_kn >= lo[None, :]) & (x_kn <= hi[None, :]), axis=1)
         if self.baseline_power_s is None:
             hit = np.flatnonzero(np.all(x_kn == self._baseline[None, :], axis=1))
             if hit.size:
                 self.baseline_power_s = p_ks[hit[0]].copy()
-        k = int(np.argmax(val))
-        if val[k] > self.best_value:
+        k = int(np.argmax(np.where(feasible, val, -np.inf)))
+        if feasible[k] and val[k] > self.best_value:
             self.best_value = float(val[k])
             self.best_x = x_kn[k].copy()
             self.best_power_s = p_ks[k].copy()
