@@ -70,7 +70,7 @@ def sample_points(
     z_ref = turbine.hub_height if inflow.reference_height is None else inflow.reference_height
     u_init = u_s[:, None] * (zp[None, :] / z_ref) ** inflow.shear_exponent
     out = np.empty((n_s, xp.size))
-    kernel.sample(model.kind, np.ascontiguousarray(_param_matrix(model, n_s, params)), xt, yt,
+    kernel.sample(model.kind, np.array(_param_matrix(model, n_s, params), order="C"), xt, yt,
                   np.ascontiguousarray(result.yaw), result.thrust_coefficient,
                   result.turbulence_intensity, xq, yq, zp, u_init, float(turbine.hub_height),
                   float(turbine.rotor_diameter), out)

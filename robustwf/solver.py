@@ -78,12 +78,18 @@ class Inflow:
             raise InputError("turbulence_intensity", "values in [0, 1]", self.turbulence_intensity)
         if not (np.isfinite(self.air_density) and self.air_density > 0):
             raise InputError("air_density", "a positive number [kg/m^3]", self.air_density)
+        if not np.isfinite(self.shear_exponent):
+            raise InputError("shear_exponent", "a finite number [-]", self.shear_exponent)
+        if self.reference_height is not None and not (
+                np.isfinite(self.reference_height) and self.reference_height > 0):
+            raise InputError("reference_height", "a positive height [m] or None",
+                             self.reference_height)
         try:
             u, wd, ti = np.broadcast_arrays(u, wd, ti)
         except ValueError as err:
             raise InputError("inflow", "wind_speed, wind_direction and turbulence_intensity of "
                              "equal length or scalars", (u.shape, wd.shape, ti.shape)) from err
-        return u, wd, ti
+        return np.array(u), np.array(wd), np.array(ti)
 
 
 @dataclass(frozen=True)
@@ -313,7 +319,7 @@ def evaluate(
     else:
         pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
     out = [np.empty((n_s, n_t)) for _ in range(4)]
-    kernel.sweep(model.kind, np.ascontiguousarray(params_sn), order, xr_st, yr_st,
+    kernel.sweep(model.kind, np.array(params_sn, order="C"), order, xr_st, yr_st,
                  np.ascontiguousarray(yaw_st), np.ascontiguousarray(pitch_st),
                  u_init_sp, dy_p, dz_p, ti_s, float(diameter), float(model.ti_range),
                  turbine.wind_speed, turbine.ct, pitch_grid, pws_grid, np.ascontiguousarray(ct_ratio),

@@ -61,8 +61,8 @@ class PitchTable:
     """Cp and Ct versus blade pitch [deg] and wind speed [m/s] on a regular grid.
 
     Used only through the derating ratios ``Cp(pitch, u)/Cp(0, u)`` and
-    ``Ct(pitch, u)/Ct(0, u)``, tabulated on the same grid and interpolated bilinearly (clamped
-    to the grid).
+    ``Ct(pitch, u)/Ct(0, u)``, capped at 1, tabulated on the same grid and interpolated
+    bilinearly (clamped to the grid).
     """
 
     pitch_deg: np.ndarray
@@ -72,13 +72,14 @@ class PitchTable:
 
     @property
     def cp_ratio(self) -> np.ndarray:
-        """``Cp(pitch, u) / Cp(0, u)`` on the grid [-]."""
-        return self.cp / self.cp[0]
+        """``min(Cp(pitch, u) / Cp(0, u), 1)`` on the grid [-]: derating never adds power
+        (above rated the FLORISSE_M table's ratio exceeds 1)."""
+        return np.minimum(self.cp / self.cp[0], 1.0)
 
     @property
     def ct_ratio(self) -> np.ndarray:
-        """``Ct(pitch, u) / Ct(0, u)`` on the grid [-]."""
-        return self.ct / self.ct[0]
+        """``min(Ct(pitch, u) / Ct(0, u), 1)`` on the grid [-]."""
+        return np.minimum(self.ct / self.ct[0], 1.0)
 
     def ratios(self, pitch: ArrayLike, wind_speed: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Derating ratios of power and thrust [-] at ``pitch`` [deg] and ``wind_speed`` [m/s]."""
@@ -294,6 +295,16 @@ def _curve(mapping: Any, where: str, xkey: str, ykey: str) -> tuple[np.ndarray, 
     return x, y
 
 
+def _positive_float(value: Any, field: str) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(field, "a positive number [m]", value) from err
+    if not (np.isfinite(out) and out > 0):
+        raise ConfigError(field, "a positive number [m]", value)
+    return out
+
+
 def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.225) -> Turbine:
     """Load a turbine from a windIO ``turbine`` YAML file or mapping.
 
@@ -325,7 +336,8 @@ def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.22
                           sorted(unknown))
     if "Ct_curve" not in perf:
         raise ConfigError("turbine.performance.Ct_curve", "a Ct curve (missing)", sorted(perf))
-    d = float(data["rotor_diameter"])
+    d = _positive_float(data["rotor_diameter"], "turbine.rotor_diameter")
+    hub = _positive_float(data["hub_height"], "turbine.hub_height")
     ws_ct, ct = _curve(perf["Ct_curve"], "turbine.performance.Ct_curve", "Ct_wind_speeds", "Ct_values")
     if "power_curve" in perf:
         ws_p, p = _curve(perf["power_curve"], "turbine.performance.power_curve",
@@ -341,7 +353,7 @@ def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.22
     return Turbine(
         name=str(data.get("name", "windio")),
         rotor_diameter=d,
-        hub_height=float(data["hub_height"]),
+        hub_height=hub,
         wind_speed=ws,
         power=np.interp(ws, ws_p, p),
         ct=np.interp(ws, ws_ct, ct),

@@ -402,10 +402,6 @@ def test_bad_inflow_names_the_field(inflow, field):
     assert err.value.field == field
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "Inflow.arrays() checks wind_speed, wind_direction, turbulence_intensity and air_density "
-    "but not shear_exponent or reference_height: NaN/inf shear or a reference height <= 0 "
-    "give NaN powers silently instead of an InputError naming the field"))
 @pytest.mark.parametrize("inflow, field", [
     (Inflow(8.0, 270.0, 0.06, shear_exponent=NAN), "shear_exponent"),
     (Inflow(8.0, 270.0, 0.06, reference_height=-90.0), "reference_height"),

@@ -130,11 +130,6 @@ def test_pitch_ratios_are_one_at_zero_pitch():
     np.testing.assert_allclose(rct, 1.0, rtol=1e-14)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "above rated the FLORISSE_M Cp ratio Cp(pitch, u)/Cp(0, u) exceeds 1 (1.013 at 0.5 deg, "
-    "15 m/s), and turbine.power multiplies the rated 5 MW by it: 1 deg of pitch at 14 m/s gives "
-    "5.06 MW. Derating should never raise power above the unpitched value (clip the ratio to "
-    "<= 1, or cap P at the table's rated power)"))
 @pytest.mark.parametrize("u", [13.0, 14.0, 15.0, 18.0])
 def test_pitch_never_raises_power_above_rated(u):
     for pitch in (0.5, 1.0, 2.0):
@@ -273,10 +268,6 @@ def test_windio_top_level_must_be_a_mapping(tmp_path):
     assert err.value.field == "turbine"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "load_windio_turbine converts hub_height and rotor_diameter with a bare float(): a "
-    "non-numeric value raises a plain ValueError without the field name instead of ConfigError "
-    "('turbine.hub_height')"))
 def test_windio_non_numeric_geometry_names_the_field():
     with pytest.raises(ConfigError) as err:
         load_windio_turbine(add(windio(), "ninety", "hub_height"))

@@ -174,10 +174,6 @@ def test_potential_core_is_continuous_with_the_far_wake_at_x0(yaw):
     np.testing.assert_allclose(core, 1.0 - math.sqrt(1.0 - ct), rtol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "deficit_bastankhah2016 returns NaN for 0 < dx < ~1e-154 m: in the near-wake branch "
-    "frac = dx/x0 squares to 0 and exp(-shell**2 / frac**2) evaluates 0/0 on the core axis "
-    "(the NumPy version before the numba rewrite clipped frac to >= 1e-9)"))
 def test_potential_core_just_behind_the_rotor_is_finite():
     ct, ti = 0.7, 0.06
     on_axis = def_b16(1e-200, 0.0, 0.0, ct, ti)

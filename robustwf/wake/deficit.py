@@ -73,7 +73,7 @@ def deficit_bastankhah2016(dx, dy, dz, x0, yaw_deg, ct, diameter, k):
         return c * math.exp(-0.5 * (dy * dy / (sigma_y * sigma_y) + dz * dz / (sigma_z * sigma_z)))
     radius = 0.5 * diameter
     rho = math.sqrt((dy / (radius * cg)) ** 2 + (dz / radius) ** 2)
-    frac = dx / x0
+    frac = max(dx / x0, 1e-9)
     shell = max(rho - (1.0 - frac), 0.0)
     return (1.0 - math.sqrt(1.0 - ct)) * math.exp(-shell * shell / (frac * frac))
 
