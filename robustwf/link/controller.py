@@ -43,7 +43,7 @@ def _frozen_1d(name: str, value: ArrayLike, n: int | None = None) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Setpoints:
     """Setpoints for every turbine, in the surrogate's frame.
 
@@ -62,7 +62,7 @@ class Setpoints:
         Reference wind direction [deg, meteorological] for the compass conversion: a yaw of
         ``g`` is sent as compass ``wind_direction_deg - g``.
 
-    The arrays are copied and made read-only.
+    The arrays are copied and made read-only. Instances compare by identity (they hold arrays).
     """
 
     yaw_deg: np.ndarray
@@ -116,7 +116,7 @@ class Setpoints:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Measurements:
     """One request's measurements, per turbine.
 

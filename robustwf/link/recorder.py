@@ -46,7 +46,7 @@ logger = logging.getLogger(__name__)
 ENGINE = "h5netcdf"
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class ExchangeRecord:
     """One request and its reply.
 

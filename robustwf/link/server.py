@@ -58,7 +58,7 @@ from robustwf.link.protocol import (
     max_reply_bytes,
 )
 from robustwf.link.recorder import ExchangeRecord, ExchangeRecorder
-from robustwf.link.security import SecurityConfig, apply_security, check_bind
+from robustwf.link.security import SecurityConfig, apply_security, check_bind, endpoint_host
 
 __all__ = ["DEFAULT_BIND", "DEFAULT_MAX_MESSAGE_BYTES", "LinkServer", "LinkStatistics"]
 
@@ -333,6 +333,8 @@ class LinkServer:
         try:
             self._socket.linger = 0
             self._socket.setsockopt(zmq.MAXMSGSIZE, self.max_message_bytes)
+            if ":" in endpoint_host(bind)[1]:
+                self._socket.ipv6 = True
             self._auth = apply_security(self._context, self._socket, self.security)
             self._monitor = self._socket.get_monitor_socket(_MONITOR_EVENTS)
             self._socket.bind(bind)
@@ -585,6 +587,7 @@ class LinkServer:
         error = False
         if self._pending is not None and self._pending.done():
             error = not self._absorb()
+        time_s, values_tm = float("nan"), None
         try:
             if len(frames) != 1:
                 raise RequestError(
@@ -609,7 +612,7 @@ class LinkServer:
             late = self._pending is not None
             if late:
                 self._stats.n_controller_late += 1
-            return self._held.reply, (float("nan"), None, int(err.reason), True, late, error)
+            return self._held.reply, (time_s, values_tm, int(err.reason), True, late, error)
 
         if self._new_peer and self._last_time_s is not None and time_s < self._last_time_s:
             logger.info("new client: simulation time restarts at %g s", time_s)
@@ -659,8 +662,7 @@ class LinkServer:
             return True
         err = future.exception()
         if err is not None:
-            self._stats.n_controller_errors += 1
-            logger.error(
+            self._controller_failed(
                 "controller update raised; holding setpoints",
                 exc_info=(type(err), err, err.__traceback__),
             )
@@ -671,10 +673,17 @@ class LinkServer:
         try:
             self._held = self._make_held(result)
         except (InputError, ProtocolError) as bad:
-            self._stats.n_controller_errors += 1
-            logger.error("controller returned invalid setpoints (%s); holding", bad)
+            self._controller_failed(f"controller returned invalid setpoints ({bad}); holding")
             return False
         return True
+
+    def _controller_failed(self, message: str, exc_info: Any = None) -> None:
+        self._stats.n_controller_errors += 1
+        count = self._stats.n_controller_errors
+        if count <= _LOG_FIRST:
+            logger.error(message, exc_info=exc_info)
+        elif count % _LOG_EVERY == 0:
+            logger.error("%d controller failures so far; latest: %s", count, message)
 
     def _reject(self, err: RequestError) -> None:
         name = err.reason.name.lower()

@@ -134,6 +134,7 @@ class SowfaStandIn:
         self.timeout_s = float(timeout_s)
         self.request_bytes = request_bytes
         self.address = address
+        self._source_ip = source_ip
         if source_ip is not None and address.startswith("tcp://"):
             self._connect_to = f"tcp://{source_ip}:0;{address[len('tcp://') :]}"
         elif source_ip is not None:
@@ -167,6 +168,8 @@ class SowfaStandIn:
         sock.linger = 0
         sock.rcvtimeo = int(self.timeout_s * 1000)
         sock.sndtimeo = int(self.timeout_s * 1000)
+        if self.address.startswith("tcp://[") or (self._source_ip or "").count(":"):
+            sock.ipv6 = True
         if self._curve is not None:
             server_key, public, secret = self._curve
             sock.curve_serverkey = server_key

@@ -516,3 +516,14 @@ def test_start_then_close_at_once_is_race_free():
     finally:
         threading.excepthook = previous
     assert errors == []
+
+
+def test_ipv6_loopback(standin, rng):
+    try:
+        server = LinkServer(GreedyController(2), 2, bind="tcp://[::1]:0", poll_interval_s=0.01)
+    except LinkError as err:
+        pytest.skip(f"no IPv6 loopback here: {err}")
+    with server:
+        assert server.endpoint.startswith("tcp://[::1]:")
+        reply = standin(server.endpoint, 2).exchange(1.0, values_2019(2, rng))
+    np.testing.assert_allclose(reply[:, 0], 270.0)
