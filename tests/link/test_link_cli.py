@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from link_helpers import WAIT_S, values_2019, wait_until
 
+from robustwf.errors import ConfigError
 from robustwf.link import SowfaStandIn, open_record
 from robustwf.link.cli import main, register
 
@@ -200,3 +201,40 @@ def test_2020_layout_needs_a_generator_torque(capsys):
     assert main(base) == 2
     assert "generator_torque" in capsys.readouterr().err
     assert main([*base, "--generator-torque", "40000"]) == 0
+
+
+def test_curve_certificates_and_allow_list_become_security_settings(tmp_path):
+    import zmq.auth
+
+    from robustwf.link.cli import _security
+
+    server_public, server_secret = zmq.auth.create_certificates(tmp_path, "server")
+    clients = tmp_path / "clients"
+    clients.mkdir()
+    zmq.auth.create_certificates(clients, "sowfa_proxy")
+    (clients / "sowfa_proxy.key_secret").unlink()
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(
+        [
+            "serve",
+            "--n-turbines",
+            "2",
+            "--allow",
+            "127.0.0.2",
+            "--allow",
+            "127.0.0.3",
+            "--curve-cert",
+            server_secret,
+            "--curve-clients",
+            str(clients),
+        ]
+    )
+    security = _security(args)
+    assert security.allow == ("127.0.0.2", "127.0.0.3")
+    assert security.uses_curve
+    assert security.curve_public_key == zmq.auth.load_certificate(server_public)[0]
+    assert len(security.curve_client_keys) == 1
+    args.curve_cert = server_public
+    with pytest.raises(ConfigError, match="secret"):
+        _security(args)
