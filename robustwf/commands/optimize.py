@@ -15,37 +15,76 @@ __all__ = ["register", "run"]
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``optimize`` subcommand to an ``argparse`` subparsers object."""
     p = sub.add_parser(
-        "optimize", help="optimise yaw set-points over uncertain wind directions",
+        "optimize",
+        help="optimise yaw set-points over uncertain wind directions",
         description="Scenario-based robust yaw optimisation: maximise the expected farm power, "
-                    "its CVaR or its worst case over a discretised wind-direction distribution "
-                    "(the 2019 tutorial's 5 points on [-2 sigma, 2 sigma]).")
+        "its CVaR or its worst case over a discretised wind-direction distribution "
+        "(the 2019 tutorial's 5 points on [-2 sigma, 2 sigma]).",
+    )
     add_farm_options(p)
-    p.add_argument("--wind-speed", type=float, help="free-stream wind speed [m/s] "
-                   "(default: the case's)")
-    p.add_argument("--wind-direction", type=float,
-                   help="nominal meteorological wind direction [deg] (270 = from the west)")
+    p.add_argument(
+        "--wind-speed", type=float, help="free-stream wind speed [m/s] (default: the case's)"
+    )
+    p.add_argument(
+        "--wind-direction",
+        type=float,
+        help="nominal meteorological wind direction [deg] (270 = from the west)",
+    )
     p.add_argument("--ti", type=float, help="ambient turbulence intensity [-]")
-    p.add_argument("--sigma", type=float, default=0.0,
-                   help="standard deviation of the wind direction [deg] (0: deterministic)")
-    p.add_argument("--points", type=int, default=5, help="scenarios of the wind direction "
-                   "(default 5)")
-    p.add_argument("--discretisation", choices=["paper", "gauss-hermite"], default="paper",
-                   help="paper: equally spaced on [-2 sigma, 2 sigma] with normal-pdf weights "
-                        "(default); gauss-hermite: Gauss-Hermite quadrature")
-    p.add_argument("--objective", choices=["expected", "cvar", "worst"], default="expected",
-                   help="expected farm power (default), CVaR of the power loss, or worst case")
-    p.add_argument("--alpha", type=float, default=0.9,
-                   help="CVaR level: mean power over the worst 1 - alpha (default 0.9)")
-    p.add_argument("--bounds", type=float_list, default=[-25.0, 25.0],
-                   help="yaw bounds low,high [deg] (default -25,25)")
-    p.add_argument("--pitch-bounds", type=float_list, default=None,
-                   help="optimise pitch too, within low,high [deg] (e.g. 0,5)")
-    p.add_argument("--yaw-frame", choices=["heading", "wind"], default="heading",
-                   help="heading: the nacelle heading is held while the wind direction varies "
-                        "(default); wind: the misalignment is held (the 2019 code)")
-    p.add_argument("--solver", choices=["fast", "scp"], default="fast",
-                   help="fast: batched sweep + L-BFGS-B/SLSQP (default); scp: cvxpy "
-                        "sequential convex programme")
+    p.add_argument(
+        "--sigma",
+        type=float,
+        default=0.0,
+        help="standard deviation of the wind direction [deg] (0: deterministic)",
+    )
+    p.add_argument(
+        "--points", type=int, default=5, help="scenarios of the wind direction (default 5)"
+    )
+    p.add_argument(
+        "--discretisation",
+        choices=["paper", "gauss-hermite"],
+        default="paper",
+        help="paper: equally spaced on [-2 sigma, 2 sigma] with normal-pdf weights "
+        "(default); gauss-hermite: Gauss-Hermite quadrature",
+    )
+    p.add_argument(
+        "--objective",
+        choices=["expected", "cvar", "worst"],
+        default="expected",
+        help="expected farm power (default), CVaR of the power loss, or worst case",
+    )
+    p.add_argument(
+        "--alpha",
+        type=float,
+        default=0.9,
+        help="CVaR level: mean power over the worst 1 - alpha (default 0.9)",
+    )
+    p.add_argument(
+        "--bounds",
+        type=float_list,
+        default=[-25.0, 25.0],
+        help="yaw bounds low,high [deg] (default -25,25)",
+    )
+    p.add_argument(
+        "--pitch-bounds",
+        type=float_list,
+        default=None,
+        help="optimise pitch too, within low,high [deg] (e.g. 0,5)",
+    )
+    p.add_argument(
+        "--yaw-frame",
+        choices=["heading", "wind"],
+        default="heading",
+        help="heading: the nacelle heading is held while the wind direction varies "
+        "(default); wind: the misalignment is held (the 2019 code)",
+    )
+    p.add_argument(
+        "--solver",
+        choices=["fast", "scp"],
+        default="fast",
+        help="fast: batched sweep + L-BFGS-B/SLSQP (default); scp: cvxpy "
+        "sequential convex programme",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     # argparse reads "-25,25" as an option; let number lists that start with a minus sign be
     # values so that "--bounds -25,25" works as well as "--bounds=-25,25".
@@ -72,37 +111,54 @@ def run(args: argparse.Namespace) -> int:
     farm, model, inflow = farm_and_model(args)
     inflow = Inflow(
         wind_speed=inflow.wind_speed if args.wind_speed is None else args.wind_speed,
-        wind_direction=inflow.wind_direction if args.wind_direction is None
+        wind_direction=inflow.wind_direction
+        if args.wind_direction is None
         else args.wind_direction,
         turbulence_intensity=inflow.turbulence_intensity if args.ti is None else args.ti,
         air_density=inflow.air_density,
         shear_exponent=inflow.shear_exponent,
         reference_height=inflow.reference_height,
     )
-    scenarios = wind_direction_scenarios(inflow, args.sigma, n=args.points,
-                                         method=args.discretisation)
-    result = optimize_yaw(farm, model, scenarios, args.objective, alpha=args.alpha,
-                          bounds=_pair("--bounds", args.bounds),
-                          pitch_bounds=_pair("--pitch-bounds", args.pitch_bounds),
-                          yaw_frame=args.yaw_frame, solver=args.solver)
+    scenarios = wind_direction_scenarios(
+        inflow, args.sigma, n=args.points, method=args.discretisation
+    )
+    result = optimize_yaw(
+        farm,
+        model,
+        scenarios,
+        args.objective,
+        alpha=args.alpha,
+        bounds=_pair("--bounds", args.bounds),
+        pitch_bounds=_pair("--pitch-bounds", args.pitch_bounds),
+        yaw_frame=args.yaw_frame,
+        solver=args.solver,
+    )
     if args.json:
         payload = result.to_dict()
         payload["model"] = model.name
         print_json(payload)
         return 0
-    print(f"model {model.name}; wind {float(scenarios.wind_speed[0]):.2f} m/s from "
-          f"{scenarios.nominal_wind_direction:.1f} deg, TI {float(inflow.turbulence_intensity):.3f}"
-          f", sigma {args.sigma:g} deg ({scenarios.n_scenarios} scenarios, {args.discretisation})")
-    print(f"objective {result.objective}"
-          + (f" (alpha {result.alpha:g})" if result.objective == "cvar" else "")
-          + f", frame {result.yaw_frame}, solver {result.solver}: {result.status}")
+    print(
+        f"model {model.name}; wind {float(scenarios.wind_speed[0]):.2f} m/s from "
+        f"{scenarios.nominal_wind_direction:.1f} deg, TI {float(inflow.turbulence_intensity):.3f}"
+        f", sigma {args.sigma:g} deg ({scenarios.n_scenarios} scenarios, {args.discretisation})"
+    )
+    print(
+        f"objective {result.objective}"
+        + (f" (alpha {result.alpha:g})" if result.objective == "cvar" else "")
+        + f", frame {result.yaw_frame}, solver {result.solver}: {result.status}"
+    )
     print(f"{'turbine':>7} {'yaw deg':>8} {'paper deg':>9} {'pitch deg':>9}")
     paper = paper_yaw_from_yaw(result.yaw) + 0.0
     for i in range(farm.n_turbines):
         print(f"{i:>7} {result.yaw[i]:8.2f} {paper[i]:9.2f} {result.pitch[i]:9.2f}")
-    print(f"expected farm power {result.expected_farm_power / 1e6:.4f} MW "
-          f"(baseline {result.baseline_expected_farm_power / 1e6:.4f} MW, "
-          f"gain {result.gain_pct:+.2f} %)")
-    print(f"{result.evaluations} candidates x {scenarios.n_scenarios} scenarios in "
-          f"{result.solver_calls} solver calls, {result.wall_time * 1e3:.1f} ms")
+    print(
+        f"expected farm power {result.expected_farm_power / 1e6:.4f} MW "
+        f"(baseline {result.baseline_expected_farm_power / 1e6:.4f} MW, "
+        f"gain {result.gain_pct:+.2f} %)"
+    )
+    print(
+        f"{result.evaluations} candidates x {scenarios.n_scenarios} scenarios in "
+        f"{result.solver_calls} solver calls, {result.wall_time * 1e3:.1f} ms"
+    )
     return 0 if np.isfinite(result.expected_farm_power) else 1

@@ -30,29 +30,38 @@ from numpy.typing import ArrayLike
 from robustwf.conventions import heading_from_yaw
 from robustwf.errors import InputError
 from robustwf.farm import Farm
-from robustwf.optimization.objectives import OBJECTIVES, cvar_power, expected_power, \
-    objective_value, worst_case_power
+from robustwf.optimization.objectives import (
+    OBJECTIVES,
+    cvar_power,
+    expected_power,
+    objective_value,
+    worst_case_power,
+)
 from robustwf.optimization.problem import YawProblem
 from robustwf.optimization.result import OptimizationResult
-from robustwf.optimization.scenarios import Scenarios, posterior_scenarios, \
-    wind_direction_points, wind_direction_scenarios
+from robustwf.optimization.scenarios import (
+    Scenarios,
+    posterior_scenarios,
+    wind_direction_points,
+    wind_direction_scenarios,
+)
 from robustwf.solver import Inflow, RotorGrid
 from robustwf.wake.models import WakeModel
 
 __all__ = [
-    "optimize_yaw",
-    "OptimizationResult",
-    "YawProblem",
-    "Scenarios",
-    "wind_direction_points",
-    "wind_direction_scenarios",
-    "posterior_scenarios",
-    "objective_value",
-    "expected_power",
-    "cvar_power",
-    "worst_case_power",
     "OBJECTIVES",
     "SOLVERS",
+    "OptimizationResult",
+    "Scenarios",
+    "YawProblem",
+    "cvar_power",
+    "expected_power",
+    "objective_value",
+    "optimize_yaw",
+    "posterior_scenarios",
+    "wind_direction_points",
+    "wind_direction_scenarios",
+    "worst_case_power",
 ]
 
 #: solver name -> module path of its ``solve_<name>`` function
@@ -124,9 +133,19 @@ def optimize_yaw(
         raise InputError("solver", f"one of {sorted(SOLVERS)}", solver)
     if options is not None and not isinstance(options, dict):
         raise InputError("options", "a mapping of solver options", options)
-    problem = YawProblem(farm, model, scenarios, objective, alpha, bounds, pitch_bounds,
-                         yaw_frame=yaw_frame, current_yaw=current_yaw,
-                         yaw_travel_penalty=yaw_travel_penalty, rotor_grid=rotor_grid)
+    problem = YawProblem(
+        farm,
+        model,
+        scenarios,
+        objective,
+        alpha,
+        bounds,
+        pitch_bounds,
+        yaw_frame=yaw_frame,
+        current_yaw=current_yaw,
+        yaw_travel_penalty=yaw_travel_penalty,
+        rotor_grid=rotor_grid,
+    )
     solve = getattr(importlib.import_module(SOLVERS[solver]), f"solve_{solver}")
     try:
         inspect.signature(solve).bind(problem, x0, **(options or {}))
@@ -137,8 +156,11 @@ def optimize_yaw(
         problem.evaluate(problem.baseline()[None, :])
     x = out.x
     yaw, pitch = problem.split(x[None, :])
-    p_s = problem.best_power_s if np.array_equal(x, problem.best_x) else \
-        problem.scenario_power(x[None, :])[0]
+    p_s = (
+        problem.best_power_s
+        if np.array_equal(x, problem.best_x)
+        else problem.scenario_power(x[None, :])[0]
+    )
     base_s = problem.baseline_power_s
     w = scenarios.weights
     value = float(OBJECTIVES[objective](p_s[None, :], w, problem.alpha)[0])

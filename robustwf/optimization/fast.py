@@ -36,7 +36,7 @@ from scipy.optimize import minimize
 from robustwf.errors import InputError
 from robustwf.optimization.problem import YawProblem
 
-__all__ = ["solve_fast", "sweep", "refine", "SolverOutput"]
+__all__ = ["SolverOutput", "refine", "solve_fast", "sweep"]
 
 
 @dataclass
@@ -57,8 +57,14 @@ def _check_positive(name: str, value: float) -> float:
     return value
 
 
-def sweep(problem: YawProblem, x: np.ndarray, points: int = 5, passes: int = 1,
-          group_tolerance: float = 1.0, extra: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+def sweep(
+    problem: YawProblem,
+    x: np.ndarray,
+    points: int = 5,
+    passes: int = 1,
+    group_tolerance: float = 1.0,
+    extra: np.ndarray | None = None,
+) -> tuple[np.ndarray, int]:
     """Serial-refine sweep of the yaw set-points, one solver call per turbine group.
 
     Parameters
@@ -132,8 +138,12 @@ def sweep(problem: YawProblem, x: np.ndarray, points: int = 5, passes: int = 1,
     return x, calls
 
 
-def refine(problem: YawProblem, x: np.ndarray, steps: tuple[float, ...] = (1.0, 0.25, 0.05),
-           max_rounds: int = 20) -> tuple[np.ndarray, int]:
+def refine(
+    problem: YawProblem,
+    x: np.ndarray,
+    steps: tuple[float, ...] = (1.0, 0.25, 0.05),
+    max_rounds: int = 20,
+) -> tuple[np.ndarray, int]:
     """Batched coordinate pattern search around ``x``.
 
     For each step size in turn, every variable is moved by ``+-step`` [deg] (within bounds),
@@ -225,8 +235,16 @@ def _penalty_gradient(problem: YawProblem, x: np.ndarray) -> np.ndarray:
     return grad
 
 
-def _polish_expected(problem: YawProblem, x: np.ndarray, cache: _Cache, scale_x: float,
-                     scale_f: float, maxiter: int, ftol: float, gtol: float):
+def _polish_expected(
+    problem: YawProblem,
+    x: np.ndarray,
+    cache: _Cache,
+    scale_x: float,
+    scale_f: float,
+    maxiter: int,
+    ftol: float,
+    gtol: float,
+):
     w = problem.scenarios.weights
 
     def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
@@ -236,12 +254,25 @@ def _polish_expected(problem: YawProblem, x: np.ndarray, cache: _Cache, scale_x:
         return -value / scale_f, -grad * scale_x / scale_f
 
     bounds = problem.bounds / scale_x
-    return minimize(fun, x / scale_x, jac=True, method="L-BFGS-B", bounds=bounds,
-                    options={"maxiter": maxiter, "ftol": ftol, "gtol": gtol})
+    return minimize(
+        fun,
+        x / scale_x,
+        jac=True,
+        method="L-BFGS-B",
+        bounds=bounds,
+        options={"maxiter": maxiter, "ftol": ftol, "gtol": gtol},
+    )
 
 
-def _polish_risk(problem: YawProblem, x: np.ndarray, cache: _Cache, scale_x: float,
-                 scale_f: float, maxiter: int, ftol: float):
+def _polish_risk(
+    problem: YawProblem,
+    x: np.ndarray,
+    cache: _Cache,
+    scale_x: float,
+    scale_f: float,
+    maxiter: int,
+    ftol: float,
+):
     """SLSQP on the epigraph (worst case) or Rockafellar-Uryasev (CVaR) form.
 
     Variables ``[x / scale_x, (t - t0) / scale_t, z / scale_t]`` with ``scale_t`` the spread of
@@ -288,9 +319,15 @@ def _polish_risk(problem: YawProblem, x: np.ndarray, cache: _Cache, scale_x: flo
 
     v0 = np.concatenate([x / scale_x, [0.0], np.zeros(n_aux)])
     bounds = [tuple(b) for b in problem.bounds / scale_x] + [(None, None)] + [(0.0, None)] * n_aux
-    return minimize(fun, v0, jac=jac, method="SLSQP", bounds=bounds,
-                    constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
-                    options={"maxiter": maxiter, "ftol": ftol})
+    return minimize(
+        fun,
+        v0,
+        jac=jac,
+        method="SLSQP",
+        bounds=bounds,
+        constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+        options={"maxiter": maxiter, "ftol": ftol},
+    )
 
 
 def solve_fast(
@@ -345,8 +382,9 @@ def solve_fast(
     baseline = problem.baseline()
     iterations = 0
     if global_stage:
-        x, calls = sweep(problem, x, sweep_points, sweep_passes, group_tolerance,
-                         extra=baseline[None, :])
+        x, calls = sweep(
+            problem, x, sweep_points, sweep_passes, group_tolerance, extra=baseline[None, :]
+        )
         iterations += calls
     cache = _Cache(problem, fd_step, fd_scheme)
     value, _ = cache.values(x)
@@ -355,15 +393,22 @@ def solve_fast(
     scale_f = max(abs(problem.best_value), 1.0)
     scale_x = 10.0
     if problem.objective == "expected":
-        res = _polish_expected(problem, x, cache, scale_x, scale_f, maxiter,
-                               1e-10 if ftol is None else ftol, gtol)
+        res = _polish_expected(
+            problem, x, cache, scale_x, scale_f, maxiter, 1e-10 if ftol is None else ftol, gtol
+        )
     else:
-        res = _polish_risk(problem, x, cache, scale_x, scale_f, maxiter,
-                           1e-6 if ftol is None else ftol)
+        res = _polish_risk(
+            problem, x, cache, scale_x, scale_f, maxiter, 1e-6 if ftol is None else ftol
+        )
     iterations += int(res.nit)
     if refine_steps:
         x, calls = refine(problem, problem.best_x, tuple(refine_steps))
         iterations += calls
     status = "converged" if res.success else "stopped"
-    return SolverOutput(x=problem.best_x.copy(), iterations=iterations, status=status,
-                        success=bool(res.success), message=str(res.message))
+    return SolverOutput(
+        x=problem.best_x.copy(),
+        iterations=iterations,
+        status=status,
+        success=bool(res.success),
+        message=str(res.message),
+    )

@@ -20,14 +20,20 @@ doi:10.21314/JOR.2000.038.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 from robustwf.errors import InputError
 
-__all__ = ["OBJECTIVES", "expected_power", "cvar_power", "worst_case_power", "objective_value",
-           "check_objective"]
+__all__ = [
+    "OBJECTIVES",
+    "check_objective",
+    "cvar_power",
+    "expected_power",
+    "objective_value",
+    "worst_case_power",
+]
 
 
 def expected_power(p_ks: np.ndarray, w_s: np.ndarray, alpha: float = 0.0) -> np.ndarray:
@@ -91,8 +97,9 @@ def check_objective(objective: str, alpha: float) -> float:
     return alpha
 
 
-def objective_value(p_ks: np.ndarray, w_s: np.ndarray, objective: str = "expected",
-                    alpha: float = 0.9) -> np.ndarray:
+def objective_value(
+    p_ks: np.ndarray, w_s: np.ndarray, objective: str = "expected", alpha: float = 0.9
+) -> np.ndarray:
     """The named risk measure of the farm power [W], (K,) for ``p_ks`` (K, S)."""
     alpha = check_objective(objective, alpha)
     return OBJECTIVES[objective](np.atleast_2d(p_ks), w_s, alpha)

@@ -32,7 +32,7 @@ from robustwf.optimization.scenarios import Scenarios
 from robustwf.solver import Controls, RotorGrid, evaluate, rotate_to_wind_frame
 from robustwf.wake.models import WakeModel, get_model
 
-__all__ = ["YawProblem", "Counters", "YAW_FRAMES", "as_bounds"]
+__all__ = ["YAW_FRAMES", "Counters", "YawProblem", "as_bounds"]
 
 YAW_FRAMES = ("heading", "wind")
 
@@ -117,8 +117,9 @@ class YawProblem:
         if not isinstance(farm, Farm):
             raise InputError("farm", "a robustwf.farm.Farm", type(farm).__name__)
         if not isinstance(scenarios, Scenarios):
-            raise InputError("scenarios", "a robustwf.optimization.Scenarios",
-                             type(scenarios).__name__)
+            raise InputError(
+                "scenarios", "a robustwf.optimization.Scenarios", type(scenarios).__name__
+            )
         if yaw_frame not in YAW_FRAMES:
             raise InputError("yaw_frame", f"one of {list(YAW_FRAMES)}", yaw_frame)
         self.farm = farm
@@ -134,8 +135,12 @@ class YawProblem:
         if yaw_frame == "heading":
             worst = np.abs(self.yaw_bounds).max() + np.abs(scenarios.wind_direction_offset).max()
             if worst >= 90.0:
-                raise InputError("yaw_bounds", "bounds that keep every scenario's misalignment "
-                                 "below 90 deg in the heading frame", worst)
+                raise InputError(
+                    "yaw_bounds",
+                    "bounds that keep every scenario's misalignment "
+                    "below 90 deg in the heading frame",
+                    worst,
+                )
         self.optimize_pitch = pitch_bounds is not None
         if self.optimize_pitch:
             self.pitch_bounds = as_bounds("pitch_bounds", pitch_bounds, n_t, limit=90.0)
@@ -149,15 +154,17 @@ class YawProblem:
                 self.fixed_pitch = np.array(np.broadcast_to(fixed, (n_t,)))
             except ValueError as err:
                 raise InputError("pitch", f"a scalar or ({n_t},) [deg]", fixed.shape) from err
-        self.current_yaw = np.zeros(n_t) if current_yaw is None else np.asarray(current_yaw,
-                                                                                  dtype=float)
+        self.current_yaw = (
+            np.zeros(n_t) if current_yaw is None else np.asarray(current_yaw, dtype=float)
+        )
         if self.current_yaw.shape != (n_t,) or not np.all(np.isfinite(self.current_yaw)):
             raise InputError("current_yaw", f"({n_t},) finite yaw angles [deg]", current_yaw)
         try:
             self.yaw_travel_penalty = float(yaw_travel_penalty)
         except (TypeError, ValueError) as err:
-            raise InputError("yaw_travel_penalty", "a number >= 0 [W/deg^2]",
-                             yaw_travel_penalty) from err
+            raise InputError(
+                "yaw_travel_penalty", "a number >= 0 [W/deg^2]", yaw_travel_penalty
+            ) from err
         if not (np.isfinite(self.yaw_travel_penalty) and self.yaw_travel_penalty >= 0):
             raise InputError("yaw_travel_penalty", "a number >= 0 [W/deg^2]", yaw_travel_penalty)
         self.counters = Counters()
@@ -202,8 +209,9 @@ class YawProblem:
         """Yaw (K, T) and pitch (K, T) [deg] of candidates (K, n)."""
         n_t = self.n_turbines
         yaw = x_kn[:, :n_t]
-        pitch = x_kn[:, n_t:] if self.optimize_pitch else np.broadcast_to(
-            self.fixed_pitch, yaw.shape)
+        pitch = (
+            x_kn[:, n_t:] if self.optimize_pitch else np.broadcast_to(self.fixed_pitch, yaw.shape)
+        )
         return yaw, pitch
 
     # ------------------------------------------------------------------ evaluation
@@ -215,12 +223,16 @@ class YawProblem:
         yaw_rt = np.repeat(yaw_kt, n_s, axis=0)
         pitch_rt = np.repeat(pitch_kt, n_s, axis=0)
         if self.yaw_frame == "heading":
-            controls = Controls(yaw=heading_from_yaw(yaw_rt, self.scenarios.nominal_wind_direction),
-                                pitch=pitch_rt, yaw_frame="heading")
+            controls = Controls(
+                yaw=heading_from_yaw(yaw_rt, self.scenarios.nominal_wind_direction),
+                pitch=pitch_rt,
+                yaw_frame="heading",
+            )
         else:
             controls = Controls(yaw=yaw_rt, pitch=pitch_rt, yaw_frame="wind")
-        result = evaluate(self.farm, self.scenarios.inflow(n_k), controls, self.model,
-                          self.rotor_grid)
+        result = evaluate(
+            self.farm, self.scenarios.inflow(n_k), controls, self.model, self.rotor_grid
+        )
         self.counters.calls += 1
         self.counters.candidates += n_k
         self.counters.model_evaluations += n_k * n_s
@@ -261,9 +273,13 @@ class YawProblem:
             self.best_power_s = p_ks[k].copy()
         return val, p_ks
 
-    def gradient_batch(self, x: np.ndarray, step: float = 0.01, scheme: str = "central",
-                       extra: np.ndarray | None = None
-                       ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    def gradient_batch(
+        self,
+        x: np.ndarray,
+        step: float = 0.01,
+        scheme: str = "central",
+        extra: np.ndarray | None = None,
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Value, scenario powers and their Jacobian at ``x`` from one batched call.
 
         Finite differences of ``step`` [deg] per variable (central, or forward), stepping
@@ -316,8 +332,9 @@ class YawProblem:
         streamwise coordinate lies within ``tolerance`` rotor diameters of the group's first
         turbine (for an aligned grid: its columns).
         """
-        x_r, _ = rotate_to_wind_frame(self.farm.x, self.farm.y,
-                                      np.array([self.scenarios.nominal_wind_direction]))
+        x_r, _ = rotate_to_wind_frame(
+            self.farm.x, self.farm.y, np.array([self.scenarios.nominal_wind_direction])
+        )
         x_r = x_r[0]
         order = np.argsort(x_r, kind="stable")
         limit = tolerance * self.farm.turbine.rotor_diameter

@@ -39,9 +39,9 @@ from robustwf.solver import Inflow
 
 __all__ = [
     "Scenarios",
+    "posterior_scenarios",
     "wind_direction_points",
     "wind_direction_scenarios",
-    "posterior_scenarios",
 ]
 
 #: discretisations of a one-dimensional normal distribution
@@ -115,9 +115,12 @@ class Scenarios:
             arrays[name] = arr
         sizes = {a.size for a in arrays.values()}
         if len(sizes) != 1 or 0 in sizes:
-            raise InputError("scenarios", "wind_speed, wind_direction, turbulence_intensity and "
-                             "weights of one equal, non-zero length",
-                             {k: v.shape for k, v in arrays.items()})
+            raise InputError(
+                "scenarios",
+                "wind_speed, wind_direction, turbulence_intensity and "
+                "weights of one equal, non-zero length",
+                {k: v.shape for k, v in arrays.items()},
+            )
         if np.any(arrays["wind_speed"] < 0):
             raise InputError("wind_speed", "non-negative speeds [m/s]", arrays["wind_speed"])
         ti = arrays["turbulence_intensity"]
@@ -131,17 +134,20 @@ class Scenarios:
         for name, arr in arrays.items():
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
-        object.__setattr__(self, "nominal_wind_direction",
-                           float(wrap_360(_finite_scalar("nominal_wind_direction",
-                                                         self.nominal_wind_direction))))
+        object.__setattr__(
+            self,
+            "nominal_wind_direction",
+            float(wrap_360(_finite_scalar("nominal_wind_direction", self.nominal_wind_direction))),
+        )
         if not (np.isfinite(self.air_density) and self.air_density > 0):
             raise InputError("air_density", "a positive number [kg/m^3]", self.air_density)
         _finite_scalar("shear_exponent", self.shear_exponent)
         if self.reference_height is not None and not (
             np.isfinite(self.reference_height) and self.reference_height > 0
         ):
-            raise InputError("reference_height", "a positive height [m] or None",
-                             self.reference_height)
+            raise InputError(
+                "reference_height", "a positive height [m] or None", self.reference_height
+            )
 
     @property
     def n_scenarios(self) -> int:
@@ -179,13 +185,15 @@ def _scalar_inflow(inflow: Inflow) -> tuple[float, float, float]:
         raise InputError("inflow", "a robustwf.solver.Inflow", type(inflow).__name__)
     u, wd, ti = inflow.arrays()
     if u.size != 1:
-        raise InputError("inflow", "one nominal condition (scalar wind speed, direction and TI)",
-                         u.shape)
+        raise InputError(
+            "inflow", "one nominal condition (scalar wind speed, direction and TI)", u.shape
+        )
     return float(u[0]), float(wd[0]), float(ti[0])
 
 
-def wind_direction_points(sigma: float, n: int = 5, method: str = "paper",
-                          width: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+def wind_direction_points(
+    sigma: float, n: int = 5, method: str = "paper", width: float = 2.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Offsets [deg] and weights [-] that discretise a zero-mean normal of std ``sigma``.
 
     Parameters
@@ -232,8 +240,9 @@ def wind_direction_points(sigma: float, n: int = 5, method: str = "paper",
     return z * sigma, w / w.sum()
 
 
-def wind_direction_scenarios(inflow: Inflow, sigma: float, n: int = 5, method: str = "paper",
-                             width: float = 2.0) -> Scenarios:
+def wind_direction_scenarios(
+    inflow: Inflow, sigma: float, n: int = 5, method: str = "paper", width: float = 2.0
+) -> Scenarios:
     """Scenarios of an uncertain wind direction around a nominal ``inflow``.
 
     Parameters
@@ -266,8 +275,11 @@ def _mean_and_covariance(mean: Any, covariance: ArrayLike | None) -> tuple[np.nd
     if covariance is None and hasattr(mean, "mean") and hasattr(mean, "covariance"):
         mean, covariance = mean.mean, mean.covariance
     if covariance is None:
-        raise InputError("covariance", "a (3, 3) covariance of (U, I, phi), or an estimate with "
-                         ".mean and .covariance", None)
+        raise InputError(
+            "covariance",
+            "a (3, 3) covariance of (U, I, phi), or an estimate with .mean and .covariance",
+            None,
+        )
     m = np.asarray(mean, dtype=float)
     p = np.asarray(covariance, dtype=float)
     if m.shape != (3,):
@@ -358,8 +370,7 @@ def posterior_scenarios(
     if method == "sigma-points":
         kappa = _finite_scalar("kappa", kappa)
         if kappa < 0:
-            raise InputError("kappa", "a non-negative number (so that all weights are >= 0)",
-                             kappa)
+            raise InputError("kappa", "a non-negative number (so that all weights are >= 0)", kappa)
         spread = np.sqrt(3.0 + kappa) * root.T  # rows: scaled principal axes
         pts = np.vstack([m[None, :], m + spread, m - spread])
         w = np.concatenate([[kappa / (3.0 + kappa)], np.full(6, 0.5 / (3.0 + kappa))])
@@ -368,8 +379,9 @@ def posterior_scenarios(
         z, wz = np.polynomial.hermite_e.hermegauss(n)
         wz = wz / wz.sum()
         grid = np.stack(np.meshgrid(z, z, z, indexing="ij"), axis=-1).reshape(-1, 3)
-        wgrid = np.prod(np.stack(np.meshgrid(wz, wz, wz, indexing="ij"), axis=-1)
-                        .reshape(-1, 3), axis=1)
+        wgrid = np.prod(
+            np.stack(np.meshgrid(wz, wz, wz, indexing="ij"), axis=-1).reshape(-1, 3), axis=1
+        )
         pts = m + grid @ root.T
         w = wgrid
     else:

@@ -16,7 +16,9 @@ first order; a step is accepted when the actual gain is at least ``eta`` of the 
 once with cvxpy parameters (DPP) and re-solved.
 
 Without a start the problem's symmetry makes zero yaw a stationary point (zero gradient), so by
-default the start is the serial-refine sweep of :func:`robustwf.optimization.fast.sweep`.
+default the start is the serial-refine sweep of :func:`robustwf.optimization.fast.sweep`; after
+convergence the same batched coordinate search as the fast solver's steps over the objective's
+jumps (:func:`robustwf.optimization.fast.refine`).
 """
 
 from __future__ import annotations
@@ -25,10 +27,10 @@ import cvxpy as cp
 import numpy as np
 
 from robustwf.errors import InputError
-from robustwf.optimization.fast import SolverOutput, sweep
+from robustwf.optimization.fast import SolverOutput, refine, sweep
 from robustwf.optimization.problem import YawProblem
 
-__all__ = ["solve_scp", "build_subproblem"]
+__all__ = ["build_subproblem", "solve_scp"]
 
 
 class _Subproblem:
@@ -46,8 +48,9 @@ class _Subproblem:
         self.offset = cp.Parameter(n_t)
         lin = self.q + self.jac @ self.d
         constraints = [self.d >= self.low, self.d <= self.high]
-        worst = problem.objective == "worst" or (problem.objective == "cvar"
-                                                 and problem.alpha >= 1.0)
+        worst = problem.objective == "worst" or (
+            problem.objective == "cvar" and problem.alpha >= 1.0
+        )
         if problem.objective == "expected":
             gain = w @ lin
         elif worst:
@@ -87,6 +90,7 @@ def solve_scp(
     tol: float = 1e-9,
     fd_step: float = 0.01,
     fd_scheme: str = "central",
+    refine_steps: tuple[float, ...] = (1.0, 0.25, 0.05),
     cvx_solver: str | None = None,
 ) -> SolverOutput:
     """Solve ``problem`` by sequential convex programming with a box trust region.
@@ -110,11 +114,19 @@ def solve_scp(
         Stop when the predicted gain, relative to the objective, is below this [-].
     fd_step, fd_scheme
         Finite differences of the Jacobian (see :meth:`YawProblem.gradient_batch`).
+    refine_steps
+        Step sizes [deg] of the batched coordinate search after convergence
+        (:func:`~robustwf.optimization.fast.refine`; ``()`` skips it): the linearisation cannot
+        see the objective's jumps, and the trust region shrinks onto their near side.
     cvx_solver
         cvxpy solver name (default: cvxpy's choice, e.g. CLARABEL or HIGHS).
     """
-    for name, value in (("trust_radius", trust_radius), ("min_radius", min_radius),
-                        ("max_radius", max_radius), ("fd_step", fd_step)):
+    for name, value in (
+        ("trust_radius", trust_radius),
+        ("min_radius", min_radius),
+        ("max_radius", max_radius),
+        ("fd_step", fd_step),
+    ):
         if not (np.isfinite(value) and value > 0):
             raise InputError(name, "a positive number [deg]", value)
     if not 0.0 < eta < 1.0:
@@ -122,8 +134,14 @@ def solve_scp(
     x = problem.initial(x0)
     iterations = 0
     if global_stage:
-        x, calls = sweep(problem, x, sweep_points, sweep_passes, group_tolerance,
-                         extra=problem.baseline()[None, :])
+        x, calls = sweep(
+            problem,
+            x,
+            sweep_points,
+            sweep_passes,
+            group_tolerance,
+            extra=problem.baseline()[None, :],
+        )
         iterations += calls
     value, p_s, jac = problem.gradient_batch(x, fd_step, fd_scheme)[:3]
     if problem.best_x is not None and problem.best_value > value:
@@ -167,5 +185,12 @@ def solve_scp(
         if radius < min_radius:
             status, message, success = "converged", "trust radius below min_radius", True
             break
-    return SolverOutput(x=problem.best_x.copy(), iterations=iterations, status=status,
-                        success=success, message=message)
+    if refine_steps:
+        iterations += refine(problem, problem.best_x, tuple(refine_steps))[1]
+    return SolverOutput(
+        x=problem.best_x.copy(),
+        iterations=iterations,
+        status=status,
+        success=success,
+        message=message,
+    )

@@ -22,16 +22,22 @@ Y = np.repeat([0.0, 3 * D], 2)
 @pytest.fixture(scope="module")
 def floris_model(floris_factory):
     fm = floris_factory().model.copy()
-    fm.set(layout_x=X, layout_y=Y, wind_directions=[270.0], wind_speeds=[8.0],
-           turbulence_intensities=[0.06])
+    fm.set(
+        layout_x=X,
+        layout_y=Y,
+        wind_directions=[270.0],
+        wind_speeds=[8.0],
+        turbulence_intensities=[0.06],
+    )
     return fm
 
 
 def _uncertain(fm, heading: bool, yaw_resolution: float = 1.0):
     from floris import UncertainFlorisModel
 
-    return UncertainFlorisModel(fm, wd_std=2.0, yaw_resolution=yaw_resolution,
-                                fix_yaw_to_nominal_direction=heading)
+    return UncertainFlorisModel(
+        fm, wd_std=2.0, yaw_resolution=yaw_resolution, fix_yaw_to_nominal_direction=heading
+    )
 
 
 def _power(model, yaw) -> float:
@@ -45,14 +51,16 @@ def test_robust_optimum_matches_or_beats_floris_serial_refine(floris_model, fram
     from floris.optimization.yaw_optimization.yaw_optimizer_sr import YawOptimizationSR
 
     heading = frame == "heading"
-    sr = YawOptimizationSR(_uncertain(floris_model, heading), minimum_yaw_angle=-25.0,
-                           maximum_yaw_angle=25.0).optimize(print_progress=False)
+    sr = YawOptimizationSR(
+        _uncertain(floris_model, heading), minimum_yaw_angle=-25.0, maximum_yaw_angle=25.0
+    ).optimize(print_progress=False)
     sr_yaw = np.asarray(sr["yaw_angles_opt"].iloc[0], dtype=float)
 
     farm = Farm(X, Y, nrel5mw())
     inflow = Inflow(8.0, 270.0, 0.06, shear_exponent=0.12, reference_height=90.0)
-    ours = optimize_yaw(farm, "floris-gauss", wind_direction_scenarios(inflow, 2.0),
-                        yaw_frame=frame)
+    ours = optimize_yaw(
+        farm, "floris-gauss", wind_direction_scenarios(inflow, 2.0), yaw_frame=frame
+    )
 
     fine = _uncertain(floris_model, heading, yaw_resolution=1e-6)
     # FLORIS evaluates our solution exactly as we predicted it: the same objective

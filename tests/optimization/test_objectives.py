@@ -37,8 +37,9 @@ def test_cvar_limits(powers):
     np.testing.assert_allclose(cvar_power(powers, W, 0.0), expected_power(powers, W), rtol=1e-14)
     np.testing.assert_allclose(cvar_power(powers, W, 1.0), worst_case_power(powers, W))
     # once the tail mass 1 - alpha is below the smallest weight, CVaR is the worst case
-    np.testing.assert_allclose(cvar_power(powers, W, 1.0 - 0.5 * W.min()),
-                               worst_case_power(powers, W), rtol=1e-14)
+    np.testing.assert_allclose(
+        cvar_power(powers, W, 1.0 - 0.5 * W.min()), worst_case_power(powers, W), rtol=1e-14
+    )
 
 
 def test_cvar_by_hand():
@@ -63,8 +64,9 @@ def test_cvar_equals_rockafellar_uryasev_minimum(powers):
     assert -ru.min() == pytest.approx(cvar_power(powers[:1], W, alpha)[0], rel=1e-6)
 
 
-@pytest.mark.parametrize("objective, alpha", [("mean", 0.9), ("cvar", 1.5), ("cvar", -0.1),
-                                              ("cvar", float("nan"))])
+@pytest.mark.parametrize(
+    "objective, alpha", [("mean", 0.9), ("cvar", 1.5), ("cvar", -0.1), ("cvar", float("nan"))]
+)
 def test_objective_value_bad_input(objective, alpha):
     with pytest.raises(InputError):
         objective_value(np.ones((1, 5)), W, objective, alpha)

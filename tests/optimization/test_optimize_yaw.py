@@ -45,8 +45,14 @@ def _local_optimum(farm, model, inflow, yaw, bounds, step=0.5, rtol=1e-5):
             rows.append(y)
     rows = np.array(rows)
     u, wd, ti = inflow.arrays()
-    many = Inflow(np.repeat(u, len(rows)), np.repeat(wd, len(rows)), np.repeat(ti, len(rows)),
-                  inflow.air_density, inflow.shear_exponent, inflow.reference_height)
+    many = Inflow(
+        np.repeat(u, len(rows)),
+        np.repeat(wd, len(rows)),
+        np.repeat(ti, len(rows)),
+        inflow.air_density,
+        inflow.shear_exponent,
+        inflow.reference_height,
+    )
     moved = evaluate(farm, many, Controls(yaw=rows), model).farm_power
     return np.all(moved <= base * (1 + rtol))
 
@@ -57,10 +63,12 @@ def test_one_scenario_equals_the_deterministic_problem(acc2019, wd):
     inflow = Inflow(8.0, wd, 0.06, shear_exponent=0.0)
     as_inflow = optimize_yaw(acc2019.farm, acc2019.model, inflow)
     one = Scenarios([8.0], [wd], [0.06], [1.0], wd, shear_exponent=0.0)
-    results = [as_inflow,
-               optimize_yaw(acc2019.farm, acc2019.model, wind_direction_scenarios(inflow, 0.0)),
-               optimize_yaw(acc2019.farm, acc2019.model, one, yaw_frame="heading"),
-               optimize_yaw(acc2019.farm, acc2019.model, one, yaw_frame="wind")]
+    results = [
+        as_inflow,
+        optimize_yaw(acc2019.farm, acc2019.model, wind_direction_scenarios(inflow, 0.0)),
+        optimize_yaw(acc2019.farm, acc2019.model, one, yaw_frame="heading"),
+        optimize_yaw(acc2019.farm, acc2019.model, one, yaw_frame="wind"),
+    ]
     for r in results:
         assert r.scenarios.n_scenarios == 1
         np.testing.assert_allclose(r.yaw, as_inflow.yaw, atol=1e-12)
@@ -131,8 +139,16 @@ HIGH = np.array([25.0, 5.0, 0.0, 10.0, 15.0, -20.0, 1.0, 0.0, 20.0])
 @pytest.mark.parametrize("frame", ["heading", "wind"])
 def test_bounds_are_always_respected(acc2019, solver, objective, frame):
     sc = wind_direction_scenarios(Inflow(8.0, 273.0, 0.06, shear_exponent=0.0), 2.0)
-    r = optimize_yaw(acc2019.farm, acc2019.model, sc, objective, alpha=0.7,
-                     bounds=np.stack([LOW, HIGH], axis=1), yaw_frame=frame, solver=solver)
+    r = optimize_yaw(
+        acc2019.farm,
+        acc2019.model,
+        sc,
+        objective,
+        alpha=0.7,
+        bounds=np.stack([LOW, HIGH], axis=1),
+        yaw_frame=frame,
+        solver=solver,
+    )
     assert np.all(r.yaw >= LOW) and np.all(r.yaw <= HIGH)
 
 
@@ -201,8 +217,9 @@ def test_travel_penalty_keeps_yaw_near_the_current_setpoints(acc2019):
     sc = wind_direction_scenarios(Inflow(8.0, 270.0, 0.06, shear_exponent=0.0), 2.0)
     current = np.full(9, 3.0)
     free = optimize_yaw(acc2019.farm, acc2019.model, sc, current_yaw=current)
-    tied = optimize_yaw(acc2019.farm, acc2019.model, sc, current_yaw=current,
-                        yaw_travel_penalty=1e6)
+    tied = optimize_yaw(
+        acc2019.farm, acc2019.model, sc, current_yaw=current, yaw_travel_penalty=1e6
+    )
     assert np.abs(free.yaw - current).max() > 10.0
     np.testing.assert_allclose(tied.yaw, current, atol=0.5)
     assert tied.penalty >= 0.0 and free.penalty == 0.0
@@ -212,8 +229,12 @@ def test_travel_penalty_keeps_yaw_near_the_current_setpoints(acc2019):
 def test_result_bookkeeping(acc2019):
     sc = wind_direction_scenarios(acc2019.inflow, 2.0)
     r = optimize_yaw(acc2019.farm, acc2019.model, sc)
-    base = evaluate(acc2019.farm, sc.inflow(),
-                    Controls(yaw=np.tile(270.0, 9), yaw_frame="heading"), acc2019.model)
+    base = evaluate(
+        acc2019.farm,
+        sc.inflow(),
+        Controls(yaw=np.tile(270.0, 9), yaw_frame="heading"),
+        acc2019.model,
+    )
     np.testing.assert_allclose(r.baseline_farm_power, base.farm_power, rtol=1e-12)
     assert r.baseline_expected_farm_power == pytest.approx(sc.weights @ base.farm_power)
     assert r.gain == pytest.approx(r.expected_farm_power / r.baseline_expected_farm_power - 1)
@@ -221,30 +242,39 @@ def test_result_bookkeeping(acc2019):
     assert 0 < r.solver_calls < 60 < r.evaluations
     assert r.wall_time > 0 and r.iterations > 0 and r.status in ("converged", "stopped")
     payload = json.loads(json.dumps(r.to_dict()))
-    for key in ("yaw_deg", "expected_farm_power_W", "baseline_expected_farm_power_W",
-                "gain_pct", "evaluations", "wall_s"):
+    for key in (
+        "yaw_deg",
+        "expected_farm_power_W",
+        "baseline_expected_farm_power_W",
+        "gain_pct",
+        "evaluations",
+        "wall_s",
+    ):
         assert key in payload
 
 
 # ---------------------------------------------------------------- bad input
-@pytest.mark.parametrize("kwargs, field", [
-    ({"bounds": (10.0, -10.0)}, "bounds"),
-    ({"bounds": (np.nan, 10.0)}, "bounds"),
-    ({"bounds": np.zeros((3, 2))}, "bounds"),
-    ({"bounds": (-95.0, 95.0)}, "bounds"),
-    ({"pitch_bounds": (5.0, 0.0)}, "pitch_bounds"),
-    ({"objective": "median"}, "objective"),
-    ({"objective": "cvar", "alpha": 1.2}, "alpha"),
-    ({"alpha": np.nan, "objective": "cvar"}, "alpha"),
-    ({"solver": "genetic"}, "solver"),
-    ({"yaw_frame": "compass"}, "yaw_frame"),
-    ({"x0": [np.nan] * 9}, "x0"),
-    ({"current_yaw": [0.0] * 8}, "current_yaw"),
-    ({"current_yaw": [np.nan] * 9}, "current_yaw"),
-    ({"yaw_travel_penalty": -1.0}, "yaw_travel_penalty"),
-    ({"options": {"no_such_option": 1}}, "options"),
-    ({"options": {"fd_step": 0.0}}, "fd_step"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"bounds": (10.0, -10.0)}, "bounds"),
+        ({"bounds": (np.nan, 10.0)}, "bounds"),
+        ({"bounds": np.zeros((3, 2))}, "bounds"),
+        ({"bounds": (-95.0, 95.0)}, "bounds"),
+        ({"pitch_bounds": (5.0, 0.0)}, "pitch_bounds"),
+        ({"objective": "median"}, "objective"),
+        ({"objective": "cvar", "alpha": 1.2}, "alpha"),
+        ({"alpha": np.nan, "objective": "cvar"}, "alpha"),
+        ({"solver": "genetic"}, "solver"),
+        ({"yaw_frame": "compass"}, "yaw_frame"),
+        ({"x0": [np.nan] * 9}, "x0"),
+        ({"current_yaw": [0.0] * 8}, "current_yaw"),
+        ({"current_yaw": [np.nan] * 9}, "current_yaw"),
+        ({"yaw_travel_penalty": -1.0}, "yaw_travel_penalty"),
+        ({"options": {"no_such_option": 1}}, "options"),
+        ({"options": {"fd_step": 0.0}}, "fd_step"),
+    ],
+)
 def test_bad_input_is_a_clear_error(acc2019, kwargs, field):
     sc = wind_direction_scenarios(acc2019.inflow, 2.0)
     kwargs = dict(kwargs)

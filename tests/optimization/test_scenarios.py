@@ -50,13 +50,16 @@ def test_gauss_hermite_matches_normal_moments(n):
         assert w @ x**4 == pytest.approx(3 * sigma**4)
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"sigma": -1.0}, "sigma"),
-    ({"sigma": float("nan")}, "sigma"),
-    ({"sigma": 2.0, "n": 0}, "n"),
-    ({"sigma": 2.0, "method": "trapezoid"}, "method"),
-    ({"sigma": 2.0, "width": 0.0}, "width"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"sigma": -1.0}, "sigma"),
+        ({"sigma": float("nan")}, "sigma"),
+        ({"sigma": 2.0, "n": 0}, "n"),
+        ({"sigma": 2.0, "method": "trapezoid"}, "method"),
+        ({"sigma": 2.0, "width": 0.0}, "width"),
+    ],
+)
 def test_wind_direction_points_bad_input(kwargs, field):
     with pytest.raises(InputError) as info:
         wind_direction_points(**kwargs)
@@ -150,13 +153,16 @@ def test_posterior_clips_to_physical_ranges():
     assert sc.turbulence_intensity.min() == 0.0
 
 
-@pytest.mark.parametrize("mean, cov", [
-    ([8.0, 0.06], np.eye(3)),
-    ([8.0, 0.06, 270.0], np.eye(2)),
-    ([8.0, 0.06, np.nan], np.eye(3)),
-    ([8.0, 0.06, 270.0], [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]),
-    ([8.0, 0.06, 270.0], np.diag([1.0, -1.0, 1.0])),
-])
+@pytest.mark.parametrize(
+    "mean, cov",
+    [
+        ([8.0, 0.06], np.eye(3)),
+        ([8.0, 0.06, 270.0], np.eye(2)),
+        ([8.0, 0.06, np.nan], np.eye(3)),
+        ([8.0, 0.06, 270.0], [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]),
+        ([8.0, 0.06, 270.0], np.diag([1.0, -1.0, 1.0])),
+    ],
+)
 def test_posterior_bad_input(mean, cov):
     with pytest.raises(InputError):
         posterior_scenarios(mean, cov)
