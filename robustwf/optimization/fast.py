@@ -36,7 +36,15 @@ from scipy.optimize import minimize
 from robustwf.errors import InputError
 from robustwf.optimization.problem import YawProblem
 
-__all__ = ["SolverOutput", "refine", "solve_fast", "sweep"]
+__all__ = [
+    "SolverOutput",
+    "check_count",
+    "check_positive",
+    "check_steps",
+    "refine",
+    "solve_fast",
+    "sweep",
+]
 
 
 @dataclass
@@ -50,11 +58,30 @@ class SolverOutput:
     message: str
 
 
-def _check_positive(name: str, value: float) -> float:
-    value = float(value)
+def check_positive(name: str, value: float) -> float:
+    """Validate a positive finite number."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError) as err:
+        raise InputError(name, "a positive number", value) from err
     if not (np.isfinite(value) and value > 0):
         raise InputError(name, "a positive number", value)
     return value
+
+
+def check_steps(name: str, steps: tuple[float, ...]) -> tuple[float, ...]:
+    """Validate a sequence of positive step sizes [deg]."""
+    try:
+        return tuple(check_positive(name, v) for v in steps)
+    except TypeError as err:
+        raise InputError(name, "a sequence of positive step sizes [deg]", steps) from err
+
+
+def check_count(name: str, value: int, low: int = 1) -> int:
+    """Validate an integer count >= ``low``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise InputError(name, f"an integer >= {low}", value)
+    return int(value)
 
 
 def sweep(
@@ -87,10 +114,8 @@ def sweep(
     x, calls
         The swept vector and the number of solver calls used.
     """
-    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
-        raise InputError("sweep_points", "an integer >= 2", points)
-    if isinstance(passes, bool) or not isinstance(passes, (int, np.integer)) or passes < 0:
-        raise InputError("sweep_passes", "an integer >= 0", passes)
+    points = check_count("sweep_points", points, 2)
+    passes = check_count("sweep_passes", passes, 0)
     lo, hi = problem.yaw_bounds.T
     spacing = (hi - lo) / (points - 1)
     groups = problem.streamwise_groups(group_tolerance)
@@ -345,7 +370,7 @@ def solve_fast(
     ftol: float | None = None,
     gtol: float = 1e-8,
 ) -> SolverOutput:
-    """Solve ``problem`` with the batched sweep and a finite-difference gradient polish.
+    """Solve ``problem``: batched sweep, finite-difference gradient polish, batched refine.
 
     Parameters
     ----------
@@ -377,7 +402,9 @@ def solve_fast(
         Projected-gradient tolerance of L-BFGS-B (objective scaled by its best value, yaw by
         10 deg).
     """
-    fd_step = _check_positive("fd_step", fd_step)
+    fd_step = check_positive("fd_step", fd_step)
+    refine_steps = check_steps("refine_steps", refine_steps)
+    maxiter = check_count("maxiter", maxiter)
     x = problem.initial(x0)
     baseline = problem.baseline()
     iterations = 0
@@ -402,8 +429,7 @@ def solve_fast(
         )
     iterations += int(res.nit)
     if refine_steps:
-        x, calls = refine(problem, problem.best_x, tuple(refine_steps))
-        iterations += calls
+        iterations += refine(problem, problem.best_x, refine_steps)[1]
     status = "converged" if res.success else "stopped"
     return SolverOutput(
         x=problem.best_x.copy(),

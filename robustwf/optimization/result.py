@@ -59,7 +59,7 @@ class OptimizationResult:
     solver_calls
         Batched calls of :func:`robustwf.solver.evaluate`.
     iterations
-        Sweep calls plus iterations of the local stage.
+        Sweep calls, plus iterations of the local stage, plus rounds of the refine.
     wall_time
         Wall-clock time of the optimisation [s].
     solver

@@ -27,7 +27,14 @@ import cvxpy as cp
 import numpy as np
 
 from robustwf.errors import InputError
-from robustwf.optimization.fast import SolverOutput, refine, sweep
+from robustwf.optimization.fast import (
+    SolverOutput,
+    check_count,
+    check_positive,
+    check_steps,
+    refine,
+    sweep,
+)
 from robustwf.optimization.problem import YawProblem
 
 __all__ = ["build_subproblem", "solve_scp"]
@@ -63,9 +70,11 @@ class _Subproblem:
             z = cp.Variable(n_s, nonneg=True)
             constraints.append(z >= t - lin)
             gain = t - (w @ z) / (1.0 - problem.alpha)
-        self.penalty_weight = cp.Parameter(nonneg=True)
+        # the penalty lambda |yaw + d - current|^2 as |r d + r (yaw - current)|^2 with
+        # r = sqrt(lambda): parameter times variable plus parameter, which keeps it DPP
+        self.root_weight = cp.Parameter(nonneg=True)
         if problem.yaw_travel_penalty > 0:
-            gain = gain - self.penalty_weight * cp.sum_squares(self.d[:n_t] + self.offset)
+            gain = gain - cp.sum_squares(self.root_weight * self.d[:n_t] + self.offset)
         self.problem = cp.Problem(cp.Maximize(gain), constraints)
 
 
@@ -121,16 +130,14 @@ def solve_scp(
     cvx_solver
         cvxpy solver name (default: cvxpy's choice, e.g. CLARABEL or HIGHS).
     """
-    for name, value in (
-        ("trust_radius", trust_radius),
-        ("min_radius", min_radius),
-        ("max_radius", max_radius),
-        ("fd_step", fd_step),
-    ):
-        if not (np.isfinite(value) and value > 0):
-            raise InputError(name, "a positive number [deg]", value)
+    trust_radius = check_positive("trust_radius", trust_radius)
+    min_radius = check_positive("min_radius", min_radius)
+    max_radius = check_positive("max_radius", max_radius)
+    fd_step = check_positive("fd_step", fd_step)
     if not 0.0 < eta < 1.0:
         raise InputError("eta", "a number in (0, 1)", eta)
+    refine_steps = check_steps("refine_steps", refine_steps)
+    maxiter = check_count("maxiter", maxiter)
     x = problem.initial(x0)
     iterations = 0
     if global_stage:
@@ -149,7 +156,8 @@ def solve_scp(
         value, p_s, jac = problem.gradient_batch(x, fd_step, fd_scheme)[:3]
     scale = max(abs(value), 1.0)
     sub = _Subproblem(problem)
-    sub.penalty_weight.value = problem.yaw_travel_penalty / scale
+    root = float(np.sqrt(problem.yaw_travel_penalty / scale))
+    sub.root_weight.value = root
     lo, hi = problem.bounds.T
     n_t = problem.n_turbines
     radius = float(trust_radius)
@@ -160,7 +168,7 @@ def solve_scp(
         sub.jac.value = jac / scale
         sub.low.value = np.maximum(lo - x, -radius)
         sub.high.value = np.minimum(hi - x, radius)
-        sub.offset.value = x[:n_t] - problem.current_yaw
+        sub.offset.value = root * (x[:n_t] - problem.current_yaw)
         sub.problem.solve(solver=cvx_solver)
         if sub.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
             message = f"subproblem {sub.problem.status}"
@@ -186,7 +194,7 @@ def solve_scp(
             status, message, success = "converged", "trust radius below min_radius", True
             break
     if refine_steps:
-        iterations += refine(problem, problem.best_x, tuple(refine_steps))[1]
+        iterations += refine(problem, problem.best_x, refine_steps)[1]
     return SolverOutput(
         x=problem.best_x.copy(),
         iterations=iterations,

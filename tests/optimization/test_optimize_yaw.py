@@ -213,16 +213,32 @@ def test_posterior_scenarios_drive_the_optimiser(acc2019):
     np.testing.assert_allclose(r.expected_farm_power, sc.weights @ r.farm_power)
 
 
-def test_travel_penalty_keeps_yaw_near_the_current_setpoints(acc2019):
+@pytest.mark.parametrize("solver", ["fast", "scp"])
+def test_travel_penalty_keeps_yaw_near_the_current_setpoints(acc2019, solver):
     sc = wind_direction_scenarios(Inflow(8.0, 270.0, 0.06, shear_exponent=0.0), 2.0)
     current = np.full(9, 3.0)
-    free = optimize_yaw(acc2019.farm, acc2019.model, sc, current_yaw=current)
+    free = optimize_yaw(acc2019.farm, acc2019.model, sc, current_yaw=current, solver=solver)
     tied = optimize_yaw(
-        acc2019.farm, acc2019.model, sc, current_yaw=current, yaw_travel_penalty=1e6
+        acc2019.farm,
+        acc2019.model,
+        sc,
+        current_yaw=current,
+        yaw_travel_penalty=1e6,
+        solver=solver,
     )
     assert np.abs(free.yaw - current).max() > 10.0
     np.testing.assert_allclose(tied.yaw, current, atol=0.5)
     assert tied.penalty >= 0.0 and free.penalty == 0.0
+    mild = optimize_yaw(
+        acc2019.farm,
+        acc2019.model,
+        sc,
+        current_yaw=current,
+        yaw_travel_penalty=50.0,
+        solver=solver,
+    )
+    tied_t, mild_t, free_t = (np.sum((r.yaw - current) ** 2) for r in (tied, mild, free))
+    assert tied_t <= mild_t <= free_t + 1e-9
 
 
 # ---------------------------------------------------------------- result object and batching
@@ -273,6 +289,9 @@ def test_result_bookkeeping(acc2019):
         ({"yaw_travel_penalty": -1.0}, "yaw_travel_penalty"),
         ({"options": {"no_such_option": 1}}, "options"),
         ({"options": {"fd_step": 0.0}}, "fd_step"),
+        ({"options": {"refine_steps": (1.0, -0.5)}}, "refine_steps"),
+        ({"options": {"maxiter": 0}}, "maxiter"),
+        ({"solver": "scp", "options": {"trust_radius": np.nan}}, "trust_radius"),
     ],
 )
 def test_bad_input_is_a_clear_error(acc2019, kwargs, field):
@@ -282,6 +301,17 @@ def test_bad_input_is_a_clear_error(acc2019, kwargs, field):
     with pytest.raises(InputError) as info:
         optimize_yaw(acc2019.farm, acc2019.model, sc, objective, **kwargs)
     assert field in info.value.field
+
+
+@pytest.mark.parametrize("objective", ["expected", "cvar", "worst"])
+@pytest.mark.parametrize("penalty", [0.0, 10.0])
+def test_scp_subproblem_is_dpp(acc2019, objective, penalty):
+    from robustwf.optimization.scp import build_subproblem
+
+    sc = wind_direction_scenarios(acc2019.inflow, 2.0)
+    p = YawProblem(acc2019.farm, acc2019.model, sc, objective, 0.8, yaw_travel_penalty=penalty)
+    sub = build_subproblem(p)
+    assert sub.is_dcp(dpp=True)
 
 
 def test_negative_sigma_and_nan_inflow_are_clear_errors(acc2019):
