@@ -1,0 +1,186 @@
+"""``robustwf calibrate`` and ``robustwf validate``: fit wake parameters to high-fidelity slices
+and compare parameter sets with a high-fidelity farm run.
+
+:func:`register` adds both subcommands (:func:`register_calibrate`, :func:`register_validate`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "register_calibrate", "register_validate", "run_calibrate",
+           "run_validate"]
+
+
+def _names(text: str) -> list[str]:
+    return [v.strip() for v in text.split(",") if v.strip()]
+
+
+def _progress(quiet: bool):
+    def show(line: str) -> None:
+        if not quiet:
+            print(line, file=sys.stderr, flush=True)
+    return show
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``calibrate`` and ``validate``."""
+    register_calibrate(sub)
+    register_validate(sub)
+
+
+def register_calibrate(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``robustwf calibrate DATA.nc [--params ...] [--model ...] --out params.yaml``."""
+    p = sub.add_parser(
+        "calibrate", help="fit wake parameters to high-fidelity flow slices",
+        description="Fit wake parameters to a slices dataset (robustwf.hifi schema 'slices'): "
+                    "differential evolution with the whole population evaluated in one "
+                    "batched surrogate call per generation, then a least-squares polish. "
+                    "Writes the parameters, their standard errors and the fit per slice "
+                    "distance as YAML.")
+    p.add_argument("data", type=Path, help="slices NetCDF file (e.g. data/hifi/"
+                   "calibration_rans.nc)")
+    p.add_argument("--params", type=_names, default=None,
+                   help="comma-separated parameters to fit (default alpha,beta,ka,kb,ad,bd)")
+    p.add_argument("--model", default="bastankhah2016",
+                   choices=["bastankhah2016", "floris-gauss"], help="wake formulation")
+    p.add_argument("--initial", help="starting parameter set name (default: the model's)")
+    p.add_argument("--bounds", type=Path,
+                   help="YAML mapping of name: [lower, upper] (default: the paper's bounds)")
+    p.add_argument("--cases", type=_names, help="comma-separated case labels to use")
+    p.add_argument("--x-d", type=lambda t: [float(v) for v in _names(t)],
+                   help="comma-separated slice distances [D] to use")
+    p.add_argument("--reference", choices=["background", "uniform"], default="background",
+                   help="surrogate inflow: the data's turbine-free velocity (default) or "
+                        "uniform")
+    p.add_argument("--popsize", type=int, default=12, help="population size per parameter")
+    p.add_argument("--maxiter", type=int, default=150, help="maximum generations")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--no-polish", action="store_true", help="skip the least-squares polish")
+    p.add_argument("--out", type=Path, required=True, help="YAML file to write")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=run_calibrate)
+    return p
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    import yaml
+
+    from robustwf.calibration import CALIBRATED_NAMES, SliceProblem, calibrate
+    from robustwf.errors import ConfigError
+    from robustwf.hifi.schema import SLICES, load
+
+    progress = _progress(args.quiet)
+    ds = load(args.data, SLICES)
+    bounds: dict[str, Any] | None = None
+    if args.bounds is not None:
+        bounds = yaml.safe_load(args.bounds.read_text()) or {}
+        if not isinstance(bounds, dict):
+            raise ConfigError(str(args.bounds), "a mapping of name: [lower, upper]", bounds)
+    problem = SliceProblem.from_dataset(ds, reference=args.reference, cases=args.cases,
+                                        x_D=args.x_d)
+    result = calibrate(problem, params=args.params or CALIBRATED_NAMES, model=args.model,
+                       initial=args.initial, bounds=bounds, popsize=args.popsize,
+                       maxiter=args.maxiter, seed=args.seed, polish=not args.no_polish,
+                       progress=progress, reference=args.reference)
+    result.extra["data"] = str(args.data)
+    result.extra["data_source"] = str(ds.attrs.get("source", ""))
+    result.save_yaml(args.out)
+    print(f"{'parameter':>10} {'value':>12} {'stderr':>10}   bounds")
+    for n, v, e in zip(result.names, result.x, result.stderr):
+        lo, hi = result.bounds[n]
+        print(f"{n:>10} {v:12.5g} {e:10.2g}   [{lo:.3g}, {hi:.3g}]")
+    print("RMSE [m/s] per slice distance (initial -> calibrated):")
+    for xd, v in result.rmse_by_distance.items():
+        print(f"  {xd:4g} D: {result.rmse_by_distance_initial[xd]:.4f} -> {v:.4f}")
+    print(f"  all : {result.rmse_initial:.4f} -> {result.rmse:.4f} ({result.n_points} points)")
+    print(f"{result.generations} generations, {result.n_parameter_sets} parameter sets in "
+          f"{result.n_batched_calls} batched calls; CPU {result.cpu_time:.1f} s, wall "
+          f"{result.wall_time:.1f} s; wrote {args.out}")
+    return 0
+
+
+def register_validate(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``robustwf validate FARM.nc --params FILE ... [--named NAME ...]``."""
+    p = sub.add_parser(
+        "validate", help="compare parameter sets with a high-fidelity farm flow",
+        description="Compare the surrogate under named and calibrated parameter sets with a "
+                    "farm-flow dataset (robustwf.hifi schema 'farm_flow'): per-turbine power, "
+                    "hub-height wake profiles and the plane's RMS error.")
+    p.add_argument("data", type=Path, help="farm-flow NetCDF file (e.g. data/hifi/"
+                   "validation_farm_rans.nc)")
+    p.add_argument("--params", type=Path, action="append", default=[],
+                   help="parameter YAML written by 'robustwf calibrate' (repeatable)")
+    p.add_argument("--named", action="append", default=None,
+                   help="shipped parameter set of the model (repeatable; default florisse_m)")
+    p.add_argument("--model", default="bastankhah2016",
+                   choices=["bastankhah2016", "floris-gauss"], help="wake formulation")
+    p.add_argument("--stations", type=lambda t: [float(v) for v in _names(t)],
+                   default=[3.0, 5.0, 7.0], help="profile distances behind each column [D]")
+    p.add_argument("--reference", choices=["background", "uniform"], default="background")
+    p.add_argument("--figures", type=Path, help="folder for PNG figures")
+    p.add_argument("--out", type=Path, help="NetCDF file for the comparison")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=run_validate)
+    return p
+
+
+def _load_params(path: Path, model: str):
+    import yaml
+
+    from robustwf.errors import ConfigError
+    from robustwf.wake.params import WakeParams
+
+    data = yaml.safe_load(path.read_text())
+    if not isinstance(data, dict) or "params" not in data:
+        raise ConfigError(str(path), "a mapping with 'params' (as written by robustwf "
+                          "calibrate)", type(data).__name__)
+    if data.get("model", model) != model:
+        raise ConfigError(f"{path}: model", repr(model), data.get("model"))
+    return WakeParams.from_dict(data["params"])
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    from robustwf.calibration import validate_farm
+    from robustwf.commands.common import print_json
+    from robustwf.hifi.schema import FARM_FLOW, load, save
+    from robustwf.wake.params import parameter_set
+
+    progress = _progress(args.quiet)
+    ds = load(args.data, FARM_FLOW)
+    sets = {}
+    for name in (args.named if args.named is not None else ["florisse_m"]):
+        sets[name] = parameter_set(args.model, name)
+    for path in args.params:
+        sets[path.stem] = _load_params(path, args.model)
+    result = validate_farm(ds, sets, model=args.model, stations_D=args.stations,
+                           reference=args.reference, progress=progress)
+    if args.out is not None:
+        save(result.dataset, args.out)
+    if args.figures is not None:
+        from robustwf.hifi import figures
+
+        for path in figures.validation_figures(result, args.figures):
+            progress(f"wrote {path}")
+    if args.json:
+        print_json(result.summary)
+        return 0
+    p_hifi = ds["power"].values
+    header = f"{'turbine':>7} {'yaw deg':>8} {'hifi MW':>8}" + "".join(
+        f" {n[:12]:>12}" for n in sets)
+    print(header)
+    for i in range(p_hifi.size):
+        row = f"{i:>7} {float(ds['yaw'][i]):8.1f} {p_hifi[i] / 1e6:8.3f}"
+        row += "".join(f" {result.dataset['power'].values[k, i] / 1e6:12.3f}"
+                       for k in range(len(sets)))
+        print(row)
+    for n, s in result.summary.items():
+        print(f"{n}: farm power {s['farm_power_W'] / 1e6:.3f} MW "
+              f"({100 * s['farm_power_relative_error']:+.1f} %), power RMSE "
+              f"{s['power_rmse_W'] / 1e3:.0f} kW, plane RMSE {s['plane_rmse_m_s']:.3f} m/s, "
+              f"profile RMSE {s['profile_rmse_m_s']:.3f} m/s")
+    return 0
