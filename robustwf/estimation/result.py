@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike
 from robustwf.conventions import wrap_360
 from robustwf.errors import InputError
 
-__all__ = ["STATE_NAMES", "STATE_UNITS", "Estimate", "HistoryRecorder"]
+__all__ = ["STATE_NAMES", "STATE_UNITS", "Estimate", "HistoryRecorder", "wrap_direction"]
 
 #: order of the state vector and of the covariance's rows and columns
 STATE_NAMES: tuple[str, str, str] = ("wind_speed", "turbulence_intensity", "wind_direction")
@@ -34,6 +34,13 @@ HISTORY_DIAGNOSTICS: dict[str, tuple[str, str]] = {
     "n_rejected": ("1", "number of measurement components rejected (gated or faulty)"),
     "n_evaluations": ("1", "surrogate evaluate calls in this step"),
 }
+
+
+def wrap_direction(angle: ArrayLike) -> np.ndarray:
+    """:func:`robustwf.conventions.wrap_360`, with the rounding case ``wrap_360(-1e-14) == 360.0``
+    mapped to 0, so that directions [deg] lie in [0, 360) exactly."""
+    wrapped = wrap_360(angle)
+    return np.where(wrapped >= 360.0, wrapped - 360.0, wrapped)
 
 
 def _frozen_array(value: ArrayLike) -> np.ndarray:
@@ -88,13 +95,13 @@ class Estimate:
             if not math.isfinite(value):
                 raise InputError(name, "a finite number", value)
             object.__setattr__(self, name, value)
-        object.__setattr__(self, "wind_direction_deg", float(wrap_360(self.wind_direction_deg)))
+        object.__setattr__(self, "wind_direction_deg", float(wrap_direction(self.wind_direction_deg)))
         cov = np.array(self.covariance, dtype=float)
         if cov.shape != (3, 3):
             raise InputError("covariance", "a (3, 3) matrix in the order [U, I, phi]", cov.shape)
         if not np.all(np.isfinite(cov)):
             raise InputError("covariance", "finite entries", cov)
-        if not np.allclose(cov, cov.T, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(cov).max())):
+        if np.max(np.abs(cov - cov.T)) > 1e-9 * max(1e-300, np.abs(cov).max()):
             raise InputError("covariance", "a symmetric matrix", cov)
         if np.any(np.diag(cov) < 0):
             raise InputError("covariance", "non-negative variances on the diagonal", np.diag(cov))
@@ -205,14 +212,15 @@ class HistoryRecorder:
         self._wall = np.resize(self._wall, size)
         self._diag = {k: np.resize(v, size) for k, v in self._diag.items()}
 
-    def append(self, estimate: Estimate) -> None:
-        """Record one estimate (its ``time_s`` must be set)."""
-        if estimate.time_s is None:
-            raise InputError("estimate.time_s", "the time of the estimate [s]", None)
+    def append(self, estimate: Estimate, time_s: float | None = None) -> None:
+        """Record one estimate at ``time_s`` [s] (default: the estimate's ``time_s``)."""
+        time_s = estimate.time_s if time_s is None else float(time_s)
+        if time_s is None:
+            raise InputError("time_s", "the time of the estimate [s]", None)
         if self._n == self._time.size:
             self._grow()
         i = self._n
-        self._time[i] = estimate.time_s
+        self._time[i] = time_s
         self._mean[i] = estimate.mean
         self._cov[i] = estimate.covariance
         self._wall[i] = estimate.wall_s
@@ -250,7 +258,7 @@ class HistoryRecorder:
         for key, (unit, long) in HISTORY_DIAGNOSTICS.items():
             data[key] = ("time", self._diag[key][:n].copy(), {"units": unit, "long_name": long})
         coords = {
-            "time": ("time", time, {"units": "s", "long_name": "time of the last measurement"}),
+            "time": ("time", time, {"units": "s", "long_name": "time of the update call"}),
             "state": ("state", list(STATE_NAMES)),
             "state2": ("state2", list(STATE_NAMES)),
         }
