@@ -198,6 +198,47 @@ def report(rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
+def robustwf_only(repeats: int) -> str:
+    """Wall time of the other objectives, scenario sets and the SCP on the acc2019 case
+    (bastankhah2016, paper parameters): what the closed-loop controller pays per update."""
+    from robustwf.cases import load_case
+    from robustwf.optimization import posterior_scenarios
+
+    case = load_case("acc2019")
+    wd = wind_direction_scenarios(case.inflow, 2.0)
+    posterior = posterior_scenarios([8.0, 0.06, 270.0], np.diag([0.04, 1e-4, 4.0]))
+    samples = posterior_scenarios(
+        [8.0, 0.06, 270.0], np.diag([0.04, 1e-4, 4.0]), "samples", n_samples=64, rng=1
+    )
+    runs = [
+        ("5-point wd, expected, fast", wd, "expected", "fast"),
+        ("5-point wd, CVaR 0.8, fast", wd, "cvar", "fast"),
+        ("5-point wd, worst, fast", wd, "worst", "fast"),
+        ("5-point wd, expected, scp", wd, "expected", "scp"),
+        ("5-point wd, CVaR 0.8, scp", wd, "cvar", "scp"),
+        ("sigma points (U, I, phi), expected, fast", posterior, "expected", "fast"),
+        ("64 samples (U, I, phi), CVaR 0.8, fast", samples, "cvar", "fast"),
+    ]
+    optimize_yaw(case.farm, case.model, wd)
+    header = (
+        "| problem | scenarios | objective value [MW] | gain in objective [%] | "
+        "solver calls | candidates | wall [s] |"
+    )
+    lines = [header, "|---|---|---|---|---|---|---|"]
+    for name, sc, objective, solver in runs:
+        results = [
+            optimize_yaw(case.farm, case.model, sc, objective, alpha=0.8, solver=solver)
+            for _ in range(repeats)
+        ]
+        r = results[0]
+        wall = statistics.median(x.wall_time for x in results)
+        lines.append(
+            f"| {name} | {sc.n_scenarios} | {r.objective_value / 1e6:.4f} | "
+            f"{100 * r.objective_gain:+.2f} | {r.solver_calls} | {r.evaluations} | {wall:.4f} |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
@@ -239,6 +280,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.large_robust:
             rows += run_case("10 x 10, 5D, sigma 2, frame wind", grid.x, grid.y, 2.0, "wind", 1, 1)
     print(report(rows))
+    print()
+    print(robustwf_only(max(1, args.repeats // 2)))
     return 0
 
 
