@@ -173,3 +173,21 @@ def test_posterior_needs_a_covariance():
         posterior_scenarios([8.0, 0.06, 270.0])
     with pytest.raises(InputError):
         posterior_scenarios(MEAN, COV, "unscented-ish")
+
+
+def test_posterior_from_the_estimators_estimate():
+    result = pytest.importorskip("robustwf.estimation.result")
+    est = result.Estimate(
+        wind_speed_m_s=8.1, turbulence_intensity=0.07, wind_direction_deg=272.0, covariance=COV
+    )
+    sc = posterior_scenarios(est)
+    mean, cov = _moments(sc)
+    np.testing.assert_allclose(mean, MEAN, rtol=1e-12)
+    np.testing.assert_allclose(cov, COV, rtol=1e-9, atol=1e-12)
+
+
+def test_posterior_across_north_wraps_directions():
+    sc = posterior_scenarios([8.0, 0.06, 359.0], np.diag([0.0, 0.0, 4.0]))
+    assert sc.nominal_wind_direction == 359.0
+    np.testing.assert_allclose(np.sort(sc.wind_direction_offset), [-4.0, 0.0, 4.0])
+    assert np.all((sc.wind_direction >= 0.0) & (sc.wind_direction < 360.0))
