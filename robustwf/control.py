@@ -171,11 +171,12 @@ class WindFarmController:
         self.reset()
 
     def _make_estimator(self):
-        from robustwf import estimation
+        from robustwf.estimation import make_estimator
 
         if self.settings.estimator == "batch":
-            return estimation.BatchEstimator(self.case)
-        return estimation.UKFEstimator(self.case)
+            # fit only when the controller asks (estimate() refits on new samples)
+            return make_estimator("batch", self.case, refit_interval_s=math.inf)
+        return make_estimator("ukf", self.case)
 
     def reset(self) -> None:
         """Back to greedy, with no measurements."""
@@ -201,10 +202,13 @@ class WindFarmController:
         t = time_s - self._t0
         dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
-        yaw_in_force = self._yaw_relative_to(self.nominal_direction)
+        control_step = t + 1e-9 >= self._next_update and self.settings.variant != "greedy"
         if self._estimator is not None:
-            self._estimator.update(t, measurements.generator_power_W, yaw_in_force)
-        if t + 1e-9 >= self._next_update and self.settings.variant != "greedy":
+            readings = self._wind_direction_readings() if control_step else None
+            self._estimator.update(t, measurements.generator_power_W,
+                                   self._yaw_relative_to(self.nominal_direction),
+                                   wind_directions_deg=readings)
+        if control_step:
             self._control_update(t)
             self._next_update += self.settings.control_period_s
         step = self.settings.yaw_rate_deg_s * dt
@@ -231,9 +235,6 @@ class WindFarmController:
             offset, ti, speed = s.open_loop_xi
             direction = self.nominal_direction + offset
         else:
-            readings = self._wind_direction_readings()
-            est = self._estimator.update(t, None, self._yaw_relative_to(self.nominal_direction),
-                                         wind_directions_deg=readings)
             est = self._estimator.estimate()
             speed, ti, direction = (est.wind_speed_m_s, est.turbulence_intensity,
                                     est.wind_direction_deg)
@@ -248,11 +249,11 @@ class WindFarmController:
         # re-reference the current set-points to the new direction, then aim at the optimum
         self._yaw = self._yaw_relative_to(direction)
         self._direction = float(direction)
-        self._target = np.asarray(result.yaw_deg, dtype=float)
+        self._target = np.asarray(result.yaw, dtype=float)
         record = UpdateRecord(time_s=t, wind_speed_m_s=float(speed), turbulence_intensity=float(ti),
                               wind_direction_deg=float(direction), sigma_deg=sigma,
                               yaw_deg=self._target.copy(),
-                              expected_power_W=float(result.expected_power_W),
+                              expected_power_W=float(result.expected_farm_power),
                               wall_s=time.perf_counter() - start)
         self.updates.append(record)
         log.info("t=%.0f s: Xi=[%.2f deg, %.3f, %.2f m/s], sigma=%.2f deg, yaw=%s", t,

@@ -1,0 +1,96 @@
+"""End to end over the real ZeroMQ link: controller server here, plant emulator in its own
+process."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from robustwf.cases import load_case
+from robustwf.cli import main
+from robustwf.closed_loop import run_closed_loop, window_means
+from robustwf.control import ControllerSettings, WindFarmController
+from robustwf.errors import InputError
+from robustwf.link.controller import measurements_from_values
+from robustwf.plant.emulator import EmulatorSettings
+
+SMALL_CASE = {
+    "name": "row3",
+    "farm": {"x": [0.0, 632.0, 1264.0], "y": [0.0, 0.0, 0.0]},
+    "turbine": {"type": "nrel5mw", "rotor_diameter": 126.4},
+    "model": {"name": "bastankhah2016", "params": "paper"},
+    "inflow": {"wind_speed": 8.0, "wind_direction": 270.0, "turbulence_intensity": 0.06,
+               "shear_exponent": 0.0},
+    "controller": {"control_period": 100.0, "first_update": 100.0, "estimation_window": 60.0,
+                   "estimator_weights": [3, 2, 1]},
+}
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    case = load_case(SMALL_CASE)
+    out = tmp_path_factory.mktemp("loop")
+    run = run_closed_loop(case, "robust", EmulatorSettings(duration_s=250.0, seed=5), out_dir=out)
+    return case, run, out
+
+
+def test_every_step_is_exchanged_and_recorded(small_run):
+    case, run, out = small_run
+    n_steps = 500
+    assert run.n_exchanges == n_steps
+    assert run.plant.sizes == {"time": n_steps, "turbine": 3}
+    with xr.open_dataset(run.paths["link"], engine="h5netcdf") as link:
+        assert int(link.attrs["complete"]) == 1
+        assert link.sizes["step"] == n_steps
+        assert int(link["held"].sum()) == 0 and int(link["rejected"].sum()) == 0
+
+
+def test_setpoints_move_after_the_first_control_update(small_run):
+    case, run, out = small_run
+    assert [u.time_s for u in run.updates] == [100.0, 200.0]
+    first = run.updates[0]
+    assert np.abs(first.yaw_deg[0]) > 5.0  # the upstream turbine is yawed
+    heading = run.plant["heading_deg"].values
+    t = run.plant["time"].values
+    before = heading[t < 100.0]
+    np.testing.assert_allclose(before, 270.0)  # greedy until the first update
+    after = heading[(t > 140.0) & (t < 200.0), 0]
+    assert np.all(np.abs(after - 270.0) > 5.0)
+    # the actuator's rate limit: at most 1 deg/s x 0.5 s per step
+    assert np.max(np.abs(np.diff(heading[:, 0]))) <= 0.5 + 1e-9
+
+
+def test_window_means_cover_the_run(small_run):
+    _, run, _ = small_run
+    means = window_means(run.plant, ((0.0, 100.0), (100.0, 250.0), (300.0, 400.0)))
+    assert np.all(np.isfinite(means[:2])) and np.isnan(means[2])
+    assert 1e6 < means[0] < 3 * 5e6
+
+
+def test_greedy_controller_never_yaws():
+    case = load_case(SMALL_CASE)
+    ctrl = WindFarmController(case, ControllerSettings.from_case(case, variant="greedy"))
+    values = np.column_stack([np.full(3, 1.5e6), np.full(3, 1e5), np.full(3, 1e5)])
+    for k in range(400):
+        sp = ctrl.update(20000.0 + 0.5 * k, measurements_from_values(20000.0 + 0.5 * k, values,
+                                                                     "2019"))
+        assert np.all(sp.yaw_deg == 0.0)
+    assert ctrl.updates == []
+
+
+def test_unknown_variant_is_a_clear_error():
+    with pytest.raises(InputError) as err:
+        ControllerSettings(variant="clairvoyant")
+    assert err.value.field == "variant"
+
+
+@pytest.mark.slow
+def test_cli_run_json(tmp_path, capsys):
+    assert main(["run", "acc2019", "--duration", "700", "--controllers", "greedy,robust",
+                 "--out", str(tmp_path), "--json", "--no-figures"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    robust = out["controllers"]["robust"]
+    assert len(robust["mean_farm_power_W"]) == 6
+    assert robust["exchanges"] == 1400
+    assert (tmp_path / "robust_plant.nc").exists()
