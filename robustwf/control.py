@@ -72,6 +72,10 @@ class ControllerSettings:
         Optimiser frame (``"heading"`` or ``"wind"``).
     objective
         ``"expected"``, ``"cvar"`` or ``"worst"``.
+    alpha
+        CVaR level [-].
+    solver
+        Optimiser: ``"fast"`` or ``"scp"``.
     seed
         Seed of the synthetic wind-direction readings.
     """
@@ -88,6 +92,8 @@ class ControllerSettings:
     open_loop_xi: tuple[float, float, float] = (10.0, 0.01, 6.5)
     yaw_frame: str = "heading"
     objective: str = "expected"
+    alpha: float = 0.9
+    solver: str = "fast"
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -104,17 +110,38 @@ class ControllerSettings:
 
     @classmethod
     def from_case(cls, case: Case, **overrides: Any) -> ControllerSettings:
-        """Defaults from the case's ``controller`` section, then ``overrides``."""
+        """Defaults from the case's ``controller`` and ``optimizer`` sections, then
+        ``overrides``.
+
+        ``controller`` keys read here: ``variant``, ``estimator``, ``control_period`` [s],
+        ``first_update`` [s], ``wind_direction_sigma_turbine`` [deg], ``robust_points``,
+        ``yaw_bounds`` [deg], ``yaw_rate`` [deg/s], ``open_loop_xi``, ``seed`` (the estimator
+        reads the others). ``optimizer`` keys: ``objective``, ``alpha``, ``solver``,
+        ``yaw_frame``, ``sigma`` [deg].
+        """
         section = case.sections.get("controller", {}) or {}
         if not isinstance(section, dict):
             raise ConfigError("case.controller", "a mapping", section)
+        optimizer = case.sections.get("optimizer", {}) or {}
+        if not isinstance(optimizer, dict):
+            raise ConfigError("case.optimizer", "a mapping", optimizer)
+        known = {"objective", "alpha", "solver", "yaw_frame", "sigma"}
+        if set(optimizer) - known:
+            raise ConfigError("case.optimizer", f"keys among {sorted(known)}",
+                              sorted(set(optimizer) - known))
         spec: dict[str, Any] = {}
         mapping = {"control_period": "control_period_s", "first_update": "first_update_s",
                    "wind_direction_sigma_turbine": "sigma_turbine_deg",
-                   "robust_points": "robust_points"}
+                   "robust_points": "robust_points", "variant": "variant",
+                   "estimator": "estimator", "yaw_rate": "yaw_rate_deg_s", "seed": "seed"}
         for key, name in mapping.items():
             if key in section:
                 spec[name] = section[key]
+        for key in ("objective", "alpha", "solver", "yaw_frame"):
+            if key in optimizer:
+                spec[key] = optimizer[key]
+        if "sigma" in optimizer:
+            spec["sigma_deg"] = optimizer["sigma"]
         if "yaw_bounds" in section:
             spec["yaw_bounds"] = tuple(float(v) for v in section["yaw_bounds"])
         if "open_loop_xi" in section:
@@ -245,7 +272,8 @@ class WindFarmController:
                         reference_height=self.case.inflow.reference_height)
         scenarios = wind_direction_scenarios(inflow, sigma, n=s.robust_points)
         result = optimize_yaw(self.case.farm, self.case.model, scenarios, s.objective,
-                              bounds=s.yaw_bounds, yaw_frame=s.yaw_frame)
+                              alpha=s.alpha, bounds=s.yaw_bounds, yaw_frame=s.yaw_frame,
+                              solver=s.solver)
         # re-reference the current set-points to the new direction, then aim at the optimum
         self._yaw = self._yaw_relative_to(direction)
         self._direction = float(direction)
