@@ -9,10 +9,11 @@ sign of the yaw, so a local method started at zero yaw sits on a saddle. The sol
    scenarios in *one* solver call; each turbine then takes its best value (serial refine,
    Fleming et al. 2022, batched per group instead of per turbine);
 2. **polishes** the sweep's result with a quasi-Newton method on batched finite-difference
-   gradients (the point, its ``n`` or ``2n`` perturbations and all scenarios in one call):
-   L-BFGS-B for the smooth expected power, SLSQP on the epigraph form (worst case) or the
-   Rockafellar-Uryasev form (CVaR) otherwise, whose constraint Jacobian is the per-scenario
-   Jacobian of the same call;
+   gradients (the point, its ``n`` or ``2n`` perturbations and all scenarios in one call): for
+   the expected power a projected L-BFGS whose backtracking line search evaluates all its trial
+   steps in one more call (or scipy's L-BFGS-B, ``polish="lbfgsb"``, which needs a gradient
+   batch at every trial); SLSQP on the epigraph form (worst case) or the Rockafellar-Uryasev
+   form (CVaR), whose constraint Jacobian is the per-scenario Jacobian of the same call;
 3. **refines** with a batched coordinate pattern search (moves of +-1, +-0.25 and +-0.05 deg of
    every variable, all in one call per round), because the surrogate's added-turbulence
    overlap makes the objective jump by a few hundred W to a few kW where a wake edge crosses a
@@ -31,7 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import OptimizeResult, minimize
 
 from robustwf.errors import InputError
 from robustwf.optimization.problem import YawProblem
@@ -289,6 +290,98 @@ def _polish_expected(
     )
 
 
+def _two_loop(
+    g: np.ndarray, pairs: list[tuple[np.ndarray, np.ndarray]], free: np.ndarray
+) -> np.ndarray:
+    """L-BFGS two-loop recursion: the inverse-Hessian estimate times ``g`` on the free
+    variables (pairs oldest first; components of fixed variables are ignored)."""
+    q = np.where(free, g, 0.0)
+    stack = []
+    for s, y in reversed(pairs):
+        s_f, y_f = s * free, y * free
+        sy = float(s_f @ y_f)
+        if sy <= 0.0:
+            continue
+        a = float(s_f @ q) / sy
+        q = q - a * y_f
+        stack.append((a, s_f, y_f, sy))
+    if not stack:
+        return q
+    _, _, y_new, sy_new = stack[0]
+    r = q * (sy_new / float(y_new @ y_new))
+    for a, s_f, y_f, sy in reversed(stack):
+        b = float(y_f @ r) / sy
+        r = r + s_f * (a - b)
+    return r
+
+
+def _polish_batched(
+    problem: YawProblem,
+    x: np.ndarray,
+    cache: _Cache,
+    scale_x: float,
+    scale_f: float,
+    maxiter: int,
+    ftol: float,
+    gtol: float,
+    memory: int = 10,
+    n_steps: int = 8,
+) -> OptimizeResult:
+    """Projected L-BFGS with a batched backtracking line search.
+
+    Each iteration costs two solver calls: the finite-difference gradient at the iterate, and
+    *all* ``n_steps`` trial points ``P(x + 2**-k d)`` of the line search in one batch, of which
+    the longest that satisfies the Armijo condition is taken. Line-search trials therefore cost
+    one candidate each instead of a gradient batch each (as in scipy's L-BFGS-B, which needs the
+    gradient at every trial), which matters where the objective's jumps make line searches
+    fail and for large farms.
+    """
+    w = problem.scenarios.weights
+    lo, hi = (problem.bounds / scale_x).T
+    steps = 0.5 ** np.arange(n_steps)
+
+    def value_and_gradient(z: np.ndarray) -> tuple[float, np.ndarray]:
+        xx = z * scale_x
+        value, _, jac = cache(xx)
+        grad = w @ jac - _penalty_gradient(problem, xx)
+        return -value / scale_f, -grad * scale_x / scale_f
+
+    z = np.clip(x / scale_x, lo, hi)
+    f, g = value_and_gradient(z)
+    pairs: list[tuple[np.ndarray, np.ndarray]] = []
+    success, message, nit = False, "iteration limit", 0
+    for nit in range(1, maxiter + 1):
+        free = ~(((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0)))
+        pg = np.where(free, g, 0.0)
+        if np.max(np.abs(pg), initial=0.0) <= gtol:
+            success, message = True, "projected gradient below gtol"
+            break
+        d = -_two_loop(pg, pairs, free)
+        if d @ pg >= 0.0:
+            d, pairs = -pg, []
+        if not pairs:
+            d = d * min(1.0, 0.5 / np.max(np.abs(d)))
+        trials = np.clip(z[None, :] + steps[:, None] * d[None, :], lo, hi)
+        values, _ = problem.evaluate(trials * scale_x)
+        phi = -values / scale_f
+        armijo = phi <= f + 1e-4 * ((trials - z[None, :]) @ g)
+        k = int(np.argmax(armijo)) if np.any(armijo) else int(np.argmin(phi))
+        if phi[k] >= f:
+            success, message = True, "no decrease along the search direction"
+            break
+        z_new = trials[k]
+        f_new, g_new = value_and_gradient(z_new)
+        s_k, y_k = z_new - z, g_new - g
+        if s_k @ y_k > 1e-12 * np.linalg.norm(s_k) * np.linalg.norm(y_k):
+            pairs = (pairs + [(s_k, y_k)])[-memory:]
+        reduction = (f - f_new) / max(abs(f), abs(f_new), 1.0)
+        z, f, g = z_new, f_new, g_new
+        if reduction <= ftol:
+            success, message = True, "relative reduction below ftol"
+            break
+    return OptimizeResult(x=z * scale_x, fun=f, nit=nit, success=success, message=message)
+
+
 def _polish_risk(
     problem: YawProblem,
     x: np.ndarray,
@@ -366,6 +459,7 @@ def solve_fast(
     fd_step: float = 0.01,
     fd_scheme: str = "central",
     refine_steps: tuple[float, ...] = (1.0, 0.25, 0.05),
+    polish: str = "batched",
     maxiter: int = 100,
     ftol: float | None = None,
     gtol: float = 1e-8,
@@ -391,19 +485,25 @@ def solve_fast(
         (``()`` skips it). A second gradient polish after it gains next to nothing: the
         refined point usually sits on the edge of a jump, where finite differences point
         across the jump and the line search fails.
+    polish
+        Local method for the expected power: ``"batched"`` (projected L-BFGS with a batched
+        line search, default) or ``"lbfgsb"`` (scipy's L-BFGS-B). The risk objectives always
+        use SLSQP.
     maxiter
         Iteration limit of the polish.
     ftol
-        Objective tolerance of the polish, relative to the objective: L-BFGS-B's ``ftol``
+        Objective tolerance of the polish, relative to the objective: L-BFGS's ``ftol``
         (default 1e-10) or SLSQP's (default 1e-6; the surrogate's added-turbulence overlap
         makes the objective jump by a few kW where a wake edge crosses a rotor point, and SLSQP
         creeps along such steps for long at tighter tolerances).
     gtol
-        Projected-gradient tolerance of L-BFGS-B (objective scaled by its best value, yaw by
+        Projected-gradient tolerance of L-BFGS (objective scaled by its best value, yaw by
         10 deg).
     """
     fd_step = check_positive("fd_step", fd_step)
     refine_steps = check_steps("refine_steps", refine_steps)
+    if polish not in ("batched", "lbfgsb"):
+        raise InputError("polish", "'batched' or 'lbfgsb'", polish)
     maxiter = check_count("maxiter", maxiter)
     x = problem.initial(x0)
     baseline = problem.baseline()
@@ -419,7 +519,11 @@ def solve_fast(
         x = problem.best_x.copy()
     scale_f = max(abs(problem.best_value), 1.0)
     scale_x = 10.0
-    if problem.objective == "expected":
+    if problem.objective == "expected" and polish == "batched":
+        res = _polish_batched(
+            problem, x, cache, scale_x, scale_f, maxiter, 1e-10 if ftol is None else ftol, gtol
+        )
+    elif problem.objective == "expected":
         res = _polish_expected(
             problem, x, cache, scale_x, scale_f, maxiter, 1e-10 if ftol is None else ftol, gtol
         )

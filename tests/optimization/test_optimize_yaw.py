@@ -120,6 +120,12 @@ def test_risk_measures_are_ordered(row3, oblique, expected_result, worst_result)
     assert worst_result.objective_value >= expected_result.farm_power.min() * (1 - 1e-6)
 
 
+def test_batched_polish_agrees_with_scipy_lbfgsb(row3, oblique, expected_result):
+    r = optimize_yaw(row3, "floris-gauss", oblique, options={"polish": "lbfgsb"})
+    assert r.objective_value == pytest.approx(expected_result.objective_value, rel=2e-5)
+    np.testing.assert_allclose(r.yaw, expected_result.yaw, atol=0.5)
+
+
 @pytest.mark.parametrize("objective, alpha", [("expected", 0.9), ("cvar", 0.6), ("worst", 1.0)])
 def test_scp_agrees_with_fast(row3, oblique, objective, alpha):
     fast = optimize_yaw(row3, "floris-gauss", oblique, objective, alpha=alpha)
@@ -291,6 +297,7 @@ def test_result_bookkeeping(acc2019):
         ({"options": {"fd_step": 0.0}}, "fd_step"),
         ({"options": {"refine_steps": (1.0, -0.5)}}, "refine_steps"),
         ({"options": {"maxiter": 0}}, "maxiter"),
+        ({"options": {"polish": "newton"}}, "polish"),
         ({"solver": "scp", "options": {"trust_radius": np.nan}}, "trust_radius"),
     ],
 )
