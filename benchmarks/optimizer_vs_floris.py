@@ -21,6 +21,7 @@ Run (from the repository root)::
 
     python benchmarks/optimizer_vs_floris.py            # 9-turbine cases and the 10 x 10 farm
     python benchmarks/optimizer_vs_floris.py --skip-large
+    python benchmarks/optimizer_vs_floris.py --floris-large-recorded 91.35,77809930
 
 Timings are wall-clock on whatever machine runs this; robustwf's is the median of ``--repeats``
 warm runs (the first call JIT-compiles the solver kernels and is excluded), FLORIS's the median
@@ -124,7 +125,10 @@ def run_case(
     ws: float = 8.0,
     ti: float = 0.06,
     bounds: float = 25.0,
+    recorded: tuple[float, float] | None = None,
 ) -> list[Row]:
+    """FLORIS SR and robustwf on one case; ``recorded`` = (wall [s], power [W]) of an earlier
+    FLORIS SR run replaces running it again (its yaw is then unknown)."""
     fmodel = floris_model(x, y, wd, ws, ti)
     heading = frame == "heading"
     if sigma > 0:
@@ -135,9 +139,16 @@ def run_case(
         opt_model = fmodel.copy()
         eval_default = fmodel.copy()
         eval_fine = fmodel.copy()
-    sr_runs = [floris_sr(opt_model, bounds) for _ in range(floris_repeats)]
-    sr_yaw = sr_runs[0][0]
-    sr_wall = statistics.median(w for _, w in sr_runs)
+    if recorded is None:
+        sr_runs = [floris_sr(opt_model, bounds) for _ in range(floris_repeats)]
+        sr_yaw = sr_runs[0][0]
+        sr_wall = statistics.median(w for _, w in sr_runs)
+        sr_default = floris_power(eval_default, sr_yaw)
+        sr_fine = floris_power(eval_fine, sr_yaw)
+        sr_name = "FLORIS SR"
+    else:
+        sr_wall, sr_default = recorded
+        sr_fine, sr_yaw, sr_name = sr_default, np.full(len(x), np.nan), "FLORIS SR (recorded)"
 
     farm = Farm(x, y, nrel5mw())
     inflow = Inflow(ws, wd, ti, air_density=1.225, shear_exponent=0.12, reference_height=90.0)
@@ -152,10 +163,10 @@ def run_case(
     rows = [
         Row(
             name,
-            "FLORIS SR",
+            sr_name,
             sr_wall,
-            floris_power(eval_default, sr_yaw),
-            floris_power(eval_fine, sr_yaw),
+            sr_default,
+            sr_fine,
             float("nan"),
             sr_yaw,
         ),
@@ -245,6 +256,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--floris-repeats", type=int, default=3)
     parser.add_argument("--skip-large", action="store_true", help="skip the 10 x 10 farm")
     parser.add_argument(
+        "--floris-large-recorded",
+        metavar="WALL_S,POWER_W",
+        help="compare the 10 x 10 farm against an earlier FLORIS SR run (wall time and farm "
+        "power) instead of running it again (it takes minutes)",
+    )
+    parser.add_argument(
         "--large-robust",
         action="store_true",
         help="also run the 10 x 10 farm with wd_std 2 deg (slow in FLORIS)",
@@ -274,8 +291,18 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_large:
         d = nrel5mw().rotor_diameter
         grid = Farm.grid(10, 10, 5 * d, 5 * d)
+        recorded = None
+        if args.floris_large_recorded is not None:
+            recorded = tuple(float(v) for v in args.floris_large_recorded.split(","))
         rows += run_case(
-            "10 x 10, 5D, sigma 0", grid.x, grid.y, 0.0, "wind", max(1, args.repeats // 3), 1
+            "10 x 10, 5D, sigma 0",
+            grid.x,
+            grid.y,
+            0.0,
+            "wind",
+            max(1, args.repeats // 3),
+            1,
+            recorded=recorded,
         )
         if args.large_robust:
             rows += run_case("10 x 10, 5D, sigma 2, frame wind", grid.x, grid.y, 2.0, "wind", 1, 1)
