@@ -247,6 +247,9 @@ class SupervisoryController(Protocol):
 
     ``update`` runs in the server's single worker thread, never concurrently with itself; the
     server waits for it at most its time budget and otherwise replies the held setpoints.
+    A controller whose ``update`` returns at once (a few microseconds, never blocking) may set
+    the class attribute ``runs_inline = True``; the server then calls it in its own thread,
+    which saves the hand-off to the worker. Its time is then not bounded by the budget.
     """
 
     def initial_setpoints(self) -> Setpoints:
@@ -266,6 +269,10 @@ class HoldController:
     setpoints
         The setpoints to send.
     """
+
+    #: ``update`` returns at once and never blocks, so the server may call it in its own
+    #: thread instead of handing it to the worker (see :class:`SupervisoryController`).
+    runs_inline = True
 
     def __init__(self, setpoints: Setpoints):
         if not isinstance(setpoints, Setpoints):

@@ -187,6 +187,17 @@ class _Worker:
                 future.set_result(result)
 
 
+def _call_now(fn: Callable[..., Any], *args: Any) -> Future:
+    """Run ``fn`` here and return its outcome as a finished :class:`Future`."""
+    future: Future = Future()
+    future.set_running_or_notify_cancel()
+    try:
+        future.set_result(fn(*args))
+    except Exception as err:  # noqa: BLE001 - every outcome must reach the future
+        future.set_exception(err)
+    return future
+
+
 def _wait(future: Future, timeout_s: float) -> None:
     """Wait at most ``timeout_s`` [s] for ``future`` (cheaper than ``concurrent.futures.wait``)."""
     try:
@@ -361,6 +372,9 @@ class LinkServer:
                 self._close_sockets()
                 raise
         self._worker = _Worker()
+        # a controller that promises to return at once is called in the serving thread: no
+        # hand-off to the worker (about 30 us per request on a 2-core machine)
+        self._inline = getattr(controller, "runs_inline", False) is True
         logger.info(
             "SOWFA link serving on %s: %d turbines, layout %s, budget %.3g s, idle timeout %.3g s",
             self.endpoint,
@@ -630,8 +644,11 @@ class LinkServer:
                 error = (not self._absorb()) or error
         if self._pending is None:
             self._stats.n_controller_updates += 1
-            self._pending = self._worker.submit(self.controller.update, time_s, measurements)
-            _wait(self._pending, deadline - time.perf_counter())
+            if self._inline:
+                self._pending = _call_now(self.controller.update, time_s, measurements)
+            else:
+                self._pending = self._worker.submit(self.controller.update, time_s, measurements)
+                _wait(self._pending, deadline - time.perf_counter())
             if self._pending.done():
                 ok = self._absorb()
                 error = (not ok) or error
