@@ -18,6 +18,7 @@ COMMANDS = {
     "evaluate": "robustwf.commands.evaluate",
     "serve": "robustwf.link.cli",
     "run": "robustwf.commands.run",
+    "optimize": "robustwf.commands.optimize",
 }
 
 

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from robustwf.cases import Case
+from robustwf.conventions import wind_direction_from_paper
 from robustwf.errors import ConfigError, InputError
 from robustwf.link.controller import Measurements, Setpoints
 
@@ -66,8 +67,9 @@ class ControllerSettings:
     yaw_rate_deg_s
         Rate limit of the set-points [deg/s] (1; the 2019 SOWFA yaw rate).
     open_loop_xi
-        The open-loop controller's fixed Xi: wind-direction offset from nominal [deg],
-        TI [-], wind speed [m/s] (paper: 10 deg, 1 %, 6.5 m/s).
+        The open-loop controller's fixed Xi: wind-direction offset from nominal in the paper's
+        frame [deg] (counter-clockwise, see :mod:`robustwf.conventions`), TI [-], wind speed
+        [m/s] (paper: 10 deg, 1 %, 6.5 m/s: wind from 260 deg).
     yaw_frame
         Optimiser frame (``"heading"`` or ``"wind"``).
     objective
@@ -260,7 +262,7 @@ class WindFarmController:
         s = self.settings
         if s.variant == "open-loop":
             offset, ti, speed = s.open_loop_xi
-            direction = self.nominal_direction + offset
+            direction = float(wind_direction_from_paper(offset, self.nominal_direction))
         else:
             est = self._estimator.estimate()
             speed, ti, direction = (est.wind_speed_m_s, est.turbulence_intensity,

@@ -23,8 +23,13 @@ SOWFA compass yaw
     controller sent ``270 - gamma`` for wind from 270 deg, which is the same relation.
 SOWFA standard frame
     SOWFA's internal frame: ``standard = (270 - compass) mod 360``.
-The paper / FLORISSE_M yaw
-    FLORISSE_M measures yaw with the opposite sign: ``gamma_paper = -gamma``.
+The paper / FLORISSE_M frames
+    The paper's yaw has FLORIS's sign (``gamma_paper = gamma``): its controller sent the compass
+    setpoint ``270 - gamma``, which is the heading relation above. Its wind direction ``phi`` is
+    an offset from 270 deg measured *counter-clockwise* (FLORISSE_M's ``frame_IF2WF`` rotates the
+    layout by ``Rz(phi)``): ``wind_direction = 270 - phi``. Both readings are what reproduces
+    the paper's open-loop yaw table (``studies/open_loop_table.py``: phi = +10 deg is wind from
+    260 deg; the pattern T1 = T2 != T3 and T4 != T5 = T6 appears only there).
 
 Array dimension suffixes
 ------------------------
@@ -49,6 +54,8 @@ __all__ = [
     "compass_from_standard",
     "paper_yaw_from_yaw",
     "yaw_from_paper_yaw",
+    "wind_direction_from_paper",
+    "paper_wind_direction",
 ]
 
 
@@ -103,11 +110,23 @@ def compass_from_standard(standard: ArrayLike) -> np.ndarray:
 
 
 def paper_yaw_from_yaw(yaw: ArrayLike) -> np.ndarray:
-    """Yaw in the paper's / FLORISSE_M sign [deg] from the surrogate's (FLORIS) sign [deg]."""
-    return -np.asarray(yaw, dtype=float)
+    """Yaw in the paper's / FLORISSE_M sign [deg] from the surrogate's (FLORIS) yaw [deg]:
+    the same sign, so this is a copy (kept so that the conversion is explicit at the edges)."""
+    return np.array(yaw, dtype=float)
 
 
 def yaw_from_paper_yaw(yaw_paper: ArrayLike) -> np.ndarray:
-    """Surrogate (FLORIS) yaw [deg] from the paper's / FLORISSE_M sign [deg]."""
-    return -np.asarray(yaw_paper, dtype=float)
+    """Surrogate (FLORIS) yaw [deg] from the paper's / FLORISSE_M yaw [deg] (the same sign)."""
+    return np.array(yaw_paper, dtype=float)
 
+
+def wind_direction_from_paper(phi: ArrayLike, reference: float = 270.0) -> np.ndarray:
+    """Meteorological wind direction [deg] of the paper's wind-direction offset ``phi`` [deg]
+    (counter-clockwise from ``reference``): ``reference - phi``, wrapped to [0, 360)."""
+    return wrap_360(reference - np.asarray(phi, dtype=float))
+
+
+def paper_wind_direction(wind_direction: ArrayLike, reference: float = 270.0) -> np.ndarray:
+    """The paper's wind-direction offset [deg] of a meteorological direction [deg]:
+    ``reference - wind_direction``, in [-180, 180)."""
+    return angle_difference(reference, wind_direction)

@@ -10,10 +10,13 @@ Its Table (open-loop control policy) gives, in the paper's yaw sign:
 Two signs are open: phi = +10 deg relative to 270 deg may mean wind *from* 280 deg (clockwise,
 meteorological) or from 260 deg (counter-clockwise: FLORISSE_M's ``frame_IF2WF`` rotates the
 layout by ``Rz(windDirection)``, which turns the flow counter-clockwise); and the paper's yaw may
-be the negative of FLORIS's (``robustwf.conventions.paper_yaw_from_yaw``) or equal to it. This
+be the negative of FLORIS's or equal to it. This
 script optimises for both wind directions and compares the table under both readings of the
 yaw sign, for the paper's parameters and, as a sensitivity, for the FLORISSE_M defaults the
 published controller actually ran on (see ``shared/reference/acc2019_case.md``).
+
+The result (``closest`` line) is what ``robustwf.conventions`` adopts: phi counter-clockwise
+(+10 deg is wind from 260 deg) and the paper's yaw in FLORIS's sign.
 
 Run from the repository root::
 
@@ -29,7 +32,6 @@ import warnings
 import numpy as np
 
 from robustwf.cases import load_case
-from robustwf.conventions import paper_yaw_from_yaw
 from robustwf.optimization import optimize_yaw
 from robustwf.solver import Inflow
 from robustwf.wake.models import Bastankhah2016
@@ -75,7 +77,6 @@ def compare(models: dict[str, object]) -> list[dict]:
                         "phi_meaning": meaning,
                         "table_sign": reading,
                         "yaw_floris_sign_deg": np.round(yaw, 2).tolist(),
-                        "yaw_paper_sign_deg": np.round(paper_yaw_from_yaw(yaw) + 0.0, 2).tolist(),
                         "deviation_deg": np.round(dev, 2).tolist(),
                         "rms_deviation_deg": float(np.sqrt(np.mean(dev**2))),
                         "max_abs_deviation_deg": float(np.max(np.abs(dev))),
@@ -107,7 +108,6 @@ def main(argv: list[str] | None = None) -> int:
             f"(phi {r['phi_meaning']}); table read as {r['table_sign']}"
         )
         print(f"  optimum, FLORIS sign : {r['yaw_floris_sign_deg']}")
-        print(f"  optimum, paper sign  : {r['yaw_paper_sign_deg']}")
         print(
             f"  deviation from table : {r['deviation_deg']}  "
             f"(rms {r['rms_deviation_deg']:.2f}, max {r['max_abs_deviation_deg']:.2f} deg)"

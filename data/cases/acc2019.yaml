@@ -33,6 +33,7 @@ controller:
   yaw_bounds: [-25.0, 25.0]  # paper; pinned code +-45 (later +-30)
   pitch_bounds: [0.0, 5.0]
   robust_points: 5
+  # the paper's frame: phi counter-clockwise from 270 deg, so +10 deg is wind from 260 deg
   open_loop_xi: {wind_direction_offset: 10.0, turbulence_intensity: 0.01, wind_speed: 6.5}
 simulation:
   duration: 2000.0           # [s]

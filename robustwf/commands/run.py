@@ -55,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from robustwf.cases import load_case
     from robustwf.closed_loop import WINDOWS, run_benchmark
     from robustwf.control import VARIANTS
+    from robustwf.conventions import paper_wind_direction
     from robustwf.errors import InputError
     from robustwf.plant.emulator import emulator_settings_from_case
 
@@ -103,12 +104,14 @@ def run(args: argparse.Namespace) -> int:
           f"({emulator.duration_s:.0f} s, dt {emulator.dt_s} s, seed {emulator.seed}); "
           f"wall time {wall:.1f} s")
     print("Mean farm power per window; in brackets the gain over greedy; after the slash the "
-          "paper's LES value.")
+          "paper's LES value. Xi in the paper's frame: phi counter-clockwise from the nominal "
+          "direction, yaw in FLORIS's (= the paper's) sign.")
     print(_table(runs, names))
     for n in names:
         for u in runs[n].updates:
-            print(f"  {n:>11} t={u.time_s:6.0f} s  Xi=[{u.wind_direction_deg - case.wind_direction:+5.1f}"
-                  f" deg, {100 * u.turbulence_intensity:4.1f} %, {u.wind_speed_m_s:5.2f} m/s]  "
+            phi = float(paper_wind_direction(u.wind_direction_deg, case.wind_direction))
+            print(f"  {n:>11} t={u.time_s:6.0f} s  Xi=[{phi:+5.1f} deg, "
+                  f"{100 * u.turbulence_intensity:4.1f} %, {u.wind_speed_m_s:5.2f} m/s]  "
                   f"yaw={np.round(u.yaw_deg, 1).tolist()}  ({u.wall_s:.2f} s)")
     print(f"Time series and figures in {out}/")
     return 0
