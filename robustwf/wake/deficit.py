@@ -23,7 +23,8 @@ __all__ = [
     "near_wake_length_bastankhah2016",
     "near_wake_length_floris",
     "deficit_bastankhah2016",
-    "within_two_sigma_bastankhah2016",
+    "wake_overlap_fraction",
+    "wake_radius_bastankhah2016",
     "deficit_floris",
 ]
 
@@ -79,14 +80,33 @@ def deficit_bastankhah2016(dx, dy, dz, x0, yaw_deg, ct, diameter, k):
 
 
 @elementwise
-def within_two_sigma_bastankhah2016(dx, dy, dz, x0, yaw_deg, diameter, k):
-    """1.0 where a point lies inside the 2-sigma ellipse of the paper's far wake (or the
-    rotor-sized near wake), else 0.0; downstream only. Used for the added-TI overlap."""
-    if dx <= 0.0:
+def wake_overlap_fraction(distance, rotor_radius, wake_radius):
+    """Fraction [-] of a rotor disk (radius ``rotor_radius`` [m]) inside a circular wake of
+    radius ``wake_radius`` [m] whose centre lies ``distance`` [m] from the hub: the area of the
+    intersection of two circles over the rotor area. Continuous in every argument, so the
+    added turbulence it weights (Niayifar & Porte-Agel 2016, wake boundary at 2 sigma) has no
+    jumps for an optimiser to stall on."""
+    d = abs(distance)
+    r1, r2 = rotor_radius, wake_radius
+    if d >= r1 + r2:
         return 0.0
-    sigma_z = diameter / (2.0 * _SQRT2) + k * max(dx - x0, 0.0)
-    sigma_y = diameter / (2.0 * _SQRT2) * math.cos(math.radians(yaw_deg)) + k * max(dx - x0, 0.0)
-    return 1.0 if (dy / sigma_y) ** 2 + (dz / sigma_z) ** 2 <= 4.0 else 0.0
+    if d <= abs(r1 - r2):
+        return min(r1, r2) ** 2 / (r1 * r1)
+    c1 = min(max((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1), -1.0), 1.0)
+    c2 = min(max((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2), -1.0), 1.0)
+    kite = (-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2)
+    area = r1 * r1 * math.acos(c1) + r2 * r2 * math.acos(c2) - 0.5 * math.sqrt(max(kite, 0.0))
+    return area / (math.pi * r1 * r1)
+
+
+@elementwise
+def wake_radius_bastankhah2016(dx, x0, yaw_deg, diameter, k):
+    """Radius [m] of the paper's wake boundary, two standard deviations
+    ``2 sqrt(sigma_y sigma_z)``, with the widths frozen at their x0 values in the near wake."""
+    grow = k * max(dx - x0, 0.0)
+    sigma_z = diameter / (2.0 * _SQRT2) + grow
+    sigma_y = diameter / (2.0 * _SQRT2) * math.cos(math.radians(yaw_deg)) + grow
+    return 2.0 * math.sqrt(sigma_y * sigma_z)
 
 
 @elementwise

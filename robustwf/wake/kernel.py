@@ -150,17 +150,17 @@ def sweep(kind, params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz
                                                                    alpha, beta)
                     delta = _f.deflection_bastankhah2016(dx, x0, yaw, ct, diameter, kk,
                                                                 ad, bd)
-                    inside = 0.0
                     for p in range(n_p):
                         dyw = dyc + dy_p[p] - delta
                         dfc[p] = _d.deficit_bastankhah2016(dx, dyw, dz_p[p], x0, yaw, ct,
-                                                                  diameter, kk)
+                                                           diameter, kk)
                         vel = dfc[p] * u_init_sp[s, p]
                         wake_sq[j, p] += vel * vel
-                        inside += _d.within_two_sigma_bastankhah2016(
-                            dx, dyw, dz_p[p], x0, yaw, diameter, kk)
-                    if dx < ti_range * diameter and inside > 0.0:
-                        added = inside / n_p * _t.crespo_hernandez(
+                    overlap = _d.wake_overlap_fraction(
+                        dyc - delta, 0.5 * diameter,
+                        _d.wake_radius_bastankhah2016(dx, x0, yaw, diameter, kk))
+                    if dx < ti_range * diameter and overlap > 0.0:
+                        added = overlap * _t.crespo_hernandez(
                             ai, t_src, dx / diameter, c_ti, a_ti, i_ti, d_ti)
                         if kind == BASTANKHAH_MAX:
                             ti[j, 0] = _t.combine_max(ti[j, 0], added, amb)

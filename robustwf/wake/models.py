@@ -17,8 +17,8 @@ lateral offset                ``ad D + bd x``                 ``ad + bd x`` (ad 
 deflection x0, sigma_0        same as deficit                 with ``Ct cos(gamma)`` inside
 added TI                      FLORISSE_M constants, source's  FLORIS constants, ambient TI,
                               rotor TI, x < 15 D, weighted by  x <= 15 D, |dy| < 2 D, weighted
-                              rotor fraction within 2 sigma    by fraction with deficit > 0.05
-                                                               m/s
+                              rotor area inside the 2-sigma    by fraction of rotor points
+                              wake circle (continuous)         with deficit > 0.05 m/s
 TI combination                max (Niayifar & Porte-Agel) or   running max of
                               sum of squares (FLORISSE_M)      ``sqrt(I0^2 + dI^2)`` per point
 turbine TI                    one value per rotor              one value per rotor point
