@@ -94,7 +94,10 @@ class GeneratorSettings:
     cells_per_diameter
         Cells per D in the refined wake region [-].
     upstream, downstream, lateral, top
-        Domain extent [D]: x from -upstream to downstream, y within +-lateral, z to top.
+        Domain extent [D]: x from -upstream to downstream, y within +-lateral, z to top. The
+        slip sides and top confine the flow: with +-3 D and 4 D (blockage A/(W H) = 3.3 %) the
+        flow beside the wake ran 1-2 % faster than the turbine-free run; +-6 D and 8 D
+        (0.8 %) keep that small.
     fine_upstream, fine_downstream, fine_lateral, fine_top
         The refined region [D] (z from the ground to ``fine_top``).
     iterations
@@ -110,7 +113,9 @@ class GeneratorSettings:
     slice_y_D
         Lateral sampling offsets [D] (from, to, count).
     slice_z_D
-        Vertical sampling offsets from hub height [D] (from, to, count).
+        Vertical sampling offsets from hub height [D] (from, to, count); the lowest, 27 m, is
+        above the first layer of cells, whose wall-vertex values (zero at the no-slip
+        ground) would otherwise enter the interpolation.
     nice
         Niceness of the OpenFOAM processes.
     mirror_negative_yaw
@@ -126,8 +131,8 @@ class GeneratorSettings:
     cells_per_diameter: int = 7
     upstream: float = 3.0
     downstream: float = 12.0
-    lateral: float = 3.0
-    top: float = 4.0
+    lateral: float = 6.0
+    top: float = 8.0
     fine_upstream: float = 1.0
     fine_downstream: float = 11.0
     fine_lateral: float = 1.5
@@ -138,7 +143,7 @@ class GeneratorSettings:
     disk_cells: float = 2.0
     slice_x_D: tuple[float, ...] = (3.0, 5.0, 7.0, 10.0)
     slice_y_D: tuple[float, float, int] = (-2.0, 2.0, 41)
-    slice_z_D: tuple[float, float, int] = (-0.6, 1.0, 17)
+    slice_z_D: tuple[float, float, int] = (-0.5, 1.0, 16)
     nice: int = 19
     mirror_negative_yaw: bool = True
 
@@ -440,10 +445,15 @@ class FarmSettings:
     Attributes
     ----------
     base
-        Mesh and solver settings (domain margins in D around the layout).
+        Mesh and solver settings (domain margins in D around the layout; 6 cells per D, one
+        fewer than the single-turbine set, to keep the run near 15 minutes on 2 shared
+        cores). The disk model must be ``"normal-force"``: the thrust follows each rotor's own
+        inflow between stages.
     stages
         Iterations per stage; the thrust of every disk is updated between stages from the
         disk-averaged velocity.
+    background_stages
+        Iterations of the turbine-free run (one stage).
     yaw_paper
         Yaw per turbine in the paper's sign [deg] (ours is its negative).
     plane_step_D
@@ -451,8 +461,9 @@ class FarmSettings:
     """
 
     base: GeneratorSettings = field(default_factory=lambda: GeneratorSettings(
-        downstream=7.0, fine_downstream=6.0))
-    stages: tuple[int, ...] = (120, 60, 60, 60)
+        cells_per_diameter=6, downstream=6.0, fine_downstream=5.0, disk_model="normal-force"))
+    stages: tuple[int, ...] = (120, 60, 60)
+    background_stages: tuple[int, ...] = (100,)
     yaw_paper: tuple[float, ...] = (2.9, 32.1, 12.6, -20.3, 16.1, -14.4, -1.9, -21.6, 29.4)
     plane_step_D: float = 0.1
 
@@ -469,10 +480,10 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
     """Run the 9-turbine validation farm and its background; write the farm-flow dataset.
 
     Thrust model: each disk's thrust is ``1/2 A Ct(U_i) (U_i cos(yaw_i))^2`` with the
-    rotor-equivalent free speed ``U_i = U_d,i / (r cos(yaw_i))``, where ``U_d,i`` is the
-    disk-averaged velocity along the rotor normal and ``r`` the mean ratio
-    ``U_d / (U_inf cos(yaw))`` of the first-row rotors, which face U_inf. The first stage uses
-    the surrogate's rotor speeds. Power is the turbine model's at ``U_i`` and ``yaw_i``
+    rotor-equivalent free speed ``U_i = U_d,i / (r(yaw_i) cos(yaw_i))``, where ``U_d,i`` is
+    the disk-averaged velocity along the rotor normal and ``r(yaw) = r0 + r2 yaw^2`` is fitted
+    to the ratios ``U_d / (U_inf cos(yaw))`` of the first-row rotors, which face U_inf (their
+    own ``U_i`` is U_inf). The first stage uses the surrogate's rotor speeds. Power is the turbine model's at ``U_i`` and ``yaw_i``
     (``robustwf.turbine.power``, cos^1.88 loss).
     """
     from robustwf.conventions import yaw_from_paper_yaw
@@ -480,6 +491,9 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
 
     fs = settings or FarmSettings()
     s = fs.base
+    if s.disk_model != "normal-force":
+        raise InputError("disk_model", "'normal-force' for the farm (the thrust is updated "
+                         "from each rotor's disk-averaged speed)", s.disk_model)
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     x_t, y_t = _farm_layout()
@@ -507,11 +521,11 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
     history: list[list[float]] = [list(map(float, u0))]
 
     def update(root: Path, stage: int) -> foam.FoamCase:
-        ud = _disk_normal_speeds(root, normals)
-        ratio = float(np.mean(ud[front] / (s.wind_speed * np.cos(np.deg2rad(yaw[front])))))
-        speeds = ud / (ratio * np.cos(np.deg2rad(yaw)))
+        speeds, ratio = _rotor_speeds(_disk_normal_speeds(root, normals), yaw, front,
+                                      s.wind_speed)
         history.append(list(map(float, speeds)))
-        progress(f"farm stage {stage}: r = {ratio:.4f}, rotor speeds "
+        progress(f"farm stage {stage}: r(0) = {ratio[0]:.4f}, r(30 deg) = "
+                 f"{ratio[0] + ratio[1] * 900:.4f}, rotor speeds "
                  f"{np.array2string(speeds, precision=3)} m/s")
         return replace(base_case, disks=disks_for(speeds))
 
@@ -522,14 +536,13 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
         progress(f"{case.name}: running ({case.n_cells} cells, stages {fs.stages})")
         root = workdir / case.name
         times = foam.run_case(case, root, nice=s.nice,
-                              stages=fs.stages if case.disks else (sum(fs.stages),),
+                              stages=fs.stages if case.disks else fs.background_stages,
                               update=update if case.disks else None)
         results[case.name] = (root, times)
         progress(f"{case.name}: done in {times['total']:.0f} s")
     root = results["farm"][0]
     ud = _disk_normal_speeds(root, normals)
-    ratio = float(np.mean(ud[front] / (s.wind_speed * np.cos(np.deg2rad(yaw[front])))))
-    speeds = ud / (ratio * np.cos(np.deg2rad(yaw)))
+    speeds, ratio = _rotor_speeds(ud, yaw, front, s.wind_speed)
     applied = np.array(history[-1])
     p = power(turbine, speeds, yaw)
     step = fs.plane_step_D * d
@@ -577,7 +590,8 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
             "wind_direction": 270.0, "turbulence_intensity": 0.06,
             "rotor_diameter": d, "hub_height": s.hub_height,
             "yaw_paper_deg": json.dumps(list(fs.yaw_paper)),
-            "front_row_induction_ratio": ratio,
+            "disk_speed_ratio_fit": json.dumps({"r0": float(ratio[0]),
+                                                "r2_per_deg2": float(ratio[1])}),
             "case_settings": _settings_json(s, {
                 "stages": list(fs.stages), "n_cells": base_case.n_cells,
                 "turbulence_model": "kOmegaSST",
@@ -594,6 +608,26 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
     save(ds, out, FARM_FLOW)
     progress(f"wrote {out} in {time.perf_counter() - t0:.0f} s")
     return ds
+
+
+def _rotor_speeds(ud: np.ndarray, yaw: np.ndarray, front: np.ndarray, u_inf: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Rotor-equivalent free speeds [m/s] from disk-averaged normal speeds ``ud`` [m/s].
+
+    The first-row rotors face ``u_inf``; their ratios ``r = ud / (u_inf cos(yaw))`` are fitted
+    as ``r0 + r2 yaw^2`` (by least squares; ``r2 = 0`` with fewer than two distinct yaws) and
+    every other rotor gets ``ud / (r(yaw) cos(yaw))``. Returns the speeds and ``(r0, r2)``.
+    """
+    cos = np.cos(np.deg2rad(yaw))
+    r_front = ud[front] / (u_inf * cos[front])
+    if np.unique(np.round(np.abs(yaw[front]), 6)).size >= 2:
+        basis = np.stack([np.ones(r_front.size), yaw[front] ** 2], axis=1)
+        coef = np.linalg.lstsq(basis, r_front, rcond=None)[0]
+    else:
+        coef = np.array([float(np.mean(r_front)), 0.0])
+    speeds = ud / ((coef[0] + coef[1] * yaw**2) * cos)
+    speeds[front] = u_inf
+    return speeds, coef
 
 
 def _disk_normal_speeds(root: Path, normals: np.ndarray) -> np.ndarray:

@@ -497,9 +497,45 @@ def read_vol_field_value(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return arr[:, 0], arr[:, 1:]
 
 
+def _tensor_grid(pts: np.ndarray, decimals: int = 4
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The tensor grid of mesh-edge points in a cut of a structured hex mesh.
+
+    OpenFOAM's ``cuttingPlane`` (``interpolate true``) returns the cut's edge points (a
+    tensor grid: every node row holds one point per node column) and, for its triangulation,
+    the cut faces' centres (rows with one point fewer). Returns the node axes, the indices of
+    the node points and their flat grid index, or ``None`` unless the points are exactly such
+    a grid spanning the surface plus (optionally) one centre per grid cell.
+    """
+    a, ia, ca = np.unique(np.round(pts[:, 0], decimals), return_inverse=True,
+                          return_counts=True)
+    b, ib, cb = np.unique(np.round(pts[:, 1], decimals), return_inverse=True,
+                          return_counts=True)
+    keep_a, keep_b = ca == ca.max(), cb == cb.max()
+    if keep_a.sum() < 2 or keep_b.sum() < 2:
+        return None
+    if not (keep_a[0] and keep_a[-1] and keep_b[0] and keep_b[-1]):
+        return None
+    sel = np.flatnonzero(keep_a[ia] & keep_b[ib])
+    na, nb = int(keep_a.sum()), int(keep_b.sum())
+    if pts.shape[0] - sel.size not in (0, (na - 1) * (nb - 1)):
+        return None
+    ra = np.cumsum(keep_a) - 1
+    rb = np.cumsum(keep_b) - 1
+    flat = ra[ia[sel]] * nb + rb[ib[sel]]
+    if sel.size != na * nb or np.unique(flat).size != flat.size:
+        return None
+    return a[keep_a], b[keep_b], sel, flat
+
+
 def grid_surface(surface: Surface, names: Iterable[str], axes: tuple[int, int],
                  grid: tuple[np.ndarray, np.ndarray]) -> dict[str, np.ndarray]:
     """Interpolate surface fields linearly onto a rectangular grid of a plane.
+
+    A cutting plane through a structured hex mesh samples a tensor grid of edge points (plus
+    face centres); that grid is interpolated bilinearly (a Delaunay triangulation of such
+    lattice points has arbitrary diagonals). Other point sets are triangulated (Delaunay)
+    and interpolated linearly.
 
     Parameters
     ----------
@@ -517,10 +553,11 @@ def grid_surface(surface: Surface, names: Iterable[str], axes: tuple[int, int],
     dict
         name -> values (A, B); NaN outside the sampled surface.
     """
-    from scipy.interpolate import LinearNDInterpolator
+    from scipy.interpolate import LinearNDInterpolator, RegularGridInterpolator
 
     pts = surface.points[:, list(axes)]
     ga, gb = np.meshgrid(grid[0], grid[1], indexing="ij")
+    tensor = _tensor_grid(pts)
     out = {}
     tri = None
     for name in names:
@@ -531,6 +568,14 @@ def grid_surface(surface: Surface, names: Iterable[str], axes: tuple[int, int],
             values = surface.field(name)
         if values.shape[0] != pts.shape[0]:
             raise DataError(name, f"values at the {pts.shape[0]} points", values.shape)
+        if tensor is not None:
+            a, b, sel, flat = tensor
+            table = np.empty(a.size * b.size)
+            table[flat] = values[sel]
+            interp = RegularGridInterpolator((a, b), table.reshape(a.size, b.size),
+                                             bounds_error=False, fill_value=np.nan)
+            out[name] = interp(np.stack([ga, gb], axis=-1))
+            continue
         if tri is None:
             interp = LinearNDInterpolator(pts, values)
             tri = interp.tri

@@ -166,3 +166,23 @@ def test_probes_and_vol_field_value(tmp_path):
     np.testing.assert_allclose(values[-1], [6.4, -0.4, 0.03])
     with pytest.raises(DataError):
         read_probes(tmp_path / "none")
+
+
+def test_grid_surface_uses_the_cut_lattice():
+    """A structured cut: edge points on a tensor grid plus one centre per face. The bilinear
+    path reproduces a field that is linear along each axis exactly, also next to a no-slip
+    wall whose vertex values are zero (a Delaunay triangulation of this lattice would pick
+    arbitrary diagonals)."""
+    from robustwf.hifi.readers import Surface
+
+    yn, zn = np.arange(0.0, 100.0, 10.0), np.array([0.0, 18.0, 36.0, 54.0])
+    yy, zz = np.meshgrid(yn, zn, indexing="ij")
+    yc, zc = np.meshgrid(0.5 * (yn[1:] + yn[:-1]), 0.5 * (zn[1:] + zn[:-1]), indexing="ij")
+    y = np.concatenate([yy.ravel(), yc.ravel()])
+    z = np.concatenate([zz.ravel(), zc.ravel()])
+    u = np.where(z == 0.0, 0.0, 5.0 + z / 18.0)  # zero at the wall vertices
+    u[yy.size:] = 7.0  # face-centre values that must not be used
+    surf = Surface(np.stack([np.full(y.size, 3.0), y, z], axis=1), {"U": np.stack(
+        [u, np.zeros_like(u), np.zeros_like(u)], axis=1)})
+    g = grid_surface(surf, ["U_x"], (1, 2), (np.array([5.0, 33.0, 71.0]), np.array([27.0])))
+    np.testing.assert_allclose(g["U_x"][:, 0], 6.5)  # midway between 6 (18 m) and 7 (36 m)
