@@ -34,8 +34,8 @@ if TYPE_CHECKING:
 __all__ = [
     "AmbientEstimator",
     "Measurement",
-    "PowerModel",
     "MeasurementWindow",
+    "PowerModel",
     "controller_settings",
     "estimator_overrides",
 ]

@@ -81,7 +81,10 @@ class BatchEstimator:
         Direction used when none is measured [deg] (default: the case's nominal, 6 deg).
     refit_interval_s
         :meth:`update` refits when this long [s] has passed since the last fit (0: every
-        update; the paper re-estimated every 600 s).
+        update; the paper re-estimated every 600 s; ``math.inf``: only the first update fits).
+        :meth:`estimate` always refits when samples arrived since the last fit, so a controller
+        that needs the estimate once per control period can feed every step cheaply with a
+        large interval and call :meth:`estimate` when it needs one.
     relative_step
         Finite-difference step relative to the bound range [-].
     max_nfev
@@ -136,7 +139,7 @@ class BatchEstimator:
             raise InputError("prior_direction_std_deg", "a positive standard deviation [deg]",
                              prior_direction_std_deg)
         self.prior_direction_std_deg = float(prior_direction_std_deg)
-        if not (np.isfinite(refit_interval_s) and refit_interval_s >= 0):
+        if not (refit_interval_s >= 0):
             raise InputError("refit_interval_s", "a non-negative duration [s]", refit_interval_s)
         self.refit_interval_s = float(refit_interval_s)
         if not (np.isfinite(relative_step) and 0 < relative_step < 0.1):
@@ -168,6 +171,7 @@ class BatchEstimator:
         self._recorder = HistoryRecorder(self.name)
         self.time_s_: float | None = None
         self._last_fit_time: float | None = None
+        self._stale = False
         u, _, ti = self.case.inflow.arrays()
         self._guess = np.array([np.clip(ti[0], *self.ti_bounds),
                                 np.clip(u[0], *self.wind_speed_bounds)])
@@ -176,7 +180,12 @@ class BatchEstimator:
                               {"iterations": 0, "fitted": False}, 0.0, None, self.name)
 
     def estimate(self) -> Estimate:
-        """The latest fit (the initial guess, with zero covariance, before any fit)."""
+        """The fit to the current window: refits if samples arrived since the last fit (and the
+        window holds a finite power); before any data, the initial guess with zero covariance
+        for ``[U, I]``."""
+        if self._stale and any(s.powers_W is not None and np.any(np.isfinite(s.powers_W))
+                               for s in self.window):
+            self.fit()
         return self._last
 
     def history(self) -> xr.Dataset:
@@ -212,9 +221,10 @@ class BatchEstimator:
             raise InputError("time_s", f"a time >= the previous one ({self.time_s_} s)", m.time_s)
         self.time_s_ = m.time_s
         self.window.append(m)
+        self._stale = True
         due = (self._last_fit_time is None
                or m.time_s - self._last_fit_time >= self.refit_interval_s * (1 - 1e-12))
-        if due:
+        if due and np.any(np.isfinite(m.powers_W)):
             self.fit()
         self._recorder.append(self._last, m.time_s)
         return self._last
@@ -324,6 +334,7 @@ class BatchEstimator:
         self._last = Estimate(sol.x[1], sol.x[0], direction, cov, diagnostics,
                               _time.perf_counter() - start, samples[-1].time_s, self.name)
         self._last_fit_time = samples[-1].time_s
+        self._stale = False
         return self._last
 
     def _jacobians(self, p: np.ndarray, steps: np.ndarray, upper: np.ndarray, direction: float,

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from robustwf.estimation.base import AmbientEstimator
     from robustwf.estimation.result import Estimate
 
-__all__ = ["check_series", "read_series", "feed_series", "random_walk", "synthetic_series"]
+__all__ = ["check_series", "feed_series", "random_walk", "read_series", "synthetic_series"]
 
 _REQUIRED = ("power", "yaw")
 _OPTIONAL = ("pitch", "wind_direction")

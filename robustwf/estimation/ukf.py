@@ -38,6 +38,18 @@ weight-1 turbine's power about the surrogate's prediction: sensor noise plus tur
 model error. Averaging assumes white errors; for correlated turbulence give an effective value.
 :meth:`UKFEstimator.process_noise` and :meth:`UKFEstimator.measurement_noise` return the
 matrices used.
+
+Consistency
+-----------
+On synthetic data from the surrogate with the filter's own noise model the normalised
+estimation error squared (NEES) matches its chi-square distribution when the direction is
+measured precisely. With the paper's 6 deg per-turbine directions the tracked direction is
+uncertain by a few tenths of a degree; near the aligned direction (and when yawed) the
+downstream powers depend on it steeply and non-linearly, the direction error persists from
+step to step and biases the turbulence intensity, and the filter under-reports the variance of
+I by a factor of about 1.6-2.1 (U and phi stay consistent). By default the powers do not move
+the direction (``direction_from_powers=False``): letting them can lock the filter onto the
+mirror image of the direction about the aligned one, which the powers cannot tell apart.
 """
 
 from __future__ import annotations
@@ -69,7 +81,7 @@ if TYPE_CHECKING:
 
     from robustwf.cases import Case
 
-__all__ = ["robust_sqrt", "condition_covariance", "UpdateInfo", "RobustUKF", "UKFEstimator"]
+__all__ = ["RobustUKF", "UKFEstimator", "UpdateInfo", "condition_covariance", "robust_sqrt"]
 
 
 def robust_sqrt(matrix: ArrayLike) -> np.ndarray:
@@ -783,7 +795,7 @@ class UKFEstimator:
 
         gateable = np.append(np.ones(n_t, dtype=bool), False)
         before = model.n_evaluations
-        if self.direction_from_powers or fused is None:
+        if self.direction_from_powers:
             info = self.filter.update(z, R, hx_batch=hx_batch, gateable=gateable)
             infos = [info]
         else:

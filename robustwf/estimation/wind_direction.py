@@ -47,11 +47,11 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FusionResult",
+    "WindDirectionEstimator",
+    "WindDirectionFuser",
     "circular_mean",
     "circular_median",
     "fuse_wind_directions",
-    "WindDirectionFuser",
-    "WindDirectionEstimator",
 ]
 
 
@@ -356,7 +356,9 @@ class WindDirectionEstimator:
     max_consecutive_rejections
         See ``innovation_gate_sigma``.
     initial_direction_deg, initial_std_deg
-        Prior [deg]; default: the first fused measurement and its standard deviation.
+        Prior [deg]. Default: none, the filter starts at the first fused measurement with its
+        standard deviation (combined with ``initial_std_deg`` when only that is given); a given
+        direction without a standard deviation gets 10 deg.
     wind_speed_std_m_s, turbulence_intensity_std
         Prior standard deviations reported for the quantities not estimated [m/s], [-].
     """

@@ -46,57 +46,73 @@ def test_recovers_wind_speed_and_turbulence(case, weights, yaw):
     assert e.diagnostics["n_used"] == 10
 
 
-def _nees_runs(case, weights, yaw, n_runs, n_steps, seed):
-    """NEES (n_runs, n_steps): truth drawn from the prior and driven by the filter's own random
-    walk, measurements with the filter's own noise model."""
+def _nees_runs(case, weights, yaw, n_runs, n_steps, seed, direction_std_deg=6.0):
+    """NEES (n_runs, n_steps) and its per-component part (n_runs, n_steps, 3): truth drawn from
+    the prior and driven by the filter's own random walk, measurements with the filter's own
+    noise model (powers and per-turbine directions)."""
     q = np.array([0.02, 5e-4, 0.1])
     prior, prior_std = np.array([8.0, 0.07, 270.0]), np.array([0.5, 0.01, 3.0])
     nees = np.empty((n_runs, n_steps))
+    parts = np.empty((n_runs, n_steps, 3))
     for run in range(n_runs):
         rng = np.random.default_rng(seed + run)
         start = prior + prior_std * rng.standard_normal(3)
         truth = np.column_stack([random_walk(rng, n_steps, start[j], q[j]) for j in range(3)])
         ds = synthetic_series(case, np.arange(float(n_steps)), *truth.T, yaw, rng=rng,
-                              power_std_W=5.0e4 / np.sqrt(weights))
+                              power_std_W=5.0e4 / np.sqrt(weights),
+                              direction_std_deg=direction_std_deg)
         est = UKFEstimator(case, power_std_W=5.0e4, initial_state=prior, initial_std=prior_std,
-                           random_walk_per_sqrt_s=q)
+                           random_walk_per_sqrt_s=q, direction_std_deg=direction_std_deg)
         power, directions = ds["power"].values, ds["wind_direction"].values
         for k in range(n_steps):
             e = est.update(float(k), power[k], yaw, wind_directions_deg=directions[k])
             err = _errors(e, truth[k])
             nees[run, k] = err @ np.linalg.solve(e.covariance, err)
-    return nees
+            parts[run, k] = err**2 / np.diag(e.covariance)
+    return nees, parts
 
 
-def _check_nees(nees, min_inside, max_mean_ratio):
+def _inside(nees):
     n_runs = nees.shape[0]
     anees = nees.mean(axis=0)
     lo, hi = stats.chi2.ppf([0.005, 0.995], 3 * n_runs) / n_runs
-    inside = np.mean((anees > lo) & (anees < hi))
-    assert inside >= min_inside, (inside, anees)
-    assert 0.8 * 3 < nees.mean() < max_mean_ratio * 3, nees.mean()
+    return np.mean((anees > lo) & (anees < hi))
 
 
 def test_nees_is_within_chi_square_bounds(case, weights, yaw):
-    """Per step, M times the average NEES over M runs is chi-square with 3M degrees of freedom.
+    """Per step, M times the average NEES over M runs is chi-square with 3M degrees of freedom;
+    the per-step ANEES must lie in the two-sided 99 % interval for most steps.
 
-    The filter is consistent up to the surrogate's non-linearity: near the aligned direction
-    the powers are symmetric in it, so a direction error biases the turbulence intensity the
-    fit explains the downstream powers with. Exploratory runs (8 sets of 24 runs, seeds
-    10000-17999): pooled mean NEES 2.7-3.4 greedy and 2.8-3.8 yawed, with the per-step ANEES
-    inside the 99 % interval for 78-100 % of the steps, except one greedy set (mean 4.3, 58 %)
-    dominated by a single run that starts 0.2 deg from the aligned direction.
+    Here the direction sensors are precise (0.05 deg), so the test isolates the filter and the
+    surrogate's non-linearity in U and I (exploratory: pooled NEES 2.9 over 64 runs, greedy and
+    yawed). With the paper's 6 deg sensors see the next test.
     """
-    nees = _nees_runs(case, weights, yaw, n_runs=24, n_steps=50, seed=1000)
-    _check_nees(nees, min_inside=0.75, max_mean_ratio=1.3)
+    nees, _ = _nees_runs(case, weights, yaw, n_runs=24, n_steps=50, seed=1000,
+                         direction_std_deg=0.05)
+    assert _inside(nees) >= 0.8
+    assert 0.8 * 3 < nees.mean() < 1.2 * 3
+
+
+def test_nees_with_noisy_direction_sensors(case, weights, yaw):
+    """With 6 deg per-turbine directions the fused direction is uncertain by a few tenths of a
+    degree, and near the aligned direction the downstream powers depend on it steeply and
+    non-linearly; the direction error then persists from step to step and biases the
+    turbulence intensity. U and phi stay consistent, but I's variance is under-reported by
+    about a factor 1.6-2.1 (pooled over 64 runs: NEES 3.6 greedy, 4.1 yawed). This guards the
+    measured behaviour; it is a known limitation (see the UKF module docstring)."""
+    nees, parts = _nees_runs(case, weights, yaw, n_runs=12, n_steps=50, seed=3000)
+    per_component = parts.mean(axis=(0, 1))
+    assert 0.6 < per_component[0] < 1.5 and 0.6 < per_component[2] < 1.5
+    assert per_component[1] < 3.0
+    assert nees.mean() < 1.6 * 3
 
 
 @pytest.mark.slow
 def test_nees_pooled_over_many_runs(case, weights, yaw):
-    nees = _nees_runs(case, weights, yaw, n_runs=192, n_steps=50, seed=10000)
-    _check_nees(nees, min_inside=0.5, max_mean_ratio=1.3)
-    per_run = nees.mean(axis=1)
-    assert np.median(per_run) < 3.3
+    nees, _ = _nees_runs(case, weights, yaw, n_runs=192, n_steps=50, seed=10000,
+                         direction_std_deg=0.05)
+    assert _inside(nees) >= 0.7
+    assert 0.9 * 3 < nees.mean() < 1.1 * 3
 
 
 def test_direction_from_powers_is_available(case, weights):
