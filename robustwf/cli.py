@@ -19,6 +19,7 @@ COMMANDS = {
     "serve": "robustwf.link.cli",
     "run": "robustwf.commands.run",
     "optimize": "robustwf.commands.optimize",
+    "estimate": "robustwf.commands.estimate",
 }
 
 
