@@ -14,9 +14,10 @@ Calibration (the paper's Section "Model calibration", with a faster optimiser)
 The surrogate's inflow
     As in the paper (which fed the LES inflow profile to the surrogate), the surrogate's
     velocity deficit is applied to the high-fidelity turbine-free velocity at the same point:
-    ``u_model = u_background * u_surrogate / U_inf`` with the surrogate run on uniform inflow.
-    Without ``u_background`` in the data (``reference="uniform"``) the surrogate's uniform-inflow
-    speed is compared directly.
+    ``u_model = f * u_background * u_surrogate / U_inf`` with the surrogate run on uniform
+    inflow. ``f`` is the data's ``blockage_factor`` (the confinement speed-up measured beside
+    the wake; 1 when absent or with ``blockage=False``). Without ``u_background``
+    (``reference="uniform"``) the surrogate's uniform-inflow speed is compared directly.
 
 Validation
     :func:`validate_farm` compares a farm-flow dataset (hub-height plane and turbine powers)
@@ -119,7 +120,8 @@ class SliceProblem:
     @classmethod
     def from_dataset(cls, ds: xr.Dataset, reference: str = "background",
                      cases: Sequence[str] | None = None,
-                     x_D: Sequence[float] | None = None) -> SliceProblem:
+                     x_D: Sequence[float] | None = None, blockage: bool = True
+                     ) -> SliceProblem:
         """Flatten a :data:`~robustwf.hifi.schema.SLICES` dataset.
 
         Parameters
@@ -128,6 +130,8 @@ class SliceProblem:
             The slices.
         reference
             ``"background"`` (needs ``u_background``) or ``"uniform"`` (module docstring).
+        blockage
+            Scale the background by the data's ``blockage_factor`` (case, x_D) if present.
         cases
             Case labels to keep (default all).
         x_D
@@ -161,8 +165,11 @@ class SliceProblem:
         u = ds["u"].transpose("case", "x_D", "y", "z").values.reshape(n_c, -1).astype(float)
         bg = None
         if reference == "background":
-            bg = ds["u_background"].transpose("case", "x_D", "y", "z").values.reshape(
-                n_c, -1).astype(float)
+            bg4 = ds["u_background"].transpose("case", "x_D", "y", "z").values.astype(float)
+            if blockage and "blockage_factor" in ds:
+                f = ds["blockage_factor"].transpose("case", "x_D").values.astype(float)
+                bg4 = bg4 * f[:, :, None, None]
+            bg = bg4.reshape(n_c, -1)
         return cls(
             farm=Farm([0.0], [0.0], nrel5mw(rotor_diameter=diameter,
                                             hub_height=float(hub[0])), name="single"),
@@ -348,6 +355,7 @@ def calibrate(
     polish: bool = True,
     progress: Progress = _no_progress,
     reference: str = "background",
+    blockage: bool = True,
 ) -> CalibrationResult:
     """Fit wake parameters to high-fidelity slices.
 
@@ -379,6 +387,8 @@ def calibrate(
         Called with a line of text per generation and stage.
     reference
         ``"background"`` or ``"uniform"`` (module docstring).
+    blockage
+        Apply the data's ``blockage_factor`` to the background (module docstring).
 
     Returns
     -------
@@ -388,7 +398,7 @@ def calibrate(
 
     t0, c0 = time.perf_counter(), time.process_time()
     problem = data if isinstance(data, SliceProblem) else SliceProblem.from_dataset(
-        data, reference=reference)
+        data, reference=reference, blockage=blockage)
     base_model = get_model(model)
     if initial is not None:
         base_model = get_model(base_model.name, initial)
@@ -500,6 +510,7 @@ def calibrate(
         generations=int(de.nit), wall_time=time.perf_counter() - t0,
         cpu_time=time.process_time() - c0, n_points=n_points,
         extra={"at_bounds": at_bound, "reference": reference,
+               "blockage": bool(blockage and problem.background_cn is not None),
                "stderr_note": "from the Jacobian assuming independent residuals "
                               "(optimistic for correlated slice points)",
                "n_cases": problem.n_cases},
@@ -569,8 +580,8 @@ class ValidationResult:
 def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
                   model: str = "bastankhah2016",
                   stations_D: Sequence[float] = (3.0, 5.0, 7.0),
-                  reference: str = "background", progress: Progress = _no_progress
-                  ) -> ValidationResult:
+                  reference: str = "background", blockage: bool = True,
+                  progress: Progress = _no_progress) -> ValidationResult:
     """Compare the surrogate with a high-fidelity farm flow (:data:`FARM_FLOW`).
 
     Parameters
@@ -587,6 +598,8 @@ def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
     reference
         ``"background"``: apply the surrogate's deficit to ``u_background`` (as in the
         calibration); ``"uniform"``: compare the uniform-inflow surrogate directly.
+    blockage
+        Scale the background by the data's ``blockage_factor`` (x) if present.
 
     Returns
     -------
@@ -628,7 +641,10 @@ def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
     u_plane = sample_points(farm, gx, gy, hub, inflow, controls, m, params, result=res)
     u_plane = u_plane.reshape(k, ys.size, xs.size)
     if reference == "background":
-        u_plane = u_plane / u_inf * farm_flow["u_background"].values[None]
+        bg = farm_flow["u_background"].values
+        if blockage and "blockage_factor" in farm_flow:
+            bg = bg * farm_flow["blockage_factor"].values[None, :]
+        u_plane = u_plane / u_inf * bg[None]
     hifi = farm_flow["u"].values
     columns = np.unique(np.round(farm.x, 6))
     st_x = np.array([c + s * d for c in columns for s in stations_D])
@@ -680,7 +696,7 @@ def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
                 "turbine_x": ("turbine", farm.x, {"units": "m"}),
                 "turbine_y": ("turbine", farm.y, {"units": "m"}),
                 "yaw": ("turbine", yaw, {"units": "deg"})},
-        attrs={"model": m.name, "reference": reference,
+        attrs={"model": m.name, "reference": reference, "blockage": int(blockage),
                "hifi_source": str(attrs.get("source", ""))},
     )
     return ValidationResult(ds, summary)

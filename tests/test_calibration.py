@@ -19,6 +19,7 @@ from robustwf.calibration import (
 )
 from robustwf.errors import DataError, InputError
 from robustwf.hifi.schema import FARM_FLOW, SLICES, apply_schema, save
+from robustwf.wake.models import get_model, param_vector
 from robustwf.wake.params import PAPER_BOUNDS, WakeParams, parameter_set
 
 D = 126.0
@@ -233,3 +234,19 @@ def test_validate_command(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "truth: farm power" in out and "florisse_m: farm power" in out
     assert (tmp_path / "cmp.nc").is_file()
+
+
+def test_blockage_factor_scales_the_background():
+    ds = template()
+    ds["blockage_factor"] = (("case", "x_D"), np.full((ds.sizes["case"], 4), 1.02))
+    syn = synthetic_slices(ds, TRUTH)
+    on = SliceProblem.from_dataset(syn)
+    off = SliceProblem.from_dataset(syn, blockage=False)
+    np.testing.assert_allclose(on.background_cn, 1.02 * off.background_cn)
+    model = get_model("bastankhah2016", TRUTH)
+    far = np.abs(on.y_n) > 1.9 * D  # beside the wake
+    r_on = on.residuals(model, param_vector(TRUTH)[None])[0]
+    r_off = off.residuals(model, param_vector(TRUTH)[None])[0]
+    assert np.abs(r_on).max() < 1e-5  # float32 data
+    np.testing.assert_allclose(r_off[:, far], -0.02 / 1.02 * syn["u"].values.reshape(
+        r_off.shape)[:, far], rtol=1e-3, atol=1e-6)

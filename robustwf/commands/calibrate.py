@@ -56,6 +56,8 @@ def register_calibrate(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
     p.add_argument("--reference", choices=["background", "uniform"], default="background",
                    help="surrogate inflow: the data's turbine-free velocity (default) or "
                         "uniform")
+    p.add_argument("--no-blockage", action="store_true",
+                   help="ignore the data's blockage_factor (confinement speed-up)")
     p.add_argument("--popsize", type=int, default=12, help="population size per parameter")
     p.add_argument("--maxiter", type=int, default=150, help="maximum generations")
     p.add_argument("--seed", type=int, default=0, help="random seed")
@@ -81,11 +83,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
         if not isinstance(bounds, dict):
             raise ConfigError(str(args.bounds), "a mapping of name: [lower, upper]", bounds)
     problem = SliceProblem.from_dataset(ds, reference=args.reference, cases=args.cases,
-                                        x_D=args.x_d)
+                                        x_D=args.x_d, blockage=not args.no_blockage)
     result = calibrate(problem, params=args.params or CALIBRATED_NAMES, model=args.model,
                        initial=args.initial, bounds=bounds, popsize=args.popsize,
                        maxiter=args.maxiter, seed=args.seed, polish=not args.no_polish,
-                       progress=progress, reference=args.reference)
+                       progress=progress, reference=args.reference,
+                       blockage=not args.no_blockage)
     result.extra["data"] = str(args.data)
     result.extra["data_source"] = str(ds.attrs.get("source", ""))
     result.save_yaml(args.out)
@@ -121,6 +124,8 @@ def register_validate(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--stations", type=lambda t: [float(v) for v in _names(t)],
                    default=[3.0, 5.0, 7.0], help="profile distances behind each column [D]")
     p.add_argument("--reference", choices=["background", "uniform"], default="background")
+    p.add_argument("--no-blockage", action="store_true",
+                   help="ignore the data's blockage_factor (confinement speed-up)")
     p.add_argument("--figures", type=Path, help="folder for PNG figures")
     p.add_argument("--out", type=Path, help="NetCDF file for the comparison")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -158,7 +163,8 @@ def run_validate(args: argparse.Namespace) -> int:
     for path in args.params:
         sets[path.stem] = _load_params(path, args.model)
     result = validate_farm(ds, sets, model=args.model, stations_D=args.stations,
-                           reference=args.reference, progress=progress)
+                           reference=args.reference, blockage=not args.no_blockage,
+                           progress=progress)
     if args.out is not None:
         save(result.dataset, args.out)
     if args.figures is not None:

@@ -75,6 +75,9 @@ Progress = Callable[[str], None]
 
 #: Iterations over which the probes' change is reported as the convergence measure.
 _PROBE_WINDOW = 20
+#: Lateral distance from the rotor axis [D] beyond which the wake is taken to be absent
+#: when the confinement speed-up (``blockage_factor``) is measured.
+_EDGE_D = 1.75
 
 
 def _no_progress(_: str) -> None:
@@ -95,9 +98,10 @@ class GeneratorSettings:
         Cells per D in the refined wake region [-].
     upstream, downstream, lateral, top
         Domain extent [D]: x from -upstream to downstream, y within +-lateral, z to top. The
-        slip sides and top confine the flow: with +-3 D and 4 D (blockage A/(W H) = 3.3 %) the
-        flow beside the wake ran 1-2 % faster than the turbine-free run; +-6 D and 8 D
-        (0.8 %) keep that small.
+        slip sides and top confine the flow: with +-3 D and 4 D (blockage A/(W H) = 3.3 %)
+        the flow beside the wake runs 1-2 % faster than in the turbine-free run; the slices
+        record that speed-up as ``blockage_factor``. (+-6 D and 8 D, 0.8 %, cost 1.6 times
+        the cells: too slow on the shared machine.)
     fine_upstream, fine_downstream, fine_lateral, fine_top
         The refined region [D] (z from the ground to ``fine_top``).
     iterations
@@ -131,8 +135,8 @@ class GeneratorSettings:
     cells_per_diameter: int = 7
     upstream: float = 3.0
     downstream: float = 12.0
-    lateral: float = 6.0
-    top: float = 8.0
+    lateral: float = 3.0
+    top: float = 4.0
     fine_upstream: float = 1.0
     fine_downstream: float = 11.0
     fine_lateral: float = 1.5
@@ -381,9 +385,14 @@ def generate_slices(cases: Sequence[SingleCase], out: str | Path, workdir: str |
     stack = {k: np.stack([r[k] for r in results]) for k in ("u", "v", "w", "tke")}
     u_bg = np.stack([backgrounds[c.turbulence_intensity]["u"] for c in cases])
     inflows = {ti: foam.LogLawInflow(s.wind_speed, ti, s.hub_height) for ti in backgrounds}
+    edges = np.abs(y_grid) >= _EDGE_D * s.diameter
+    blockage = np.nanmedian((stack["u"] / u_bg)[:, :, edges, :].reshape(len(cases), len(
+        s.slice_x_D), -1), axis=-1) if edges.any() else np.ones((len(cases), len(s.slice_x_D)))
     ds = xr.Dataset(
         {**{k: (dims, v) for k, v in stack.items()},
          "u_background": (dims, u_bg),
+         "blockage_factor": (("case", "x_D"), blockage, {"comment": f"over every height at "
+                             f"|y| >= {_EDGE_D:g} D"}),
          "probe_change": (("case", "probe"), np.stack([r["probe_change"] for r in results]),
                           {"units": "m/s", "long_name": "change of the probes' streamwise "
                            f"velocity over the last {_PROBE_WINDOW} iterations (convergence)"}),
@@ -533,11 +542,20 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
     bg = replace(base_case, name="farm_background", disks=(), probes=base_case.probes)
     results = {}
     for case in (bg, base_case):
-        progress(f"{case.name}: running ({case.n_cells} cells, stages {fs.stages})")
         root = workdir / case.name
-        times = foam.run_case(case, root, nice=s.nice,
-                              stages=fs.stages if case.disks else fs.background_stages,
-                              update=update if case.disks else None)
+        done = root / "robustwf_run.json"
+        stages = fs.stages if case.disks else fs.background_stages
+        if done.is_file():
+            record = json.loads(done.read_text())
+            times = record["times"]
+            if case.disks:
+                history[:] = record["history"]
+            progress(f"{case.name}: sampling the finished run")
+        else:
+            progress(f"{case.name}: running ({case.n_cells} cells, stages {stages})")
+            times = foam.run_case(case, root, nice=s.nice, stages=stages,
+                                  update=update if case.disks else None)
+            done.write_text(json.dumps({"times": times, "history": history}))
         results[case.name] = (root, times)
         progress(f"{case.name}: done in {times['total']:.0f} s")
     root = results["farm"][0]
@@ -547,7 +565,7 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
     p = power(turbine, speeds, yaw)
     step = fs.plane_step_D * d
     xs = np.arange(x_t.min() - 2 * d, x_t.max() + s.fine_downstream * d + 1e-6, step)
-    ys = np.arange(y_t.min() - 2 * d, y_t.max() + 2 * d + 1e-6, step)
+    ys = np.arange(y_t.min() - 2.5 * d, y_t.max() + 2.5 * d + 1e-6, step)
     planes = {}
     for name, (r, _) in results.items():
         folder = r / "postProcessing" / "hubPlane"
@@ -555,6 +573,9 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
         surf = read_surface_folder(latest, "zHub")
         g = grid_surface(surf, ["U_x", "U_y"], (0, 1), (xs, ys))
         planes[name] = {k: v.T for k, v in g.items()}
+    edges = (ys <= y_t.min() - _EDGE_D * d) | (ys >= y_t.max() + _EDGE_D * d)
+    blockage = np.nanmedian(planes["farm"]["U_x"][edges] / planes["farm_background"]["U_x"][
+        edges], axis=0)
     probes = root / "postProcessing/probes"
     latest = max((q for q in probes.iterdir() if q.is_dir()), key=lambda q: float(q.name))
     t, values, _ = read_probes(latest / "U")
@@ -574,6 +595,8 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
             "rotor_speed_history": (("stage", "turbine"), np.array(history),
                                     {"units": "m/s", "long_name": "rotor-equivalent speed "
                                      "used for the thrust in each stage"}),
+            "blockage_factor": ("x", blockage, {"comment": f"at >= {_EDGE_D:g} D beside the "
+                                                 "outer rows"}),
             "probe_change": ("turbine", values[-1, :, 0] - values[ref, :, 0],
                              {"units": "m/s", "long_name": "change of the probe velocity 3 D "
                               f"behind each rotor over the last {_PROBE_WINDOW} iterations"}),

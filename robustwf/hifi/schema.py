@@ -13,7 +13,7 @@ Schemas
     rotor diameters, 3, 5, 7, 10 by default), ``y`` (lateral offset from the rotor centre [m])
     and ``z`` (height above ground [m]). Required: ``u`` (case, x_D, y, z) [m/s]; optional
     ``u_background`` (the same points without the turbine), ``v``, ``w`` [m/s], ``tke``
-    [m^2/s^2]. Per-case coordinates ``yaw`` [deg, surrogate sign], ``pitch`` [deg],
+    [m^2/s^2], ``blockage_factor`` (case, x_D) [-]. Per-case coordinates ``yaw`` [deg, surrogate sign], ``pitch`` [deg],
     ``inflow`` (inflow type), ``wind_speed`` (U_inf at hub height) [m/s],
     ``turbulence_intensity`` [-], ``rotor_diameter`` [m], ``hub_height`` [m].
 ``timeseries`` (:data:`TIMESERIES`)
@@ -25,7 +25,7 @@ Schemas
 ``farm_flow`` (:data:`FARM_FLOW`)
     Farm flow fields on a horizontal plane. Dims ``y``, ``x`` [m] (farm frame) and
     ``turbine``. Required ``u`` (y, x) [m/s]; optional ``u_background`` (y, x), ``v`` (y, x)
-    and per turbine ``turbine_x``, ``turbine_y`` [m], ``yaw``, ``pitch`` [deg], ``power``
+    ``blockage_factor`` (x) and per turbine ``turbine_x``, ``turbine_y`` [m], ``yaw``, ``pitch`` [deg], ``power``
     [W], ``rotor_wind_speed`` [m/s], ``thrust_coefficient`` [-].
 """
 
@@ -133,6 +133,8 @@ SLICES = Schema(
         _v("v", _SLICE_DIMS, "m/s", "time-averaged lateral velocity"),
         _v("w", _SLICE_DIMS, "m/s", "time-averaged vertical velocity"),
         _v("tke", _SLICE_DIMS, "m2/s2", "turbulent kinetic energy"),
+        _v("blockage_factor", ("case", "x_D"), "1",
+           "confinement (blockage) speed-up: median of u / u_background beside the wake"),
     ),
     coords=(
         _v("case", ("case",), "", "flow case label", True),
@@ -186,6 +188,8 @@ FARM_FLOW = Schema(
         _v("u_background", _PLANE, "m/s",
            "time-averaged streamwise velocity of the turbine-free inflow"),
         _v("v", _PLANE, "m/s", "time-averaged lateral velocity"),
+        _v("blockage_factor", ("x",), "1",
+           "confinement (blockage) speed-up: median of u / u_background beside the wakes"),
         _v("turbine_x", ("turbine",), "m", "turbine x position"),
         _v("turbine_y", ("turbine",), "m", "turbine y position"),
         _v("yaw", ("turbine",), "deg", "yaw misalignment (surrogate/FLORIS sign)"),
