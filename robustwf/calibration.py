@@ -316,17 +316,13 @@ class CalibrationResult:
 
     def save_yaml(self, path: str | Path) -> Path:
         """Write :meth:`to_dict` as YAML (atomically) and return the path."""
-        import os
-        import tempfile
-
         import yaml
 
+        from robustwf.hifi.schema import atomic_path
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        with os.fdopen(fd, "w") as fh:
-            yaml.safe_dump(self.to_dict(), fh, sort_keys=False)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            tmp.write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
         return path
 
 

@@ -142,3 +142,14 @@ def test_timeseries_and_farm_flow_schemas():
     with pytest.raises(DataError) as err:
         validate(flow, "nonsense")
     assert err.value.field == "schema"
+
+
+def test_saved_file_has_the_usual_permissions(tmp_path):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        path = save(slices_dataset(1), tmp_path / "perm.nc")
+    finally:
+        os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o644
