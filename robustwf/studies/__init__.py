@@ -1,0 +1,173 @@
+"""Studies that scale: declared grids of closed-loop or estimator/optimiser cases, run on
+dask.distributed and gathered into one xarray Dataset per study.
+
+The runner (:mod:`robustwf.studies.runner`): :class:`Study`, :func:`run_study`, :func:`gather`.
+The named studies (:data:`STUDIES`), each a module with ``make_study(size)``, ``analyse(ds)``,
+``figures(ds, analysis, folder)`` and ``summary(ds, analysis)``:
+
+``benchmark``
+    The paper's four controllers (greedy, open-loop, closed-loop deterministic, robust) over
+    seeds, with the paper's table and figures.
+``sigma-sweep``
+    Robust sigma against the plant's wind-direction variability, over seeds: gain over greedy
+    with confidence intervals.
+``estimator-weights``
+    The batch estimator's turbine weights (paper 3/2/1, the published code's, uniform, from
+    each turbine's wake exposure): estimation error and closed-loop gain.
+``estimators``
+    Batch least squares against the UKF against the fused wind direction alone: bias, RMSE,
+    convergence after a step change, consistency and cost per update.
+``calibration``
+    Nominal against calibrated wake parameters: slice errors by distance and per-turbine
+    power (through :mod:`robustwf.calibration`).
+``smoke``
+    Seconds of steady surrogate evaluations, to check a cluster.
+
+Every study runs from the command line (``robustwf study NAME --size tiny|medium|full``) and
+through :func:`run_named`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import xarray as xr
+
+from robustwf.errors import InputError
+from robustwf.studies.common import SIZES
+from robustwf.studies.runner import (
+    CaseOutcome,
+    Study,
+    StudyProgress,
+    StudyResult,
+    case_key,
+    execute_case,
+    gather,
+    open_study,
+    run_study,
+)
+
+__all__ = [
+    "SIZES",
+    "STUDIES",
+    "CaseOutcome",
+    "NamedStudyResult",
+    "Study",
+    "StudyProgress",
+    "StudyResult",
+    "case_key",
+    "execute_case",
+    "gather",
+    "get_study",
+    "open_study",
+    "run_named",
+    "run_study",
+    "study_module",
+]
+
+#: study name -> module defining make_study, analyse, figures and summary
+STUDIES: dict[str, str] = {
+    "benchmark": "robustwf.studies.benchmark",
+    "sigma-sweep": "robustwf.studies.sigma_sweep",
+    "estimator-weights": "robustwf.studies.weights",
+    "estimators": "robustwf.studies.estimators",
+    "calibration": "robustwf.studies.calibration",
+    "smoke": "robustwf.studies.smoke",
+}
+
+
+def study_module(name: str) -> ModuleType:
+    """The module of the named study."""
+    if name not in STUDIES:
+        raise InputError("study", f"one of {sorted(STUDIES)}", name)
+    return importlib.import_module(STUDIES[name])
+
+
+def get_study(name: str, size: str = "tiny") -> Study:
+    """The named study at ``size`` (``"tiny"``, ``"medium"`` or ``"full"``)."""
+    if size not in SIZES:
+        raise InputError("size", f"one of {SIZES}", size)
+    return study_module(name).make_study(size)
+
+
+@dataclass(frozen=True)
+class NamedStudyResult:
+    """A named study's run: the runner's result, the analysis, the figures and the summary.
+
+    Attributes
+    ----------
+    result
+        :class:`StudyResult` of :func:`run_study`.
+    analysis
+        Derived quantities (gains, means over seeds with confidence intervals ...).
+    figures
+        Paths of the PNG figures.
+    summary
+        Markdown text of the main numbers.
+    paths
+        Files written: ``dataset``, ``analysis``, ``summary``.
+    """
+
+    result: StudyResult
+    analysis: xr.Dataset
+    figures: list[Path]
+    summary: str
+    paths: dict[str, Path]
+
+
+def run_named(name: str, size: str = "tiny", out: str | Path | None = None,
+              scheduler: Any = None, progress: bool | Callable[[StudyProgress], None] = True,
+              make_figures: bool = True, **runner: Any) -> NamedStudyResult:
+    """Run a named study, analyse it, draw its figures and write its summary.
+
+    Parameters
+    ----------
+    name
+        A key of :data:`STUDIES`.
+    size
+        ``"tiny"``, ``"medium"`` or ``"full"``.
+    out
+        Output folder (default ``studies_out/<name>-<size>``).
+    scheduler, progress
+        See :func:`run_study`.
+    make_figures
+        Draw the figures.
+    **runner
+        Further keywords of :func:`run_study` (``retry_failed``, ``n_workers`` ...).
+
+    Returns
+    -------
+    NamedStudyResult
+        Writes ``<name>.nc`` (the cases), ``<name>_analysis.nc``, ``<name>_summary.md`` and the
+        figures into ``out``.
+    """
+    module = study_module(name)
+    study = get_study(name, size)
+    out = Path(out) if out is not None else Path("studies_out") / f"{name}-{size}"
+    start = time.perf_counter()
+    result = run_study(study, out, scheduler=scheduler, progress=progress, **runner)
+    analysis = module.analyse(result.dataset)
+    analysis.attrs.update({"study": result.dataset.attrs["study"], "study_name": name,
+                           "size": size})
+    analysis_path = out / f"{study.name}_analysis.nc"
+    from robustwf.studies.runner import _atomic_write_netcdf
+
+    _atomic_write_netcdf(analysis, analysis_path)
+    figures = list(module.figures(result.dataset, analysis, out)) if make_figures else []
+    text = module.summary(result.dataset, analysis)
+    header = (f"# Study `{name}` ({size})\n\n{study.description}\n\n"
+              f"{result.n_cases} cases: {result.n_run} run now, {result.n_cached} stored "
+              f"before, {result.n_failed} failed; wall time {time.perf_counter() - start:.0f} "
+              f"s.\n\nConfiguration: `{json.dumps(study.settings)}`\n\n")
+    summary_path = out / f"{study.name}_summary.md"
+    summary_path.write_text(header + text + "\n")
+    return NamedStudyResult(result, analysis, figures, text,
+                            {"dataset": result.path, "analysis": analysis_path,
+                             "summary": summary_path})

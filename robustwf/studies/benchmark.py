@@ -1,0 +1,228 @@
+"""``benchmark``: the paper's comparison of greedy, open-loop, closed-loop deterministic and
+closed-loop robust control, over several seeds of the plant emulator.
+
+Grid: ``controller`` (:data:`robustwf.control.VARIANTS`) x ``seed``. Each case is one closed-loop
+run of the acc2019 case over the ZeroMQ link with the batch estimator (as
+:func:`robustwf.closed_loop.run_benchmark`, one seed per case). The analysis gives the paper's
+table (mean farm power per window [MW], ours against the LES values of Doekemeijer et al. 2019)
+with the mean over seeds, the gain over greedy on the same seed and its 95 % interval.
+
+Sizes: ``tiny`` one seed of 400 s runs with an update at 200 s; ``medium`` 3 seeds and
+``full`` 10 seeds of the paper's 2000 s runs (updates at 600, 1200, 1800 s).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from robustwf.studies.common import (
+    cached_case,
+    check_size,
+    closed_loop_case,
+    control_windows,
+    mean_ci,
+    n_updates,
+    pyplot,
+    save_figure,
+    window_labels,
+)
+from robustwf.studies.runner import Study
+from robustwf.studies.sigma_sweep import UNITS, UPDATE_OUTPUTS
+
+__all__ = ["analyse", "figures", "make_study", "run_case", "summary"]
+
+_SIZES: dict[str, dict[str, Any]] = {
+    "tiny": {"seeds": [0], "duration_s": 400.0, "first_update_s": 200.0},
+    "medium": {"seeds": [0, 1, 2], "duration_s": 2000.0, "first_update_s": 600.0},
+    "full": {"seeds": list(range(10)), "duration_s": 2000.0, "first_update_s": 600.0},
+}
+_PERIOD_S = 600.0
+
+
+def run_case(controller: str, seed: int, *, case: str, emulator: dict[str, Any],
+             schedule: dict[str, float], windows: list[list[float]], n_updates: int
+             ) -> dict[str, float | np.ndarray]:
+    """One controller on one seed; the outputs of
+    :func:`robustwf.studies.common.closed_loop_case` with the farm-power time series.
+
+    Parameters
+    ----------
+    controller
+        Variant (greedy, open-loop, closed-loop, robust).
+    seed
+        Plant and controller seed.
+    case
+        Case name.
+    emulator
+        Emulator settings (``duration_s`` [s]).
+    schedule
+        ``first_update_s``, ``control_period_s`` [s].
+    windows
+        Averaging windows [s].
+    n_updates
+        Controller updates per run.
+    """
+    return closed_loop_case(case, controller, int(seed), [tuple(w) for w in windows],
+                            emulator=emulator, controller=schedule,
+                            n_expected_updates=n_updates, time_series=True)
+
+
+def make_study(size: str = "tiny") -> Study:
+    """The benchmark at ``size`` (see the module docstring)."""
+    from robustwf.closed_loop import WINDOWS
+    from robustwf.control import VARIANTS
+
+    check_size(size, _SIZES)
+    cfg = _SIZES[size]
+    duration, first = cfg["duration_s"], cfg["first_update_s"]
+    paper_schedule = duration == 2000.0 and first == 600.0
+    windows = [tuple(w) for w in WINDOWS] if paper_schedule else control_windows(
+        duration, first, _PERIOD_S)
+    n_u = n_updates(duration, first, _PERIOD_S)
+    dt = 0.5
+    n_t = cached_case("acc2019").n_turbines
+    return Study(
+        name="benchmark",
+        run_case="robustwf.studies.benchmark:run_case",
+        dims={"controller": list(VARIANTS), "seed": cfg["seeds"]},
+        settings={"case": "acc2019", "emulator": {"duration_s": duration, "dt_s": dt},
+                  "schedule": {"first_update_s": first, "control_period_s": _PERIOD_S},
+                  "windows": [list(w) for w in windows], "n_updates": n_u},
+        output_dims={"window_power_W": ("window",), "yaw_deg": ("update", "turbine"),
+                     "farm_power_W": ("time",), **{k: ("update",) for k in UPDATE_OUTPUTS}},
+        output_coords={"window": window_labels(windows), "update": list(range(n_u)),
+                       "turbine": list(range(n_t)),
+                       "time": (np.arange(round(duration / dt)) * dt).tolist()},
+        units={**UNITS, "farm_power_W": "W"},
+        size=size,
+        description="The paper's benchmark (greedy, open-loop, closed-loop deterministic, "
+                    "closed-loop robust; batch estimator) on the acc2019 plant emulator over "
+                    "the ZeroMQ link, over seeds.",
+    )
+
+
+def analyse(ds: xr.Dataset) -> xr.Dataset:
+    """Window means over seeds [W] and gains over greedy [%], with 95 % intervals, and the
+    paper's values.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``power_mean_W``, ``power_ci_low_W``, ``power_ci_high_W`` (controller, window);
+        ``gain_pct`` (controller, seed, window) and ``gain_mean_pct``, ``gain_ci_low_pct``,
+        ``gain_ci_high_pct`` (controller, window); ``paper_power_W`` and ``paper_gain_pct``
+        (controller, window) where the windows are the paper's.
+    """
+    from robustwf.closed_loop import PAPER_TABLE_MW, WINDOWS
+
+    p = ds["window_power_W"]
+    ci = mean_ci(p, "seed")
+    gain = 100.0 * (p / p.sel(controller="greedy") - 1.0)
+    gci = mean_ci(gain, "seed")
+    out = xr.Dataset({
+        "power_mean_W": ci["mean"].assign_attrs(units="W"),
+        "power_ci_low_W": ci["ci_low"].assign_attrs(units="W"),
+        "power_ci_high_W": ci["ci_high"].assign_attrs(units="W"),
+        "gain_pct": gain.assign_attrs(units="%"),
+        "gain_mean_pct": gci["mean"].assign_attrs(units="%"),
+        "gain_ci_low_pct": gci["ci_low"].assign_attrs(units="%"),
+        "gain_ci_high_pct": gci["ci_high"].assign_attrs(units="%"),
+        "n_seeds": ci["n"],
+    }, attrs={"confidence_level": 0.95})
+    paper_labels = window_labels(WINDOWS)
+    if list(ds["window"].values) == paper_labels:
+        controllers = list(ds["controller"].values)
+        paper = np.array([PAPER_TABLE_MW[c] for c in controllers]) * 1e6
+        out["paper_power_W"] = (("controller", "window"), paper, {"units": "W"})
+        out["paper_gain_pct"] = (("controller", "window"),
+                                 100.0 * (paper / paper[controllers.index("greedy")] - 1.0),
+                                 {"units": "%"})
+    return out
+
+
+def figures(ds: xr.Dataset, analysis: xr.Dataset, folder: str | Path) -> list[Path]:
+    """``benchmark_farm_power.png`` (seed 0, 50 s centred mean) and
+    ``benchmark_gains.png`` (gain per window with 95 % intervals, and the paper's)."""
+    from robustwf.plotting import moving_average
+
+    plt = pyplot()
+    paths = []
+    t = ds["time"].values
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    fig, ax = plt.subplots(figsize=(9, 4))
+    sub = ds.isel(seed=0)
+    for i, c in enumerate(ds["controller"].values):
+        ax.plot(t, moving_average(sub["farm_power_W"].sel(controller=c).values, dt) / 1e6,
+                color=f"C{i}", lw=1.0, label=str(c))
+    for u in sub["update_time_s"].sel(controller="robust").values:
+        if np.isfinite(u):
+            ax.axvline(u, color="0.8", lw=0.8, zorder=0)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("true farm power [MW] (50 s centred mean)")
+    ax.set_title(f"benchmark, seed {int(sub['seed'])}", fontsize=9)
+    ax.legend(fontsize=8)
+    paths.append(save_figure(fig, folder, "benchmark_farm_power.png"))
+
+    fig, ax = plt.subplots(figsize=(9, 4))
+    windows = list(ds["window"].values)
+    controllers = [c for c in ds["controller"].values if c != "greedy"]
+    width = 0.8 / len(controllers)
+    x = np.arange(len(windows))
+    for i, c in enumerate(controllers):
+        m = analysis["gain_mean_pct"].sel(controller=c).values
+        lo = analysis["gain_ci_low_pct"].sel(controller=c).values
+        hi = analysis["gain_ci_high_pct"].sel(controller=c).values
+        err = np.vstack([m - lo, hi - m])
+        ax.bar(x + i * width, m, width, yerr=np.where(np.isfinite(err), err, 0.0), capsize=3,
+               color=f"C{i + 1}", label=f"{c} (ours)")
+        if "paper_gain_pct" in analysis:
+            ax.plot(x + i * width, analysis["paper_gain_pct"].sel(controller=c).values, "k_",
+                    ms=14, mew=2, label="paper (LES)" if i == 0 else None)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xticks(x + width * (len(controllers) - 1) / 2)
+    ax.set_xticklabels([f"{w} s" for w in windows], fontsize=8)
+    ax.set_ylabel("gain over greedy [%]")
+    ax.set_title(f"mean of {int(analysis['n_seeds'].max())} seed(s), 95 % CI", fontsize=9)
+    ax.legend(fontsize=8)
+    paths.append(save_figure(fig, folder, "benchmark_gains.png"))
+    return paths
+
+
+def summary(ds: xr.Dataset, analysis: xr.Dataset) -> str:
+    """The paper's table: mean farm power [MW] (gain over greedy [%]) per window, ours / paper."""
+    windows = list(ds["window"].values)
+    controllers = list(ds["controller"].values)
+    n = int(analysis["n_seeds"].max())
+    lines = [(f"Mean true farm power per window [MW], mean of {n} seed(s); in brackets the gain "
+             "over greedy [%] with its 95 % CI; after the slash the paper's LES value."), "",
+             "| window [s] | " + " | ".join(controllers) + " |",
+             "|---|" + "---|" * len(controllers)]
+    for w in windows:
+        row = []
+        for c in controllers:
+            m = float(analysis["power_mean_W"].sel(controller=c, window=w)) / 1e6
+            text = "failed" if not np.isfinite(m) else f"{m:.2f}"
+            if c != "greedy" and np.isfinite(m):
+                g = float(analysis["gain_mean_pct"].sel(controller=c, window=w))
+                lo = float(analysis["gain_ci_low_pct"].sel(controller=c, window=w))
+                hi = float(analysis["gain_ci_high_pct"].sel(controller=c, window=w))
+                text += f" ({g:+.1f}" + (f" [{lo:+.1f}, {hi:+.1f}]" if np.isfinite(lo) else "") \
+                    + ")"
+            if "paper_power_W" in analysis:
+                paper = float(analysis["paper_power_W"].sel(controller=c, window=w)) / 1e6
+                text += f" / {paper:.2f}"
+            row.append(text)
+        lines.append(f"| {w} | " + " | ".join(row) + " |")
+    settings = json.loads(ds.attrs["study"])["settings"]
+    lines += ["", (f"Runs of {settings['emulator']['duration_s']:g} s, updates from "
+              f"{settings['schedule']['first_update_s']:g} s every "
+              f"{settings['schedule']['control_period_s']:g} s.")]
+    n_failed = int(ds.attrs.get("n_failed", 0))
+    if n_failed:
+        lines += ["", f"{n_failed} case(s) failed; see the `error` variable."]
+    return "\n".join(lines)
