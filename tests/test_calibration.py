@@ -155,7 +155,10 @@ def _calibrate_parser() -> argparse.ArgumentParser:
     from robustwf.commands.calibrate import register
 
     parser = argparse.ArgumentParser(prog="robustwf")
-    register(parser.add_subparsers(dest="command", required=True))
+    sub = parser.add_subparsers(dest="command", required=True)
+    register(sub)
+    register(sub)  # listed twice in COMMANDS (calibrate, validate): no duplicate parsers
+    assert sorted(sub.choices) == ["calibrate", "validate"]
     return parser
 
 

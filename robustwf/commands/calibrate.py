@@ -27,9 +27,12 @@ def _progress(quiet: bool):
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``calibrate`` and ``validate``."""
-    register_calibrate(sub)
-    register_validate(sub)
+    """Add ``calibrate`` and ``validate`` (each only once, so that :data:`robustwf.cli.COMMANDS`
+    may list this module under both names)."""
+    if "calibrate" not in sub.choices:
+        register_calibrate(sub)
+    if "validate" not in sub.choices:
+        register_validate(sub)
 
 
 def register_calibrate(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
