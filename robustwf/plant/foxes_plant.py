@@ -1,0 +1,692 @@
+"""A second, independent plant: a foxes sequential dynamic-wake simulation behind the SOWFA link.
+
+A controller tested only against a plant written by the authors of its surrogate proves little.
+This adapter lets the wake physics come from `foxes <https://github.com/FraunhoferIWES/foxes>`_
+(Fraunhofer IWES, MIT licence), an independent wake-modelling framework, while it plays SOWFA's
+part on the ZeroMQ link exactly like :mod:`robustwf.plant.emulator`: the same
+:class:`~robustwf.link.sowfa_standin.SowfaStandIn` REQ client, the 2019 field layout, one
+request per time step ``dt_s``, setpoints applied one step later, the nacelle heading moving
+towards the compass setpoint at ``yaw_rate_deg_s``, the same seeded inflow realisation, rotor
+turbulence, heterogeneity, measurement noise and output file.
+
+How foxes is driven
+-------------------
+foxes' :class:`foxes.algorithms.Sequential` algorithm is a Python iterator over the states of a
+time series: each ``next()`` computes one state, and its :class:`SeqDynamicWakes` wake frame
+carries every turbine's wake downstream as a trace of points, each moved with the local wind
+over the states' time steps, so that a yaw change reaches the next row only after the
+convection time. The plant keeps one such iterator open for the whole run and advances it by
+one state every ``step_s`` seconds of simulated time; the yaw of that state is read by a small
+turbine model from an array the plant updates from the replies (the nacelle headings of the
+current step), so the state computed at step k uses the yaw the controller set at step k - 1,
+as SOWFA does. Nothing is re-run or computed ahead.
+
+What each part comes from
+-------------------------
+- **foxes** (its own models): the waked rotor-effective wind speed ``REWS`` and thrust
+  coefficient of every turbine; deficit ``bastankhah2016`` (foxes' Bastankhah & Porte-Agel 2016
+  with foxes' alpha, beta and ``k = ka I + kb``) or ``turbopark`` (foxes' model-book
+  ``TurbOPark``), Crespo-Hernandez (or IEC 2019) added turbulence, quadratic superposition,
+  Jimenez yaw deflection along the dynamic wake path, an ``n x n`` rotor grid.
+- **the turbine**: NREL 5-MW built from the case's :class:`~robustwf.turbine.Turbine` tables
+  (``robustwf.turbine.nrel5mw()``: wind speed, power [W], Ct), with foxes' own cosine-law yaw
+  corrections (power exponent = the turbine's ``cosine_loss_exponent``).
+- **the inflow**: the emulator's :class:`~robustwf.plant.emulator.InflowRealisation` for the
+  same seed (farm-wide speed and direction series at the upstream edge), given to foxes as a
+  frozen field advected at the mean speed (Taylor's hypothesis, as the emulator does), with the
+  emulator's power-law shear; constant turbulence intensity and air density.
+- **this adapter**, at every step of ``dt_s`` (between foxes states): the turbine's measured
+  rotor speed is foxes' ``REWS`` of the latest state scaled by the ratio of the ambient speed
+  now to that of the state, by the fixed heterogeneity factor and by the rotor turbulence
+  factor; power follows from the same turbine table and cosine law (at the foxes state times,
+  and without turbulence, heterogeneity and noise, this equals foxes' own power ``P``); the
+  yaw misalignment for power uses the heading of this step and the local direction with its
+  fixed offset. Torque, thrust per density and noise are computed as in the emulator.
+
+Differences from the emulator that remain, on purpose or by foxes' design: wakes are
+convected with the local ambient wind speed (foxes' trace points), not ``convection_factor``
+times it; the per-turbine heterogeneity and the blade pitch act on the turbine's own power
+only, not on the wake it sheds; foxes states are ``step_s`` apart (whole seconds; foxes'
+sequential wake frame counts time in whole seconds), so wake effects are held for ``step_s``.
+
+foxes is an optional dependency: ``pip install robustwf[foxes]``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, Self
+
+import numpy as np
+import xarray as xr
+
+from robustwf.conventions import angle_difference, yaw_from_heading
+from robustwf.errors import ConfigError, InputError
+from robustwf.farm import Farm
+from robustwf.plant.emulator import (
+    _GEN_EFF,
+    _RATED_OMEGA,
+    _TSR,
+    EmulatorSettings,
+    InflowRealisation,
+    _dataset,
+    _write_atomic,
+)
+from robustwf.solver import rotate_to_wind_frame
+from robustwf.turbine import Turbine
+from robustwf.turbine import power as turbine_power
+
+__all__ = [
+    "INSTALL_HINT",
+    "TURBULENCE_MODELS",
+    "WAKE_MODELS",
+    "FoxesPlant",
+    "FoxesSettings",
+    "plant_dataset",
+    "run_foxes_plant",
+]
+
+INSTALL_HINT = "pip install robustwf[foxes]"
+
+#: the state index of the foxes time series starts here (foxes' sequential wake frame needs
+#: datetime states); time t [s] of the run is ``_EPOCH + t``
+_EPOCH = np.datetime64("2000-01-01T00:00:00", "ms")
+
+
+def _import_foxes() -> Any:
+    """Import foxes or raise :class:`ConfigError` naming the install command."""
+    try:
+        import foxes
+    except ImportError as err:
+        raise ConfigError(
+            "plant 'foxes'",
+            f"the optional dependency foxes (install it with `{INSTALL_HINT}`)",
+            f"foxes is not importable: {err}",
+        ) from err
+    return foxes
+
+
+def _bastankhah2016(api: SimpleNamespace, s: FoxesSettings) -> Any:
+    return api.foxes.models.wake_models.wind.Bastankhah2016(
+        superposition="ws_quadratic", ka=s.wake_ka, kb=s.wake_kb, induction="Madsen"
+    )
+
+
+def _turbopark(api: SimpleNamespace, s: FoxesSettings) -> Any:
+    return api.foxes.ModelBook().wake_models["TurbOPark"]
+
+
+def _crespo_hernandez(api: SimpleNamespace, s: FoxesSettings) -> Any:
+    return api.foxes.models.wake_models.ti.CrespoHernandezTIWake(
+        superposition="ti_quadratic", ka=s.wake_ka, kb=s.wake_kb
+    )
+
+
+def _iec2019(api: SimpleNamespace, s: FoxesSettings) -> Any:
+    return api.foxes.models.wake_models.ti.IECTIWake(superposition="ti_quadratic", iec_type="2019")
+
+
+#: wake deficit name -> builder of the foxes wake model
+WAKE_MODELS: dict[str, Callable[[SimpleNamespace, Any], Any]] = {
+    "bastankhah2016": _bastankhah2016,
+    "turbopark": _turbopark,
+}
+
+#: added-turbulence name -> builder of the foxes TI wake model
+TURBULENCE_MODELS: dict[str, Callable[[SimpleNamespace, Any], Any]] = {
+    "crespo_hernandez": _crespo_hernandez,
+    "iec2019": _iec2019,
+}
+
+
+@dataclass(frozen=True)
+class FoxesSettings:
+    """Settings of the foxes plant that :class:`~robustwf.plant.emulator.EmulatorSettings`
+    does not cover (units in brackets).
+
+    Attributes
+    ----------
+    step_s
+        Time between foxes states [s]: a whole number of seconds (foxes' sequential wake frame
+        counts whole seconds) and a whole multiple of the link's ``dt_s``. 5 s keeps a 2000-s
+        run of 9 turbines at about a minute on one core; wake traces are then ``5 U`` apart.
+    spinup_s
+        foxes states computed before t = 0 with the initial headings and the first inflow
+        sample [s], so that the wakes fill the farm before the link starts (the emulator starts
+        with steady wakes).
+    wake_model
+        Key of :data:`WAKE_MODELS`.
+    turbulence_model
+        Key of :data:`TURBULENCE_MODELS`.
+    wake_ka, wake_kb
+        Wake expansion ``k = ka I + kb`` [-] of ``bastankhah2016`` and of the Crespo-Hernandez
+        wake radius (Niayifar & Porte-Agel 2016: 0.38, 0.004).
+    deflection_beta
+        beta of foxes' Jimenez yaw deflection along the wake path [-].
+    rotor_points
+        n of foxes' n x n rotor grid [-].
+    max_iterations
+        foxes ``Iterative`` sweeps per state after its downwind pass; ``None`` iterates to
+        foxes' default convergence criterion (about 4 sweeps once wakes interact, four times
+        the cost; one sweep differs from it by a few hundredths of a m/s in REWS).
+    """
+
+    step_s: float = 5.0
+    spinup_s: float = 300.0
+    wake_model: str = "bastankhah2016"
+    turbulence_model: str = "crespo_hernandez"
+    wake_ka: float = 0.38
+    wake_kb: float = 0.004
+    deflection_beta: float = 0.1
+    rotor_points: int = 3
+    max_iterations: int | None = 1
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.step_s) and self.step_s >= 1 and float(self.step_s).is_integer()):
+            raise InputError("foxes.step_s", "a whole number of seconds >= 1", self.step_s)
+        if not (np.isfinite(self.spinup_s) and self.spinup_s >= 0):
+            raise InputError("foxes.spinup_s", "a non-negative number of seconds", self.spinup_s)
+        if self.wake_model not in WAKE_MODELS:
+            raise InputError("foxes.wake_model", f"one of {sorted(WAKE_MODELS)}", self.wake_model)
+        if self.turbulence_model not in TURBULENCE_MODELS:
+            raise InputError(
+                "foxes.turbulence_model",
+                f"one of {sorted(TURBULENCE_MODELS)}",
+                self.turbulence_model,
+            )
+        for name in ("wake_ka", "wake_kb", "deflection_beta"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise InputError(f"foxes.{name}", "a non-negative number", value)
+        if self.wake_ka == 0:
+            raise InputError("foxes.wake_ka", "a positive number", self.wake_ka)
+        if (
+            isinstance(self.rotor_points, bool)
+            or not isinstance(self.rotor_points, int)
+            or self.rotor_points < 1
+        ):
+            raise InputError("foxes.rotor_points", "a positive integer", self.rotor_points)
+        if self.max_iterations is not None and (
+            isinstance(self.max_iterations, bool)
+            or not isinstance(self.max_iterations, int)
+            or self.max_iterations < 0
+        ):
+            raise InputError(
+                "foxes.max_iterations", "a non-negative integer or None", self.max_iterations
+            )
+
+    def steps_per_state(self, dt_s: float) -> int:
+        """Link steps per foxes state [-]; raises :class:`InputError` unless whole."""
+        ratio = self.step_s / dt_s
+        m = round(ratio)
+        if m < 1 or abs(ratio - m) > 1e-9 * max(ratio, 1.0):
+            raise InputError(
+                "foxes.step_s", f"a whole multiple of the link step dt_s = {dt_s} s", self.step_s
+            )
+        return m
+
+
+@functools.lru_cache(maxsize=1)
+def _api() -> SimpleNamespace:
+    """foxes and the three small foxes subclasses this plant needs (built on first use, so
+    that this module imports without foxes)."""
+    foxes = _import_foxes()
+    import foxes.constants as FC
+    import foxes.variables as FV
+    from foxes.core import TurbineModel
+    from foxes.input.states import Timeseries
+    from foxes.models.turbine_types import PCtFile
+
+    class MisalignmentFromHeading(TurbineModel):
+        """Sets the yaw misalignment ``YAWM`` [deg, foxes' sign: heading minus wind direction]
+        of the current state from the nacelle headings [deg, compass] in an array the plant
+        updates between states (shape (n_turbines,)) and the rotor's local wind direction.
+
+        It sets ``YAWM`` and not foxes' nacelle direction ``YAW``: foxes' rotor models project
+        the wind onto the direction ``YAW`` (so that ``REWS`` would carry a ``cos(YAWM)``) and
+        its turbine types then apply the cosine-law yaw loss on top, which counts the
+        projection twice (P ~ cos^4.88 instead of cos^1.88). Left to the rotor model, ``YAW``
+        follows the wind and ``REWS`` is the unprojected rotor-effective speed.
+        """
+
+        def __init__(self, heading_t: np.ndarray):
+            super().__init__()
+            self.heading_t = heading_t
+
+        def output_farm_vars(self, algo: Any) -> list[str]:
+            return [FV.YAWM]
+
+        def calculate(
+            self, algo: Any, mdata: Any, fdata: Any, st_sel: Any = np.s_[:, :]
+        ) -> dict[str, np.ndarray]:
+            self.ensure_output_vars(algo, fdata)
+            yawm = fdata[FV.YAWM]
+            heading = np.broadcast_to(self.heading_t[None, :], yawm.shape)
+            yawm[st_sel] = np.mod(heading[st_sel] - fdata[FV.WD][st_sel] + 180.0, 360.0) - 180.0
+            return {FV.YAWM: yawm}
+
+    class TurbineTable(PCtFile):
+        """foxes' power/Ct-curve turbine type, with the yaw and density corrections applied to
+        copies of the wind speeds.
+
+        foxes 1.9.8's ``TurbineType.get_rho_yawm_corrections`` scales its ``rews_P`` and
+        ``rews_ct`` arguments in place; when one turbine type covers the whole farm these are
+        views of the farm's ``REWS``, so each call shrinks ``REWS`` itself and the yaw loss
+        compounds (a single 20-deg rotor loses 18 % of its power instead of cos^1.88 = 11 %, and
+        more in the iterative algorithms). Copying restores foxes' documented model.
+        """
+
+        def get_rho_yawm_corrections(
+            self, rews_P: np.ndarray, rews_ct: np.ndarray, **kwargs: Any
+        ) -> Any:
+            return super().get_rho_yawm_corrections(
+                np.array(rews_P, dtype=float), np.array(rews_ct, dtype=float), **kwargs
+            )
+
+    class AdvectedTimeseries(Timeseries):
+        """foxes time-series states whose wind speed and direction at any point are the
+        upstream-edge series at the retarded time ``t - x_w / U`` (a frozen field advected at
+        the mean speed ``U`` along the mean direction), with power-law shear.
+
+        Parameters
+        ----------
+        data
+            pandas DataFrame of WS, WD, TI, RHO at the states' times (datetime index).
+        series_t, series_ws, series_wd
+            The upstream-edge series: time [s], speed [m/s], direction [deg].
+        advection
+            ``(cx, cy, theta_rad, x_ref, speed)``: wind-frame rotation centre [m], angle of the
+            mean direction from 270 deg [rad], upstream-edge wind-frame x [m], mean speed [m/s].
+        hub_height, shear
+            Reference height [m] and power-law exponent [-] of the shear profile.
+        """
+
+        def __init__(
+            self,
+            data: Any,
+            series_t: np.ndarray,
+            series_ws: np.ndarray,
+            series_wd: np.ndarray,
+            advection: tuple[float, float, float, float, float],
+            hub_height: float,
+            shear: float,
+        ):
+            super().__init__(data, output_vars=[FV.WS, FV.WD, FV.TI, FV.RHO])
+            self.series_t = series_t
+            self.series_ws = series_ws
+            self.series_wd = series_wd
+            self.advection = advection
+            self.hub_height = hub_height
+            self.shear = shear
+
+        def calculate(
+            self,
+            algo: Any,
+            mdata: Any = None,
+            fdata: Any = None,
+            tdata: Any = None,
+            *args: Any,
+            **parameters: Any,
+        ) -> dict[str, np.ndarray]:
+            out = super().calculate(algo, mdata, fdata, tdata, *args, **parameters)
+            t_s = (np.asarray(mdata[FC.STATE]).astype("datetime64[ms]") - _EPOCH) / np.timedelta64(
+                1, "s"
+            )
+            pts = tdata[FC.TARGETS]
+            cx, cy, theta, x_ref, speed = self.advection
+            x_w = (pts[..., 0] - cx) * math.cos(theta) - (pts[..., 1] - cy) * math.sin(theta) + cx
+            tau = t_s.reshape((-1,) + (1,) * (x_w.ndim - 1)) - (x_w - x_ref) / speed
+            profile = (np.maximum(pts[..., 2], 1e-3) / self.hub_height) ** self.shear
+            out[FV.WS][...] = np.interp(tau, self.series_t, self.series_ws) * profile
+            out[FV.WD][...] = np.interp(tau, self.series_t, self.series_wd)
+            return out
+
+    return SimpleNamespace(
+        foxes=foxes,
+        FV=FV,
+        FC=FC,
+        MisalignmentFromHeading=MisalignmentFromHeading,
+        TurbineTable=TurbineTable,
+        AdvectedTimeseries=AdvectedTimeseries,
+    )
+
+
+def _turbine_type(api: SimpleNamespace, turbine: Turbine, name: str) -> Any:
+    import pandas as pd
+
+    table = pd.DataFrame({"ws": turbine.wind_speed, "P": turbine.power, "ct": turbine.ct})
+    return api.TurbineTable(
+        table,
+        rho=turbine.ref_air_density,
+        D=turbine.rotor_diameter,
+        H=turbine.hub_height,
+        P_unit="W",
+        name=name,
+        yawm_corr_p_P=turbine.cosine_loss_exponent,
+    )
+
+
+class FoxesPlant:
+    """The foxes wind farm, stepped one link time step at a time (the interface of
+    :class:`~robustwf.plant.emulator.PlantEmulator`).
+
+    Use it as a context manager (it holds foxes' calculation engine and the open sequential
+    iterator); entering runs the spin-up states.
+
+    Parameters
+    ----------
+    farm
+        Layout and turbine (the plant uses the controller's geometry and turbine tables).
+    settings
+        Link step, inflow, noise, yaw rate and seed (:class:`EmulatorSettings`; its ``model``,
+        ``params``, ``rotor_points``, ``rotor_radius_ratio`` and ``convection_factor`` describe
+        the emulator's own wake physics and are not used here).
+    foxes_settings
+        :class:`FoxesSettings`.
+
+    Raises
+    ------
+    ConfigError
+        foxes is not installed.
+    InputError
+        ``step_s`` is not a whole multiple of ``dt_s``.
+    """
+
+    def __init__(
+        self,
+        farm: Farm,
+        settings: EmulatorSettings | None = None,
+        foxes_settings: FoxesSettings | None = None,
+    ):
+        self.farm = farm
+        self.settings = settings or EmulatorSettings()
+        self.foxes_settings = foxes_settings or FoxesSettings()
+        s, fs = self.settings, self.foxes_settings
+        self._m = fs.steps_per_state(s.dt_s)
+        self._api = _api()
+        n_t = farm.n_turbines
+        xw_t = rotate_to_wind_frame(farm.x, farm.y, np.array([s.wind_direction]))[0][0]
+        self.advection_steps_t = np.rint((xw_t - xw_t.min()) / s.wind_speed / s.dt_s).astype(int)
+        self._n_extra = int(self.advection_steps_t.max())
+        self.inflow = InflowRealisation.generate(s, n_t, n_extra=self._n_extra)
+        self.heading_t = np.full(n_t, s.wind_direction)
+        self.heading_target_t = self.heading_t.copy()
+        self.pitch_t = np.zeros(n_t)
+        self._heading_foxes_t = self.heading_t.copy()
+        self._n_spin = round(fs.spinup_s / fs.step_s)
+        self._n_run = (s.n_steps - 1) // self._m + 1
+        self._center = ((farm.x.min() + farm.x.max()) / 2.0, (farm.y.min() + farm.y.max()) / 2.0)
+        self._xw_ref = float(xw_t.min())
+        self.algorithm = self._build_algorithm()
+        self._engine: Any = None
+        self._iter: Any = None
+        self._state: dict[str, np.ndarray] | None = None
+        self._u_state_t = np.full(n_t, s.wind_speed)
+        self._k = 0
+        self._rng = np.random.default_rng(s.seed + 7919)
+        self.foxes_states_computed = 0
+
+    @property
+    def n_turbines(self) -> int:
+        return self.farm.n_turbines
+
+    def _build_algorithm(self) -> Any:
+        import pandas as pd
+
+        api, s, fs = self._api, self.settings, self.foxes_settings
+        FV = api.FV
+        foxes = api.foxes
+        turbine = self.farm.turbine
+        t_s = (np.arange(self._n_spin + self._n_run) - self._n_spin) * fs.step_s
+        index = pd.DatetimeIndex(_EPOCH + (t_s * 1000).astype("timedelta64[ms]"), name="time")
+        ws0 = np.interp(t_s, self.inflow.time_s, self.inflow.wind_speed)
+        wd0 = np.interp(t_s, self.inflow.time_s, self.inflow.wind_direction)
+        data = pd.DataFrame(
+            {FV.WS: ws0, FV.WD: wd0, FV.TI: s.turbulence_intensity, FV.RHO: s.air_density},
+            index=index,
+        )
+        theta = math.radians(s.wind_direction - 270.0)
+        states = api.AdvectedTimeseries(
+            data,
+            self.inflow.time_s,
+            self.inflow.wind_speed,
+            self.inflow.wind_direction,
+            (self._center[0], self._center[1], theta, self._xw_ref, s.wind_speed),
+            turbine.hub_height,
+            s.shear_exponent,
+        )
+
+        mbook = foxes.ModelBook()
+        mbook.turbine_types["rwf_turbine"] = _turbine_type(api, turbine, "rwf_turbine")
+        mbook.turbine_models["rwf_yawm"] = api.MisalignmentFromHeading(self._heading_foxes_t)
+        mbook.wake_models["rwf_deficit"] = WAKE_MODELS[fs.wake_model](api, fs)
+        mbook.wake_models["rwf_turbulence"] = TURBULENCE_MODELS[fs.turbulence_model](api, fs)
+        mbook.wake_frames["rwf_dynamic"] = foxes.models.wake_frames.SeqDynamicWakes()
+        mbook.wake_deflections["rwf_jimenez"] = foxes.models.wake_deflections.JimenezDeflection(
+            rotate=None, beta=fs.deflection_beta
+        )
+
+        farm = foxes.WindFarm(name="robustwf")
+        for i in range(self.n_turbines):
+            farm.add_turbine(
+                foxes.Turbine(
+                    xy=np.array([self.farm.x[i], self.farm.y[i]], dtype=float),
+                    name=f"T{i}",
+                    turbine_models=["rwf_yawm", "rwf_turbine"],
+                    D=turbine.rotor_diameter,
+                    H=turbine.hub_height,
+                ),
+                verbosity=0,
+            )
+        return foxes.algorithms.Sequential(
+            farm,
+            states,
+            wake_models=["rwf_deficit", "rwf_turbulence"],
+            rotor_model=f"grid{fs.rotor_points**2}",
+            wake_frame="rwf_dynamic",
+            wake_deflection="rwf_jimenez",
+            partial_wakes="rotor_points",
+            mbook=mbook,
+            max_it=fs.max_iterations,
+            verbosity=0,
+        )
+
+    def __enter__(self) -> Self:
+        self._engine = self._api.foxes.Engine.new("single", verbosity=0)
+        self._engine.__enter__()
+        try:
+            self._iter = iter(self.algorithm)
+            for _ in range(self._n_spin):
+                self._advance()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release foxes' engine (idempotent)."""
+        if self._engine is not None:
+            engine, self._engine = self._engine, None
+            engine.__exit__(None, None, None)
+        self._iter = None
+
+    def _advance(self) -> None:
+        """Compute the next foxes state with the current headings."""
+        if self._iter is None:
+            raise InputError("FoxesPlant", "to be entered (use `with FoxesPlant(...)`)", self)
+        FV = self._api.FV
+        self._heading_foxes_t[:] = self.heading_t
+        fres = next(self._iter)
+        self.foxes_states_computed += 1
+        self._state = {
+            "rews": fres[FV.REWS].values[0].astype(float),
+            "ct": fres[FV.CT].values[0].astype(float),
+            "power_W": fres[FV.P].values[0].astype(float),
+            "yawm": fres[FV.YAWM].values[0].astype(float),
+        }
+
+    @property
+    def foxes_state(self) -> dict[str, np.ndarray] | None:
+        """foxes' results of the latest state: ``rews`` [m/s], ``ct`` [-], ``power_W`` [W],
+        ``yawm`` [deg, foxes' sign: heading minus wind direction]."""
+        return None if self._state is None else dict(self._state)
+
+    def apply(self, heading_deg: np.ndarray, pitch_deg: np.ndarray) -> None:
+        """Set new targets: nacelle headings [deg, compass] and pitch [deg]."""
+        self.heading_target_t = np.asarray(heading_deg, dtype=float).copy()
+        self.pitch_t = np.asarray(pitch_deg, dtype=float).copy()
+
+    def _ambient_t(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        idx_t = k + self._n_extra - self.advection_steps_t
+        return self.inflow.wind_speed[idx_t], self.inflow.wind_direction[idx_t]
+
+    def step(self) -> dict[str, np.ndarray]:
+        """Advance one link time step and return what the turbines measure and the truth
+        (the keys of :meth:`PlantEmulator.step`)."""
+        s = self.settings
+        n_t = self.n_turbines
+        k = self._k
+        move = angle_difference(self.heading_target_t, self.heading_t)
+        limit = s.yaw_rate_deg_s * s.dt_s
+        self.heading_t = self.heading_t + np.clip(move, -limit, limit)
+        if k % self._m == 0:
+            self._advance()
+            self._u_state_t = self._ambient_t(k)[0]
+        ws_t, wd_t = self._ambient_t(k)
+        dir_t = wd_t + self.inflow.direction_offset_t
+        yaw_t = yaw_from_heading(self.heading_t, dir_t)
+        state = self._state
+        u_rot = (
+            state["rews"]
+            * (ws_t / self._u_state_t)
+            * self.inflow.speed_factor_t
+            * (1.0 + self.inflow.rotor_factor_kt[k + self._n_extra])
+        )
+        u_rot = np.maximum(u_rot, 0.0)
+        turbine = self.farm.turbine
+        p_true = turbine_power(
+            turbine, u_rot, np.clip(yaw_t, -89.0, 89.0), self.pitch_t, s.air_density
+        )
+        p_meas = p_true * (1.0 + s.power_noise * self._rng.standard_normal(n_t))
+        omega = np.minimum(_TSR * u_rot / (turbine.rotor_diameter / 2.0), _RATED_OMEGA)
+        torque = np.where(omega > 0, p_true / (_GEN_EFF * np.maximum(omega, 1e-6)), 0.0)
+        thrust = 0.5 * turbine.rotor_area * state["ct"] * u_rot**2
+        self._k += 1
+        return {
+            "time_s": np.float64(k * s.dt_s),
+            "power_W": p_meas,
+            "true_power_W": p_true,
+            "torque_per_rho": torque / s.air_density,
+            "thrust_per_rho": thrust,
+            "yaw_deg": yaw_t,
+            "heading_deg": self.heading_t.copy(),
+            "wind_speed": np.float64(self.inflow.wind_speed[k + self._n_extra]),
+            "wind_direction": np.float64(self.inflow.wind_direction[k + self._n_extra]),
+            "rotor_speed": u_rot,
+        }
+
+
+def _foxes_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("foxes")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def plant_dataset(
+    rows: list[dict[str, np.ndarray]],
+    settings: EmulatorSettings,
+    foxes_settings: FoxesSettings,
+    complete: bool,
+) -> xr.Dataset:
+    """The plant's time series with the emulator's variables, plus ``plant = "foxes"`` and the
+    foxes settings and version as attributes."""
+    ds = _dataset(rows, settings, complete)
+    ds.attrs["plant"] = "foxes"
+    ds.attrs["foxes_version"] = _foxes_version()
+    for key, value in asdict(foxes_settings).items():
+        ds.attrs[f"foxes_{key}"] = "none" if value is None else value
+    return ds
+
+
+def run_foxes_plant(
+    address: str,
+    farm: Farm,
+    settings: EmulatorSettings | None = None,
+    out: str | Path | None = None,
+    timeout_s: float = 120.0,
+    progress: Callable[[float], None] | None = None,
+    foxes_settings: FoxesSettings | None = None,
+) -> xr.Dataset:
+    """Run the foxes plant against the controller server at ``address`` for the whole duration.
+
+    The same entry point as :func:`~robustwf.plant.emulator.run_emulator`: a SOWFA stand-in
+    (REQ client, 2019 field layout) sends one request per step of ``settings.dt_s``; the
+    reply's compass yaw setpoints and pitch are applied from the next step on. foxes'
+    console output goes to stderr, so that a ``--json`` run's stdout stays clean.
+
+    Parameters
+    ----------
+    address
+        The server's endpoint (``tcp://127.0.0.1:PORT``).
+    farm, settings
+        The plant (:class:`EmulatorSettings`: duration, dt, inflow, noise, yaw rate, seed).
+    out
+        NetCDF file for the plant's time series (written atomically at the end; ``complete``
+        attribute 1), or ``None``.
+    timeout_s
+        Longest wait for one reply [s] (SOWFA would wait forever).
+    progress
+        Called with the fraction done, about every 5 % of the run.
+    foxes_settings
+        :class:`FoxesSettings` (default: Bastankhah 2016, Crespo-Hernandez, 5-s states).
+
+    Returns
+    -------
+    xarray.Dataset
+        The time series (dims time, turbine), the emulator's variables.
+
+    Raises
+    ------
+    ConfigError
+        foxes is not installed (``pip install robustwf[foxes]``).
+    """
+    from robustwf.link.sowfa_standin import SowfaStandIn
+
+    settings = settings or EmulatorSettings()
+    foxes_settings = foxes_settings or FoxesSettings()
+    foxes_settings.steps_per_state(settings.dt_s)
+    rows: list[dict[str, np.ndarray]] = []
+    n = settings.n_steps
+    every = max(n // 20, 1)
+    with (
+        contextlib.redirect_stdout(sys.stderr),
+        FoxesPlant(farm, settings, foxes_settings) as plant,
+        SowfaStandIn(
+            address, farm.n_turbines, "2019", timeout_s=timeout_s, seed=settings.seed
+        ) as sowfa,
+    ):
+        for k in range(n):
+            m = plant.step()
+            rows.append(m)
+            values = np.column_stack([m["power_W"], m["torque_per_rho"], m["thrust_per_rho"]])
+            reply = sowfa.exchange(settings.start_time_s + float(m["time_s"]), values)
+            plant.apply(reply[:, 0], reply[:, 1])
+            if progress is not None and (k + 1) % every == 0:
+                progress((k + 1) / n)
+    ds = plant_dataset(rows, settings, foxes_settings, complete=True)
+    if out is not None:
+        _write_atomic(ds, Path(out))
+    return ds
