@@ -18,8 +18,10 @@ Data:
 ``medium``, ``full``
     The shipped RANS actuator-disk slices and 9-turbine farm flow
     (``data/hifi/calibration_rans.nc``, ``data/hifi/validation_farm_rans.nc``, produced by the
-    calibration work in ``studies/calibration/``); a case fails, with the missing file named,
-    where they are not there. ``medium`` runs a shorter differential evolution.
+    calibration work in ``studies/calibration/``). Without the slices a case fails, naming the
+    missing file; without the farm flow the validation outputs are NaN and ``farm_flow`` says
+    why. ``medium`` runs a shorter differential evolution (popsize 8, 60 generations; ``full``
+    the calibration's defaults, 12 and 150).
 """
 
 from __future__ import annotations
@@ -110,7 +112,8 @@ def run_case(param_set: str, *, slices: str, farm_flow: str | None,
     -------
     dict
         ``params`` (param,), ``rmse_m_s``, ``rmse_by_distance_m_s`` (distance_D,),
-        ``calibration_wall_s`` [s] (NaN unless calibrated); with a farm flow ``power_W``,
+        ``calibration_wall_s`` [s] (NaN unless calibrated); ``farm_flow``, the farm-flow file
+        used or why none was (``"none"``, ``"missing: ..."``); with a farm flow ``power_W``,
         ``power_hifi_W``, ``power_relative_error`` (turbine,), ``profile_rmse_m_s``,
         ``plane_rmse_m_s`` (NaN without).
     """
@@ -148,12 +151,20 @@ def run_case(param_set: str, *, slices: str, farm_flow: str | None,
         "rmse_by_distance_m_s": np.array([by_distance.get(d, np.nan) for d in _DISTANCES_D]),
         "calibration_wall_s": wall,
     }
+    farm = None
     if farm_flow is None:
+        out["farm_flow"] = "none"
+    else:
+        try:
+            farm = _load(farm_flow, "farm_flow")
+            out["farm_flow"] = farm_flow
+        except DataError as err:
+            out["farm_flow"] = f"missing: {err}"
+    if farm is None:
         nan9 = np.full(9, np.nan)
         out.update({"power_W": nan9, "power_hifi_W": nan9, "power_relative_error": nan9,
                     "profile_rmse_m_s": float("nan"), "plane_rmse_m_s": float("nan")})
         return out
-    farm = _load(farm_flow, "farm_flow")
     validation = validate_farm(farm, {param_set: params}, _MODEL)
     s = validation.summary[param_set]
     out.update({"power_W": validation.dataset["power"].values[0],
@@ -246,4 +257,7 @@ def summary(ds: xr.Dataset, analysis: xr.Dataset) -> str:
                      + f" | {float(sub['rmse_m_s']):.3f} | "
                      + " | ".join(f"{v:.3f}" for v in sub["rmse_by_distance_m_s"].values)
                      + f" | {err} |")
+    if "farm_flow" in ds:
+        status = sorted({str(v) for v in ds["farm_flow"].values.ravel() if str(v)})
+        lines += ["", "Farm flow: " + "; ".join(status) + "."]
     return "\n".join(lines)
