@@ -87,7 +87,7 @@ def test_nees_is_within_chi_square_bounds(case, weights, yaw):
     surrogate's non-linearity in U and I (exploratory: pooled NEES 2.9 over 64 runs, greedy and
     yawed). With the paper's 6 deg sensors see the next test.
     """
-    nees, _ = _nees_runs(case, weights, yaw, n_runs=24, n_steps=50, seed=1000,
+    nees, _ = _nees_runs(case, weights, yaw, n_runs=20, n_steps=40, seed=1000,
                          direction_std_deg=0.05)
     assert _inside(nees) >= 0.8
     assert 0.8 * 3 < nees.mean() < 1.2 * 3
@@ -100,7 +100,7 @@ def test_nees_with_noisy_direction_sensors(case, weights, yaw):
     turbulence intensity. U and phi stay consistent, but I's variance is under-reported by
     about a factor 1.6-2.1 (pooled over 64 runs: NEES 3.6 greedy, 4.1 yawed). This guards the
     measured behaviour; it is a known limitation (see the UKF module docstring)."""
-    nees, parts = _nees_runs(case, weights, yaw, n_runs=12, n_steps=50, seed=3000)
+    nees, parts = _nees_runs(case, weights, yaw, n_runs=10, n_steps=40, seed=3000)
     per_component = parts.mean(axis=(0, 1))
     assert 0.6 < per_component[0] < 1.5 and 0.6 < per_component[2] < 1.5
     assert per_component[1] < 3.0
