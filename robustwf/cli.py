@@ -20,6 +20,7 @@ COMMANDS = {
     "run": "robustwf.commands.run",
     "optimize": "robustwf.commands.optimize",
     "estimate": "robustwf.commands.estimate",
+    "study": "robustwf.commands.study",
 }
 
 
