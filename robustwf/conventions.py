@@ -60,8 +60,9 @@ __all__ = [
 
 
 def wrap_360(angle: ArrayLike) -> np.ndarray:
-    """Wrap an angle [deg] into [0, 360)."""
-    return np.mod(np.asarray(angle, dtype=float), 360.0)
+    """Wrap an angle [deg] into [0, 360) (``np.mod`` alone gives 360.0 for tiny negatives)."""
+    wrapped = np.mod(np.asarray(angle, dtype=float), 360.0)
+    return np.where(wrapped >= 360.0, 0.0, wrapped)
 
 
 def wrap_180(angle: ArrayLike) -> np.ndarray:
