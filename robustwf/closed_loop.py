@@ -199,7 +199,17 @@ def run_closed_loop(
     )
 
 
+_last_reported: dict[str, int] = {}
+
+
 def _print_progress(variant: str, fraction: float) -> None:
+    """A progress bar on a terminal; a line every 25 % otherwise (logs, CI)."""
+    if not sys.stderr.isatty():
+        quarter = int(fraction * 4)
+        if _last_reported.get(variant) != quarter:
+            _last_reported[variant] = quarter
+            sys.stderr.write(f"{variant:>12}: {100 * fraction:5.1f} %\n")
+        return
     width = 30
     filled = int(round(width * fraction))
     sys.stderr.write(f"\r{variant:>12} [{'#' * filled}{'.' * (width - filled)}] "
