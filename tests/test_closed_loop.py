@@ -94,3 +94,20 @@ def test_cli_run_json(tmp_path, capsys):
     assert len(robust["mean_farm_power_W"]) == 6
     assert robust["exchanges"] == 1400
     assert (tmp_path / "robust_plant.nc").exists()
+
+
+def test_serve_builds_the_tutorial_controller_from_a_case():
+    import argparse
+
+    from robustwf.errors import ConfigError
+    from robustwf.link import cli as link_cli
+
+    parser = argparse.ArgumentParser()
+    link_cli.register(parser.add_subparsers())
+    args = parser.parse_args(["serve", "--case", "acc2019", "--controller", "robust"])
+    ctrl = link_cli._controller(args, 9, 270.0)
+    assert isinstance(ctrl, WindFarmController) and ctrl.settings.variant == "robust"
+    args = parser.parse_args(["serve", "--n-turbines", "9", "--controller", "closed-loop"])
+    with pytest.raises(ConfigError) as err:
+        link_cli._controller(args, 9, 270.0)
+    assert err.value.field == "--controller"

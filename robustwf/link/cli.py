@@ -24,7 +24,9 @@ __all__ = ["main", "register", "serve_command"]
 
 logger = logging.getLogger(__name__)
 
-CONTROLLERS = ("greedy", "hold")
+#: greedy/hold: trivial controllers; the others: the tutorial's closed loop
+#: (:class:`robustwf.control.WindFarmController`), which needs ``--case``
+CONTROLLERS = ("greedy", "hold", "open-loop", "closed-loop", "robust")
 
 
 def register(subparsers: Any) -> argparse.ArgumentParser:
@@ -59,7 +61,14 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         "--controller",
         choices=CONTROLLERS,
         default="greedy",
-        help="greedy: yaw 0, pitch 0; hold: the fixed --yaw/--pitch (default greedy)",
+        help="greedy: yaw 0, pitch 0; hold: the fixed --yaw/--pitch; open-loop, closed-loop, "
+        "robust: the tutorial's wind farm controller from the --case (default greedy)",
+    )
+    parser.add_argument(
+        "--estimator",
+        choices=("batch", "ukf"),
+        default="batch",
+        help="estimator of the closed-loop controllers (default batch)",
     )
     parser.add_argument(
         "--yaw",
@@ -220,8 +229,19 @@ def _security(args: argparse.Namespace) -> SecurityConfig:
     )
 
 
-def _controller(args: argparse.Namespace, n_turbines: int, wind: float) -> HoldController:
+def _controller(args: argparse.Namespace, n_turbines: int, wind: float) -> Any:
     torque = args.generator_torque
+    if args.controller not in ("greedy", "hold"):
+        if args.case is None:
+            raise ConfigError("--controller", f"--case with --controller {args.controller}",
+                              "--n-turbines")
+        from robustwf.cases import load_case
+        from robustwf.control import ControllerSettings, WindFarmController
+
+        case = load_case(args.case)
+        settings = ControllerSettings.from_case(case, variant=args.controller,
+                                                estimator=args.estimator)
+        return WindFarmController(case, settings)
     if args.controller == "greedy":
         return GreedyController(n_turbines, wind_direction_deg=wind, generator_torque_Nm=torque)
     return HoldController(
