@@ -21,6 +21,7 @@ COMMANDS = {
     "optimize": "robustwf.commands.optimize",
     "estimate": "robustwf.commands.estimate",
     "study": "robustwf.commands.study",
+    "calibrate": "robustwf.commands.calibrate",  # registers calibrate and validate
 }
 
 
