@@ -575,7 +575,7 @@ class ValidationResult:
 
 def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
                   model: str = "bastankhah2016",
-                  stations_D: Sequence[float] = (3.0, 5.0, 7.0),
+                  stations_D: Sequence[float] = (2.0, 4.0),
                   reference: str = "background", blockage: bool = True,
                   progress: Progress = _no_progress) -> ValidationResult:
     """Compare the surrogate with a high-fidelity farm flow (:data:`FARM_FLOW`).
@@ -590,7 +590,8 @@ def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
         Formulation.
     stations_D
         Distances behind each turbine column [D] where lateral hub-height profiles are
-        compared (the paper's validation figure).
+        compared (the paper's validation figure); between the 5 D spaced columns, clear of
+        the next rotors' induction zone.
     reference
         ``"background"``: apply the surrogate's deficit to ``u_background`` (as in the
         calibration); ``"uniform"``: compare the uniform-inflow surrogate directly.

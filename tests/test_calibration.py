@@ -180,6 +180,7 @@ def test_calibrate_command(clean, tmp_path, capsys):
 def farm_flow_from_surrogate(params: WakeParams) -> xr.Dataset:
     """A farm-flow dataset produced by the surrogate itself (uniform inflow)."""
     from robustwf.cases import load_case
+    from robustwf.conventions import yaw_from_paper_yaw
     from robustwf.farm import Farm
     from robustwf.flowfield import sample_points
     from robustwf.solver import Controls, Inflow, evaluate
@@ -188,7 +189,7 @@ def farm_flow_from_surrogate(params: WakeParams) -> xr.Dataset:
 
     layout = load_case("acc2019").farm
     farm = Farm(layout.x, layout.y, nrel5mw(rotor_diameter=D))
-    yaw = -np.array([2.9, 32.1, 12.6, -20.3, 16.1, -14.4, -1.9, -21.6, 29.4])
+    yaw = yaw_from_paper_yaw([2.9, 32.1, 12.6, -20.3, 16.1, -14.4, -1.9, -21.6, 29.4])
     inflow = Inflow(8.0, 270.0, 0.06, shear_exponent=0.0)
     controls = Controls(yaw=yaw)
     model = get_model("bastankhah2016", params)

@@ -125,7 +125,7 @@ def register_validate(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--model", default="bastankhah2016",
                    choices=["bastankhah2016", "floris-gauss"], help="wake formulation")
     p.add_argument("--stations", type=lambda t: [float(v) for v in _names(t)],
-                   default=[3.0, 5.0, 7.0], help="profile distances behind each column [D]")
+                   default=[2.0, 4.0], help="profile distances behind each column [D]")
     p.add_argument("--reference", choices=["background", "uniform"], default="background")
     p.add_argument("--no-blockage", action="store_true",
                    help="ignore the data's blockage_factor (confinement speed-up)")

@@ -259,7 +259,8 @@ def _case_samples(root: Path, case: foam.FoamCase, s: GeneratorSettings) -> dict
     out: dict[str, list[np.ndarray]] = {"u": [], "v": [], "w": [], "tke": []}
     for j, _ in enumerate(case.slices_x):
         surface = read_surface_folder(latest, f"x{j}")
-        g = grid_surface(surface, ["U_x", "U_y", "U_z", "k"], (1, 2), (y, z))
+        g = grid_surface(surface, ["U_x", "U_y", "U_z", "k"], (1, 2), (y, z),
+                         lattice=(case.y_axis.nodes(), case.z_axis.nodes()))
         for key, name in (("u", "U_x"), ("v", "U_y"), ("w", "U_z"), ("tke", "k")):
             out[key].append(g[name])
     arrays = {k: np.stack(v) for k, v in out.items()}
@@ -463,16 +464,22 @@ class FarmSettings:
         disk-averaged velocity.
     background_stages
         Iterations of the turbine-free run (one stage).
+    relaxation
+        Under-relaxation of the rotor-speed update between stages [-]. The plain update
+        ``U <- U_d(T(U)) / r`` has a slope of about -2 Ct a'(Ct) / r = -1.2 near Ct = 0.79 and
+        oscillates with growing amplitude; 0.5 makes it converge.
     yaw_paper
-        Yaw per turbine in the paper's sign [deg] (ours is its negative).
+        Yaw per turbine as printed in the paper [deg], converted to the surrogate's sign by
+        :func:`robustwf.conventions.yaw_from_paper_yaw`.
     plane_step_D
         Spacing of the hub-height sampling grid [D].
     """
 
     base: GeneratorSettings = field(default_factory=lambda: GeneratorSettings(
         cells_per_diameter=6, downstream=6.0, fine_downstream=5.0, disk_model="normal-force"))
-    stages: tuple[int, ...] = (120, 60, 60)
+    stages: tuple[int, ...] = (150, 80, 80, 80)
     background_stages: tuple[int, ...] = (100,)
+    relaxation: float = 0.5
     yaw_paper: tuple[float, ...] = (2.9, 32.1, 12.6, -20.3, 16.1, -14.4, -1.9, -21.6, 29.4)
     plane_step_D: float = 0.1
 
@@ -530,8 +537,10 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
     history: list[list[float]] = [list(map(float, u0))]
 
     def update(root: Path, stage: int) -> foam.FoamCase:
-        speeds, ratio = _rotor_speeds(_disk_normal_speeds(root, normals), yaw, front,
-                                      s.wind_speed)
+        estimate, ratio = _rotor_speeds(_disk_normal_speeds(root, normals), yaw, front,
+                                        s.wind_speed)
+        previous = np.asarray(history[-1])
+        speeds = previous + fs.relaxation * (estimate - previous)
         history.append(list(map(float, speeds)))
         progress(f"farm stage {stage}: r(0) = {ratio[0]:.4f}, r(30 deg) = "
                  f"{ratio[0] + ratio[1] * 900:.4f}, rotor speeds "
@@ -571,7 +580,8 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
         folder = r / "postProcessing" / "hubPlane"
         latest = max(folder.iterdir(), key=lambda q: float(q.name))
         surf = read_surface_folder(latest, "zHub")
-        g = grid_surface(surf, ["U_x", "U_y"], (0, 1), (xs, ys))
+        g = grid_surface(surf, ["U_x", "U_y"], (0, 1), (xs, ys),
+                         lattice=(base_case.x_axis.nodes(), base_case.y_axis.nodes()))
         planes[name] = {k: v.T for k, v in g.items()}
     edges = (ys <= y_t.min() - _EDGE_D * d) | (ys >= y_t.max() + _EDGE_D * d)
     blockage = np.nanmedian(planes["farm"]["U_x"][edges] / planes["farm_background"]["U_x"][
@@ -616,15 +626,21 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
             "disk_speed_ratio_fit": json.dumps({"r0": float(ratio[0]),
                                                 "r2_per_deg2": float(ratio[1])}),
             "case_settings": _settings_json(s, {
-                "stages": list(fs.stages), "n_cells": base_case.n_cells,
+                "stages": list(fs.stages), "background_stages": list(fs.background_stages),
+                "relaxation": fs.relaxation, "n_cells": base_case.n_cells,
                 "turbulence_model": "kOmegaSST",
                 "roughness_length_m": inflow.roughness_length,
-                "thrust": "T_i/rho = 1/2 A Ct(U_i) (U_i cos(yaw_i))^2, U_i = U_d,i/(r cos "
-                          "yaw_i), r from the first row; updated between stages",
+                "thrust": "vectorSemiImplicitSource along the rotor normal, T_i/rho = 1/2 A "
+                          "Ct(U_i) (U_i cos(yaw_i))^2, U_i = U_d,i / (r(yaw_i) cos(yaw_i)), "
+                          "r = r0 + r2 yaw^2 fitted to the first row (which faces U_inf); "
+                          "under-relaxed update between stages, starting from the surrogate's "
+                          "rotor speeds",
                 "power": "robustwf.turbine.power(nrel5mw(D), U_i, yaw_i)",
                 "wall_time_s": float(sum(v[1]["total"] for v in results.values())),
             }),
-            "yaw_convention": "surrogate/FLORIS sign (the paper's sign is the negative)",
+            "yaw_convention": "surrogate/FLORIS sign (positive yaw deflects the wake to -y); "
+                              "yaw_paper_deg converted by "
+                              "robustwf.conventions.yaw_from_paper_yaw",
         },
     )
     ds = apply_schema(ds, FARM_FLOW)

@@ -528,8 +528,26 @@ def _tensor_grid(pts: np.ndarray, decimals: int = 4
     return a[keep_a], b[keep_b], sel, flat
 
 
+def _lattice_points(pts: np.ndarray, lattice: tuple[np.ndarray, np.ndarray], tol: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The points lying on the given node lattice, if every node has exactly one."""
+    a, b = (np.asarray(v, dtype=float) for v in lattice)
+    ia = np.clip(np.searchsorted(a, pts[:, 0]), 1, a.size - 1)
+    ia = np.where(np.abs(a[ia - 1] - pts[:, 0]) < np.abs(a[ia] - pts[:, 0]), ia - 1, ia)
+    ib = np.clip(np.searchsorted(b, pts[:, 1]), 1, b.size - 1)
+    ib = np.where(np.abs(b[ib - 1] - pts[:, 1]) < np.abs(b[ib] - pts[:, 1]), ib - 1, ib)
+    on = (np.abs(a[ia] - pts[:, 0]) < tol) & (np.abs(b[ib] - pts[:, 1]) < tol)
+    sel = np.flatnonzero(on)
+    flat = ia[sel] * b.size + ib[sel]
+    if sel.size != a.size * b.size or np.unique(flat).size != flat.size:
+        return None
+    return a, b, sel, flat
+
+
 def grid_surface(surface: Surface, names: Iterable[str], axes: tuple[int, int],
-                 grid: tuple[np.ndarray, np.ndarray]) -> dict[str, np.ndarray]:
+                 grid: tuple[np.ndarray, np.ndarray],
+                 lattice: tuple[np.ndarray, np.ndarray] | None = None,
+                 tol: float = 1e-3) -> dict[str, np.ndarray]:
     """Interpolate surface fields linearly onto a rectangular grid of a plane.
 
     A cutting plane through a structured hex mesh samples a tensor grid of edge points (plus
@@ -547,6 +565,12 @@ def grid_surface(surface: Surface, names: Iterable[str], axes: tuple[int, int],
         Indices of the two in-plane coordinates (``(1, 2)`` for a y-z plane).
     grid
         The grid's coordinates [m] along those axes, shapes (A,) and (B,).
+    lattice
+        The mesh's node coordinates [m] along the two axes, when known (a cut of a graded
+        block mesh); the points on them are interpolated bilinearly. Without it the lattice
+        is detected from the points' row counts.
+    tol
+        Distance [m] within which a point lies on a lattice node.
 
     Returns
     -------
@@ -557,7 +581,7 @@ def grid_surface(surface: Surface, names: Iterable[str], axes: tuple[int, int],
 
     pts = surface.points[:, list(axes)]
     ga, gb = np.meshgrid(grid[0], grid[1], indexing="ij")
-    tensor = _tensor_grid(pts)
+    tensor = _lattice_points(pts, lattice, tol) if lattice is not None else _tensor_grid(pts)
     out = {}
     tri = None
     for name in names:
