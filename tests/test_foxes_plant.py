@@ -79,9 +79,12 @@ def test_missing_foxes_is_a_config_error_naming_the_extra(monkeypatch, row3):
     try:
         with pytest.raises(ConfigError) as err:
             FoxesPlant(row3, EmulatorSettings(duration_s=10.0))
+        with pytest.raises(ConfigError) as err_check:
+            foxes_plant.check_available()
     finally:
         foxes_plant._api.cache_clear()
     assert "pip install robustwf[foxes]" in str(err.value)
+    assert "pip install robustwf[foxes]" in str(err_check.value)
 
 
 @pytest.mark.parametrize(
@@ -194,6 +197,23 @@ def test_foxes_prints_nothing_to_stdout(foxes_installed, row3, capfd):
         for _ in range(settings.n_steps):
             plant.step()
     assert capfd.readouterr().out == ""
+
+
+@pytest.mark.parametrize(
+    "wake_model, turbulence_model",
+    [(w, "crespo_hernandez") for w in sorted(foxes_plant.WAKE_MODELS)]
+    + [("bastankhah2016", t) for t in sorted(foxes_plant.TURBULENCE_MODELS)],
+)
+def test_every_registered_model_runs_and_wakes_the_row(
+    foxes_installed, row3, wake_model, turbulence_model
+):
+    settings = EmulatorSettings(duration_s=10.0, **CALM)
+    fs = FoxesSettings(wake_model=wake_model, turbulence_model=turbulence_model, spinup_s=200.0)
+    with FoxesPlant(row3, settings, fs) as plant:
+        rows = [plant.step() for _ in range(settings.n_steps)]
+    u = rows[-1]["rotor_speed"]
+    assert np.all(np.isfinite(u))
+    assert u[1] < 0.9 * u[0] and u[2] < 0.95 * u[0]
 
 
 def test_stepping_outside_the_context_is_a_clear_error(foxes_installed, row3):

@@ -19,14 +19,23 @@ convection time. The plant keeps one such iterator open for the whole run and ad
 one state every ``step_s`` seconds of simulated time; the yaw of that state is read by a small
 turbine model from an array the plant updates from the replies (the nacelle headings of the
 current step), so the state computed at step k uses the yaw the controller set at step k - 1,
-as SOWFA does. Nothing is re-run or computed ahead.
+as SOWFA does. Nothing is re-run or computed ahead. Only the inflow is known in advance (it is
+exogenous); it forms foxes' state table.
+
+Two foxes 1.9.8 behaviours are worked around, each in one small subclass (see their
+docstrings): the turbine type's yaw and density corrections scale ``REWS`` in place, and the
+rotor models project the wind onto the nacelle direction ``YAW`` before the turbine type
+applies the cosine-law loss again. The plant therefore sets the misalignment ``YAWM`` and lets
+``YAW`` follow the wind; with both fixes a 20-deg rotor loses cos(20 deg)^1.88 of its power,
+and foxes' iteration converges after one sweep per state.
 
 What each part comes from
 -------------------------
 - **foxes** (its own models): the waked rotor-effective wind speed ``REWS`` and thrust
   coefficient of every turbine; deficit ``bastankhah2016`` (foxes' Bastankhah & Porte-Agel 2016
-  with foxes' alpha, beta and ``k = ka I + kb``) or ``turbopark`` (foxes' model-book
-  ``TurbOPark``), Crespo-Hernandez (or IEC 2019) added turbulence, quadratic superposition,
+  with foxes' alpha, beta and ``k = ka I + kb``), ``bastankhah2014`` (foxes' model-book
+  ``Bastankhah2014_quadratic_k004``) or ``turbopark`` (foxes' model-book ``TurbOPark``),
+  Crespo-Hernandez (or IEC 2019) added turbulence, quadratic superposition,
   Jimenez yaw deflection along the dynamic wake path, an ``n x n`` rotor grid.
 - **the turbine**: NREL 5-MW built from the case's :class:`~robustwf.turbine.Turbine` tables
   (``robustwf.turbine.nrel5mw()``: wind speed, power [W], Ct), with foxes' own cosine-law yaw
@@ -57,7 +66,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
+import os
 import sys
+import tempfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -77,7 +88,6 @@ from robustwf.plant.emulator import (
     EmulatorSettings,
     InflowRealisation,
     _dataset,
-    _write_atomic,
 )
 from robustwf.solver import rotate_to_wind_frame
 from robustwf.turbine import Turbine
@@ -89,6 +99,7 @@ __all__ = [
     "WAKE_MODELS",
     "FoxesPlant",
     "FoxesSettings",
+    "check_available",
     "plant_dataset",
     "run_foxes_plant",
 ]
@@ -98,6 +109,12 @@ INSTALL_HINT = "pip install robustwf[foxes]"
 #: the state index of the foxes time series starts here (foxes' sequential wake frame needs
 #: datetime states); time t [s] of the run is ``_EPOCH + t``
 _EPOCH = np.datetime64("2000-01-01T00:00:00", "ms")
+
+
+def check_available() -> None:
+    """Raise :class:`ConfigError` naming ``pip install robustwf[foxes]`` unless foxes imports
+    (for callers that want the message before they start a plant process)."""
+    _import_foxes()
 
 
 def _import_foxes() -> Any:
@@ -119,6 +136,10 @@ def _bastankhah2016(api: SimpleNamespace, s: FoxesSettings) -> Any:
     )
 
 
+def _bastankhah2014(api: SimpleNamespace, s: FoxesSettings) -> Any:
+    return api.foxes.ModelBook().wake_models["Bastankhah2014_quadratic_k004"]
+
+
 def _turbopark(api: SimpleNamespace, s: FoxesSettings) -> Any:
     return api.foxes.ModelBook().wake_models["TurbOPark"]
 
@@ -136,6 +157,7 @@ def _iec2019(api: SimpleNamespace, s: FoxesSettings) -> Any:
 #: wake deficit name -> builder of the foxes wake model
 WAKE_MODELS: dict[str, Callable[[SimpleNamespace, Any], Any]] = {
     "bastankhah2016": _bastankhah2016,
+    "bastankhah2014": _bastankhah2014,
     "turbopark": _turbopark,
 }
 
@@ -155,14 +177,19 @@ class FoxesSettings:
     ----------
     step_s
         Time between foxes states [s]: a whole number of seconds (foxes' sequential wake frame
-        counts whole seconds) and a whole multiple of the link's ``dt_s``. 5 s keeps a 2000-s
-        run of 9 turbines at about a minute on one core; wake traces are then ``5 U`` apart.
+        counts whole seconds) and a whole multiple of the link's ``dt_s``. Wake trace points are
+        then ``step_s U`` apart (40 m at 5 s). 5 s and 10 s give the same 100-s mean farm power
+        on acc2019 within 1 %; at 1-2 s the trace points lie closer than the lateral scatter a
+        rough (Ornstein-Uhlenbeck) direction series gives them, and foxes' nearest-trace-point
+        projection then misses rotors intermittently (wakes drop out for single states), so do
+        not go below 5 s with the default inflow.
     spinup_s
         foxes states computed before t = 0 with the initial headings and the first inflow
         sample [s], so that the wakes fill the farm before the link starts (the emulator starts
         with steady wakes).
     wake_model
-        Key of :data:`WAKE_MODELS`.
+        Key of :data:`WAKE_MODELS`: ``bastankhah2016`` (default), ``bastankhah2014`` (k = 0.04,
+        no TI dependence) or ``turbopark``.
     turbulence_model
         Key of :data:`TURBULENCE_MODELS`.
     wake_ka, wake_kb
@@ -173,9 +200,9 @@ class FoxesSettings:
     rotor_points
         n of foxes' n x n rotor grid [-].
     max_iterations
-        foxes ``Iterative`` sweeps per state after its downwind pass; ``None`` iterates to
-        foxes' default convergence criterion (about 4 sweeps once wakes interact, four times
-        the cost; one sweep differs from it by a few hundredths of a m/s in REWS).
+        Most foxes ``Iterative`` sweeps per state after its downwind pass; ``None`` (default)
+        iterates to foxes' own convergence criterion, which this plant meets after one sweep
+        (the wakes that reach a rotor were shed in earlier, finished states).
     """
 
     step_s: float = 5.0
@@ -186,7 +213,7 @@ class FoxesSettings:
     wake_kb: float = 0.004
     deflection_beta: float = 0.1
     rotor_points: int = 3
-    max_iterations: int | None = 1
+    max_iterations: int | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.step_s) and self.step_s >= 1 and float(self.step_s).is_integer()):
@@ -619,6 +646,20 @@ def plant_dataset(
     for key, value in asdict(foxes_settings).items():
         ds.attrs[f"foxes_{key}"] = "none" if value is None else value
     return ds
+
+
+def _write_atomic(ds: xr.Dataset, path: Path) -> None:
+    """Write ``ds`` to ``path`` (NetCDF, h5netcdf) through a temporary file in the same folder,
+    so that a partial file never appears under the final name."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="h5netcdf")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def run_foxes_plant(
