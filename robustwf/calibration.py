@@ -318,12 +318,9 @@ class CalibrationResult:
         """Write :meth:`to_dict` as YAML (atomically) and return the path."""
         import yaml
 
-        from robustwf.hifi.schema import atomic_path
+        from robustwf.io import write_bytes
 
-        path = Path(path)
-        with atomic_path(path) as tmp:
-            tmp.write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
-        return path
+        return write_bytes(path, yaml.safe_dump(self.to_dict(), sort_keys=False).encode())
 
 
 def _check_names(names: Sequence[str]) -> tuple[str, ...]:

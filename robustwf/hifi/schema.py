@@ -32,10 +32,7 @@ Schemas
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +41,7 @@ import numpy as np
 import xarray as xr
 
 from robustwf.errors import DataError
+from robustwf.io import write_netcdf
 
 __all__ = [
     "FARM_FLOW",
@@ -53,7 +51,6 @@ __all__ = [
     "Schema",
     "VariableSpec",
     "apply_schema",
-    "atomic_path",
     "case_settings",
     "load",
     "save",
@@ -273,26 +270,6 @@ def apply_schema(ds: xr.Dataset, schema: Schema | str, float32: bool = True) -> 
     return out
 
 
-@contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """A temporary path in ``path``'s folder that replaces ``path`` (``os.replace``) when the
-    block succeeds and is removed when it fails; the file gets the usual permissions
-    (``0o666`` less the umask), not ``mkstemp``'s ``0o600``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save(ds: xr.Dataset, path: str | Path, schema: Schema | str | None = None) -> Path:
     """Write ``ds`` to NetCDF (h5netcdf engine) atomically and return the path.
 
@@ -305,8 +282,7 @@ def save(ds: xr.Dataset, path: str | Path, schema: Schema | str | None = None) -
         validate(ds, schema)
     encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars
                 if np.issubdtype(ds[name].dtype, np.number)}
-    with atomic_path(path) as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
+    write_netcdf(ds, path, encoding=encoding)
     return path
 
 

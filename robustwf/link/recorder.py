@@ -36,6 +36,7 @@ import xarray as xr
 
 from robustwf.conventions import compass_from_yaw
 from robustwf.errors import InputError
+from robustwf.io import write_netcdf
 from robustwf.link.controller import Setpoints
 from robustwf.link.protocol import FieldLayout, RejectReason, get_layout
 
@@ -178,7 +179,7 @@ class ExchangeRecorder:
         with self._write_lock:
             try:
                 dataset = self._dataset(complete=complete, end_reason=end_reason)
-                _atomic_write(dataset, self.path)
+                write_netcdf(dataset, self.path, make_parents=False)
                 self.n_writes += 1
             except Exception:
                 self.n_write_errors += 1
@@ -314,24 +315,6 @@ class ExchangeRecorder:
             coords={"step": np.arange(n, dtype=np.int64), "turbine": np.arange(n_t)},
             attrs=attrs,
         )
-
-
-def _atomic_write(dataset: xr.Dataset, path: Path) -> None:
-    tmp = path.with_name(path.name + ".part")
-    dataset.to_netcdf(tmp, engine=ENGINE)
-    with open(tmp, "rb+") as handle:
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
-    try:
-        fd = os.open(path.parent, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def open_record(path: str | os.PathLike[str]) -> xr.Dataset:

@@ -31,8 +31,6 @@ inflow (a one-to-one comparison, as the paper's identical LES inflows).
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -43,6 +41,7 @@ import xarray as xr
 from robustwf.conventions import angle_difference, yaw_from_heading
 from robustwf.errors import InputError
 from robustwf.farm import Farm
+from robustwf.io import write_netcdf
 from robustwf.solver import Controls, Inflow, RotorGrid, evaluate, rotate_to_wind_frame
 from robustwf.turbine import power as turbine_power
 from robustwf.wake.models import get_model
@@ -305,18 +304,6 @@ def _dataset(rows: list[dict[str, np.ndarray]], settings: EmulatorSettings, comp
     return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"})}, attrs=attrs)
 
 
-def _write_atomic(ds: xr.Dataset, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".part", dir=path.parent)
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def run_emulator(
     address: str,
     farm: Farm,
@@ -365,7 +352,7 @@ def run_emulator(
                 progress((k + 1) / n)
     ds = _dataset(rows, settings, complete=True)
     if out is not None:
-        _write_atomic(ds, Path(out))
+        write_netcdf(ds, out)
     return ds
 
 

@@ -157,9 +157,9 @@ def run_named(name: str, size: str = "tiny", out: str | Path | None = None,
     analysis.attrs.update({"study": result.dataset.attrs["study"], "study_name": name,
                            "size": size})
     analysis_path = out / f"{study.name}_analysis.nc"
-    from robustwf.studies.runner import _atomic_write_netcdf
+    from robustwf.io import write_netcdf
 
-    _atomic_write_netcdf(analysis, analysis_path)
+    write_netcdf(analysis, analysis_path)
     figures = list(module.figures(result.dataset, analysis, out)) if make_figures else []
     text = module.summary(result.dataset, analysis)
     header = (f"# Study `{name}` ({size})\n\n{study.description}\n\n"

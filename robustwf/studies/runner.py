@@ -36,7 +36,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -50,6 +49,7 @@ import numpy as np
 import xarray as xr
 
 from robustwf.errors import DataError, InputError
+from robustwf.io import write_bytes, write_netcdf
 
 __all__ = [
     "CaseOutcome",
@@ -324,28 +324,6 @@ def execute_case(run_case: str, coords: dict[str, Any], settings: dict[str, Any]
 
 
 # ----------------------------------------------------------------------------- storage
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _atomic_write_netcdf(ds: xr.Dataset, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".part", dir=path.parent)
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _case_dataset(study: Study, key: str, outcome: CaseOutcome) -> xr.Dataset:
     data = {}
     for name, value in outcome.outputs.items():
@@ -364,14 +342,14 @@ def _case_dataset(study: Study, key: str, outcome: CaseOutcome) -> xr.Dataset:
 def _store(study: Study, cases_dir: Path, key: str, outcome: CaseOutcome) -> None:
     error_path = cases_dir / f"{key}.error.json"
     if outcome.ok:
-        _atomic_write_netcdf(_case_dataset(study, key, outcome), cases_dir / f"{key}.nc")
+        write_netcdf(_case_dataset(study, key, outcome), cases_dir / f"{key}.nc")
         error_path.unlink(missing_ok=True)
     else:
         record = {"study": study.name, "key": key, "coords": outcome.coords,
                   "error": outcome.error, "traceback": outcome.traceback,
                   "wall_s": outcome.wall_s, "worker": outcome.worker,
                   "failed": datetime.now(UTC).isoformat(timespec="seconds")}
-        _atomic_write_bytes(error_path, json.dumps(record, indent=1).encode())
+        write_bytes(error_path, json.dumps(record, indent=1).encode())
 
 
 def gather(study: Study, out: str | Path) -> xr.Dataset:
@@ -644,7 +622,7 @@ def run_study(study: Study, out: str | Path, scheduler: Any = None,
                 raise
     dataset = gather(study, out)
     path = out / f"{study.name}.nc"
-    _atomic_write_netcdf(dataset, path)
+    write_netcdf(dataset, path)
     return StudyResult(dataset=dataset, path=path, n_cases=study.n_cases, n_run=n_done,
                        n_cached=n_cached, n_failed=n_failed + n_failed_kept,
                        wall_s=time.perf_counter() - start, scheduler=address)
