@@ -1,21 +1,20 @@
-"""Access to the files shipped in ``data/`` (installed as the ``robustwf.data`` package)."""
+"""Access to the files shipped in ``data/`` (installed as ``robustwf/data``)."""
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 __all__ = ["data_path"]
+
+_PACKAGE = Path(__file__).resolve().parent
 
 
 def data_path(name: str) -> Path:
     """Path of a shipped data file, e.g. ``data_path("cases/acc2019.yaml")``.
 
-    Installed wheels carry ``data/`` as ``robustwf.data``; an editable install reads the
-    repository's ``data/`` folder directly.
+    An installed wheel carries ``data/`` as ``robustwf/data`` next to this module; a source
+    checkout (editable install, or tests run from the repository) has it at the top level.
     """
-    try:
-        root = Path(str(resources.files("robustwf.data")))
-    except ModuleNotFoundError:
-        root = Path(__file__).resolve().parent.parent / "data"
+    installed = _PACKAGE / "data"
+    root = installed if installed.is_dir() else _PACKAGE.parent / "data"
     return root / name
