@@ -143,6 +143,10 @@ def run_closed_loop(
         raise InputError("variant", f"one of {VARIANTS}", variant)
     if plant not in PLANTS:
         raise InputError("plant", f"one of {sorted(PLANTS)}", plant)
+    if plant == "foxes":
+        from robustwf.plant.foxes_plant import check_available
+
+        check_available()  # a clear message here, not a traceback from the plant process
     emulator = emulator or EmulatorSettings()
     settings = controller or ControllerSettings.from_case(case, variant=variant)
     if settings.variant != variant:

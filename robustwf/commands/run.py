@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     figures = {}
     if not args.no_figures:
-        figures = _figures(case, runs, names, emulator, out)
+        figures = _figures(case, runs, names, emulator, out, flow_field=args.plant == "emulator")
     means = {n: runs[n].window_means_W() for n in names}
     if args.json:
         payload = {
@@ -117,7 +117,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _figures(case, runs, names, emulator, out: Path) -> dict[str, str]:
+def _figures(case, runs, names, emulator, out: Path, flow_field: bool = True) -> dict[str, str]:
+    """Time-series figures, and (``flow_field``: the emulator's own wake model) the hub-height
+    flow of 900-1200 s."""
     from robustwf.flowfield import hub_plane
     from robustwf.plotting import plot_closed_loop, plot_farm_power, plot_flow_field
     from robustwf.solver import Controls, Inflow
@@ -130,7 +132,7 @@ def _figures(case, runs, names, emulator, out: Path) -> dict[str, str]:
                                                           greedy))
     show = names[-1]
     ds = runs[show].plant.sel(time=slice(900.0, 1200.0))
-    if ds.sizes.get("time", 0) > 0:
+    if flow_field and ds.sizes.get("time", 0) > 0:
         inflow = Inflow(wind_speed=float(ds["wind_speed"].mean()),
                         wind_direction=float(ds["wind_direction"].mean()),
                         turbulence_intensity=emulator.turbulence_intensity,

@@ -46,7 +46,8 @@ from robustwf.solver import Controls, Inflow, RotorGrid, evaluate, rotate_to_win
 from robustwf.turbine import power as turbine_power
 from robustwf.wake.models import get_model
 
-__all__ = ["EmulatorSettings", "InflowRealisation", "PlantEmulator", "run_emulator"]
+__all__ = ["EmulatorSettings", "InflowRealisation", "PlantEmulator", "run_emulator",
+           "plant_time_series", "rotor_loads"]
 
 #: NREL 5-MW rotor: optimal tip-speed ratio [-], rated rotor speed [rad/s], generator efficiency.
 _TSR = 7.55
@@ -262,15 +263,14 @@ class PlantEmulator:
         u_rot = np.maximum(u_rot, 0.0)
         p_true = turbine_power(self.farm.turbine, u_rot, yaw_t, self.pitch_t, s.air_density)
         p_meas = p_true * (1.0 + s.power_noise * self._rng.standard_normal(n_t))
-        omega = np.minimum(_TSR * u_rot / (self.farm.turbine.rotor_diameter / 2.0), _RATED_OMEGA)
-        torque = np.where(omega > 0, p_true / (_GEN_EFF * np.maximum(omega, 1e-6)), 0.0)
-        thrust = 0.5 * self.farm.turbine.rotor_area * result.thrust_coefficient[diag, diag] * u_rot**2
+        torque, thrust = rotor_loads(self.farm.turbine, u_rot, p_true,
+                                     result.thrust_coefficient[diag, diag], s.air_density)
         self._k += 1
         return {
             "time_s": np.float64(k * s.dt_s),
             "power_W": p_meas,
             "true_power_W": p_true,
-            "torque_per_rho": torque / s.air_density,
+            "torque_per_rho": torque,
             "thrust_per_rho": thrust,
             "yaw_deg": yaw_t,
             "heading_deg": self.heading_t.copy(),
@@ -280,7 +280,21 @@ class PlantEmulator:
         }
 
 
-def _dataset(rows: list[dict[str, np.ndarray]], settings: EmulatorSettings, complete: bool
+def rotor_loads(turbine, u_rot: np.ndarray, power_W: np.ndarray, ct: np.ndarray,
+                air_density: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rotor torque and thrust divided by air density, as SOWFA reports them.
+
+    The rotor turns at the NREL 5-MW's optimal tip-speed ratio up to its rated speed
+    (``omega = min(7.55 u / R, 12.1 rpm)``); torque ``Q = P / (eta_gen omega)`` [N m] and thrust
+    ``T = rho A Ct u^2 / 2`` [N], both returned divided by ``air_density``
+    ([m^5/s^2] and [m^4/s^2]).
+    """
+    omega = np.minimum(_TSR * u_rot / (turbine.rotor_diameter / 2.0), _RATED_OMEGA)
+    torque = np.where(omega > 0, power_W / (_GEN_EFF * np.maximum(omega, 1e-6)), 0.0)
+    return torque / air_density, 0.5 * turbine.rotor_area * ct * u_rot**2
+
+
+def plant_time_series(rows: list[dict[str, np.ndarray]], settings: EmulatorSettings, complete: bool
              ) -> xr.Dataset:
     def stack(key: str) -> np.ndarray:
         return np.array([r[key] for r in rows])
@@ -350,7 +364,7 @@ def run_emulator(
             plant.apply(reply[:, 0], reply[:, 1])
             if progress is not None and (k + 1) % every == 0:
                 progress((k + 1) / n)
-    ds = _dataset(rows, settings, complete=True)
+    ds = plant_time_series(rows, settings, complete=True)
     if out is not None:
         write_netcdf(ds, out)
     return ds

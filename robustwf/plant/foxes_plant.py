@@ -66,9 +66,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -81,13 +79,12 @@ import xarray as xr
 from robustwf.conventions import angle_difference, yaw_from_heading
 from robustwf.errors import ConfigError, InputError
 from robustwf.farm import Farm
+from robustwf.io import write_netcdf
 from robustwf.plant.emulator import (
-    _GEN_EFF,
-    _RATED_OMEGA,
-    _TSR,
     EmulatorSettings,
     InflowRealisation,
-    _dataset,
+    plant_time_series,
+    rotor_loads,
 )
 from robustwf.solver import rotate_to_wind_frame
 from robustwf.turbine import Turbine
@@ -605,15 +602,13 @@ class FoxesPlant:
             turbine, u_rot, np.clip(yaw_t, -89.0, 89.0), self.pitch_t, s.air_density
         )
         p_meas = p_true * (1.0 + s.power_noise * self._rng.standard_normal(n_t))
-        omega = np.minimum(_TSR * u_rot / (turbine.rotor_diameter / 2.0), _RATED_OMEGA)
-        torque = np.where(omega > 0, p_true / (_GEN_EFF * np.maximum(omega, 1e-6)), 0.0)
-        thrust = 0.5 * turbine.rotor_area * state["ct"] * u_rot**2
+        torque, thrust = rotor_loads(turbine, u_rot, p_true, state["ct"], s.air_density)
         self._k += 1
         return {
             "time_s": np.float64(k * s.dt_s),
             "power_W": p_meas,
             "true_power_W": p_true,
-            "torque_per_rho": torque / s.air_density,
+            "torque_per_rho": torque,
             "thrust_per_rho": thrust,
             "yaw_deg": yaw_t,
             "heading_deg": self.heading_t.copy(),
@@ -640,26 +635,12 @@ def plant_dataset(
 ) -> xr.Dataset:
     """The plant's time series with the emulator's variables, plus ``plant = "foxes"`` and the
     foxes settings and version as attributes."""
-    ds = _dataset(rows, settings, complete)
+    ds = plant_time_series(rows, settings, complete)
     ds.attrs["plant"] = "foxes"
     ds.attrs["foxes_version"] = _foxes_version()
     for key, value in asdict(foxes_settings).items():
         ds.attrs[f"foxes_{key}"] = "none" if value is None else value
     return ds
-
-
-def _write_atomic(ds: xr.Dataset, path: Path) -> None:
-    """Write ``ds`` to ``path`` (NetCDF, h5netcdf) through a temporary file in the same folder,
-    so that a partial file never appears under the final name."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def run_foxes_plant(
@@ -729,5 +710,5 @@ def run_foxes_plant(
                 progress((k + 1) / n)
     ds = plant_dataset(rows, settings, foxes_settings, complete=True)
     if out is not None:
-        _write_atomic(ds, Path(out))
+        write_netcdf(ds, out)
     return ds
