@@ -47,7 +47,7 @@ from robustwf.turbine import power as turbine_power
 from robustwf.wake.models import get_model
 
 __all__ = ["EmulatorSettings", "InflowRealisation", "PlantEmulator", "run_emulator",
-           "plant_time_series", "rotor_loads"]
+           "plant_time_series", "rotor_loads", "turbine_outputs"]
 
 #: NREL 5-MW rotor: optimal tip-speed ratio [-], rated rotor speed [rad/s], generator efficiency.
 _TSR = 7.55
@@ -260,24 +260,36 @@ class PlantEmulator:
                           self.model, self.rotor_grid)
         u_rot = result.rotor_speed[diag, diag] * (1.0 + self.inflow.rotor_factor_kt[
             k + self._n_extra])
-        u_rot = np.maximum(u_rot, 0.0)
-        p_true = turbine_power(self.farm.turbine, u_rot, yaw_t, self.pitch_t, s.air_density)
-        p_meas = p_true * (1.0 + s.power_noise * self._rng.standard_normal(n_t))
-        torque, thrust = rotor_loads(self.farm.turbine, u_rot, p_true,
-                                     result.thrust_coefficient[diag, diag], s.air_density)
         self._k += 1
-        return {
-            "time_s": np.float64(k * s.dt_s),
-            "power_W": p_meas,
-            "true_power_W": p_true,
-            "torque_per_rho": torque,
-            "thrust_per_rho": thrust,
-            "yaw_deg": yaw_t,
-            "heading_deg": self.heading_t.copy(),
-            "wind_speed": np.float64(self.inflow.wind_speed[k + self._n_extra]),
-            "wind_direction": np.float64(self.inflow.wind_direction[k + self._n_extra]),
-            "rotor_speed": u_rot,
-        }
+        return turbine_outputs(self.farm.turbine, s, self._rng, self.inflow, k + self._n_extra,
+                               u_rot, yaw_t, self.pitch_t, result.thrust_coefficient[diag, diag],
+                               self.heading_t)
+
+
+def turbine_outputs(turbine, settings: EmulatorSettings, rng: np.random.Generator,
+                    inflow: InflowRealisation, index: int, u_rot: np.ndarray, yaw_t: np.ndarray,
+                    pitch_t: np.ndarray, ct_t: np.ndarray, heading_t: np.ndarray
+                    ) -> dict[str, np.ndarray]:
+    """What a plant reports for one step ``index`` of ``inflow`` (see :meth:`PlantEmulator.step`):
+    power from the rotor-effective speeds ``u_rot`` [m/s] with measurement noise, loads as
+    SOWFA reports them, and the truth. Shared by every plant behind the link."""
+    u_rot = np.maximum(u_rot, 0.0)
+    p_true = turbine_power(turbine, u_rot, np.clip(yaw_t, -89.0, 89.0), pitch_t,
+                           settings.air_density)
+    p_meas = p_true * (1.0 + settings.power_noise * rng.standard_normal(u_rot.size))
+    torque, thrust = rotor_loads(turbine, u_rot, p_true, ct_t, settings.air_density)
+    return {
+        "time_s": np.float64(inflow.time_s[index]),
+        "power_W": p_meas,
+        "true_power_W": p_true,
+        "torque_per_rho": torque,
+        "thrust_per_rho": thrust,
+        "yaw_deg": yaw_t,
+        "heading_deg": np.array(heading_t, dtype=float),
+        "wind_speed": np.float64(inflow.wind_speed[index]),
+        "wind_direction": np.float64(inflow.wind_direction[index]),
+        "rotor_speed": u_rot,
+    }
 
 
 def rotor_loads(turbine, u_rot: np.ndarray, power_W: np.ndarray, ct: np.ndarray,

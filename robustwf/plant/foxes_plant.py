@@ -84,11 +84,10 @@ from robustwf.plant.emulator import (
     EmulatorSettings,
     InflowRealisation,
     plant_time_series,
-    rotor_loads,
+    turbine_outputs,
 )
 from robustwf.solver import rotate_to_wind_frame
 from robustwf.turbine import Turbine
-from robustwf.turbine import power as turbine_power
 
 __all__ = [
     "INSTALL_HINT",
@@ -578,7 +577,6 @@ class FoxesPlant:
         """Advance one link time step and return what the turbines measure and the truth
         (the keys of :meth:`PlantEmulator.step`)."""
         s = self.settings
-        n_t = self.n_turbines
         k = self._k
         move = angle_difference(self.heading_target_t, self.heading_t)
         limit = s.yaw_rate_deg_s * s.dt_s
@@ -596,26 +594,9 @@ class FoxesPlant:
             * self.inflow.speed_factor_t
             * (1.0 + self.inflow.rotor_factor_kt[k + self._n_extra])
         )
-        u_rot = np.maximum(u_rot, 0.0)
-        turbine = self.farm.turbine
-        p_true = turbine_power(
-            turbine, u_rot, np.clip(yaw_t, -89.0, 89.0), self.pitch_t, s.air_density
-        )
-        p_meas = p_true * (1.0 + s.power_noise * self._rng.standard_normal(n_t))
-        torque, thrust = rotor_loads(turbine, u_rot, p_true, state["ct"], s.air_density)
         self._k += 1
-        return {
-            "time_s": np.float64(k * s.dt_s),
-            "power_W": p_meas,
-            "true_power_W": p_true,
-            "torque_per_rho": torque,
-            "thrust_per_rho": thrust,
-            "yaw_deg": yaw_t,
-            "heading_deg": self.heading_t.copy(),
-            "wind_speed": np.float64(self.inflow.wind_speed[k + self._n_extra]),
-            "wind_direction": np.float64(self.inflow.wind_direction[k + self._n_extra]),
-            "rotor_speed": u_rot,
-        }
+        return turbine_outputs(self.farm.turbine, s, self._rng, self.inflow, k + self._n_extra,
+                               u_rot, yaw_t, self.pitch_t, state["ct"], self.heading_t)
 
 
 def _foxes_version() -> str:
