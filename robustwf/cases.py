@@ -24,8 +24,18 @@ from robustwf.wake.params import WakeParams
 
 __all__ = ["Case", "load_case", "build_model"]
 
-_TOP_KEYS = {"name", "farm", "turbine", "model", "inflow", "controller", "simulation", "plant",
-             "estimator", "optimizer"}
+_TOP_KEYS = {
+    "name",
+    "farm",
+    "turbine",
+    "model",
+    "inflow",
+    "controller",
+    "simulation",
+    "plant",
+    "estimator",
+    "optimizer",
+}
 
 
 @dataclass(frozen=True)
@@ -72,8 +82,9 @@ def _turbine(spec: Any, where: Path | None) -> Turbine:
     if kind == "nrel5mw":
         unknown = set(spec) - {"rotor_diameter", "hub_height"}
         if unknown:
-            raise ConfigError("turbine", "keys among ['type', 'rotor_diameter', 'hub_height']",
-                              sorted(unknown))
+            raise ConfigError(
+                "turbine", "keys among ['type', 'rotor_diameter', 'hub_height']", sorted(unknown)
+            )
         return nrel5mw(**spec)
     if kind == "windio":
         if "file" not in spec:
@@ -119,8 +130,9 @@ def load_case(source: str | Path | dict) -> Case:
         if not path.exists():
             shipped = data_path(f"cases/{source}.yaml")
             if not shipped.exists():
-                raise ConfigError("case", "a shipped case name ('acc2019') or an existing YAML file",
-                                  str(source))
+                raise ConfigError(
+                    "case", "a shipped case name ('acc2019') or an existing YAML file", str(source)
+                )
             path = shipped
         data = yaml.safe_load(path.read_text())
     if not isinstance(data, dict):
@@ -131,20 +143,37 @@ def load_case(source: str | Path | dict) -> Case:
     if "farm" not in data:
         raise ConfigError("case.farm", "a mapping with x and y (missing)", sorted(data))
     farm_spec = data["farm"]
-    if not isinstance(farm_spec, dict) or set(farm_spec) - {"x", "y"} or not {"x", "y"} <= set(farm_spec):
+    if (
+        not isinstance(farm_spec, dict)
+        or set(farm_spec) - {"x", "y"}
+        or not {"x", "y"} <= set(farm_spec)
+    ):
         raise ConfigError("case.farm", "a mapping with exactly x and y [m]", farm_spec)
     turbine = _turbine(data.get("turbine"), path)
     farm = Farm(farm_spec["x"], farm_spec["y"], turbine, name=str(data.get("name", "case")))
     inflow_spec = data.get("inflow", {}) or {}
     if not isinstance(inflow_spec, dict):
         raise ConfigError("case.inflow", "a mapping", inflow_spec)
-    allowed = {"wind_speed", "wind_direction", "turbulence_intensity", "air_density",
-               "shear_exponent", "reference_height"}
+    allowed = {
+        "wind_speed",
+        "wind_direction",
+        "turbulence_intensity",
+        "air_density",
+        "shear_exponent",
+        "reference_height",
+    }
     unknown = set(inflow_spec) - allowed
     if unknown:
         raise ConfigError("case.inflow", f"keys among {sorted(allowed)}", sorted(unknown))
     inflow = Inflow(**inflow_spec)
     inflow.arrays()
-    sections = {k: v for k, v in data.items() if k not in {"name", "farm", "turbine", "model", "inflow"}}
-    return Case(name=str(data.get("name", "case")), farm=farm, model=build_model(data.get("model")),
-                inflow=inflow, sections=sections)
+    sections = {
+        k: v for k, v in data.items() if k not in {"name", "farm", "turbine", "model", "inflow"}
+    }
+    return Case(
+        name=str(data.get("name", "case")),
+        farm=farm,
+        model=build_model(data.get("model")),
+        inflow=inflow,
+        sections=sections,
+    )

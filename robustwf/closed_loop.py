@@ -25,12 +25,25 @@ from robustwf.errors import InputError, LinkError
 from robustwf.link.server import LinkServer
 from robustwf.plant.emulator import EmulatorSettings, run_emulator
 
-__all__ = ["WINDOWS", "PAPER_TABLE_MW", "ClosedLoopRun", "run_closed_loop", "run_benchmark",
-           "window_means", "PLANTS"]
+__all__ = [
+    "WINDOWS",
+    "PAPER_TABLE_MW",
+    "ClosedLoopRun",
+    "run_closed_loop",
+    "run_benchmark",
+    "window_means",
+    "PLANTS",
+]
 
 #: the paper's comparison windows [s]
-WINDOWS = ((0.0, 600.0), (600.0, 900.0), (900.0, 1200.0), (1200.0, 1500.0), (1500.0, 1800.0),
-           (0.0, 2000.0))
+WINDOWS = (
+    (0.0, 600.0),
+    (600.0, 900.0),
+    (900.0, 1200.0),
+    (1200.0, 1500.0),
+    (1500.0, 1800.0),
+    (0.0, 2000.0),
+)
 
 #: Doekemeijer et al. (2019) Table "Comparison": farm power [MW] per window, per controller
 PAPER_TABLE_MW = {
@@ -161,14 +174,24 @@ def run_closed_loop(
         folder.mkdir(parents=True, exist_ok=True)
     plant_path = folder / f"{variant}_plant.nc"
     link_path = folder / f"{variant}_link.nc" if out_dir is not None else None
-    server = LinkServer(ctrl, case.n_turbines, bind="tcp://127.0.0.1:0", budget_s=timeout_s,
-                        idle_timeout_s=timeout_s, record=link_path, flush_interval_s=5.0)
+    server = LinkServer(
+        ctrl,
+        case.n_turbines,
+        bind="tcp://127.0.0.1:0",
+        budget_s=timeout_s,
+        idle_timeout_s=timeout_s,
+        record=link_path,
+        flush_interval_s=5.0,
+    )
     thread = threading.Thread(target=server.serve_forever, name=f"link-{variant}", daemon=True)
     start = time.perf_counter()
     thread.start()
     ctx = mp.get_context("spawn")
-    proc = ctx.Process(target=PLANTS[plant], args=(server.endpoint, case.farm, emulator,
-                                                   str(plant_path)), daemon=True)
+    proc = ctx.Process(
+        target=PLANTS[plant],
+        args=(server.endpoint, case.farm, emulator, str(plant_path)),
+        daemon=True,
+    )
     proc.start()
     try:
         n_total = emulator.n_steps
@@ -216,8 +239,9 @@ def _print_progress(variant: str, fraction: float) -> None:
         return
     width = 30
     filled = int(round(width * fraction))
-    sys.stderr.write(f"\r{variant:>12} [{'#' * filled}{'.' * (width - filled)}] "
-                     f"{100 * fraction:5.1f} %")
+    sys.stderr.write(
+        f"\r{variant:>12} [{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f} %"
+    )
     if fraction >= 1.0:
         sys.stderr.write("\n")
     sys.stderr.flush()
@@ -236,6 +260,13 @@ def run_benchmark(
     runs = {}
     for variant in variants:
         settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
-        runs[variant] = run_closed_loop(case, variant, emulator, settings, out_dir, plant,
-                                        _print_progress if show_progress else None)
+        runs[variant] = run_closed_loop(
+            case,
+            variant,
+            emulator,
+            settings,
+            out_dir,
+            plant,
+            _print_progress if show_progress else None,
+        )
     return runs

@@ -129,13 +129,20 @@ class ControllerSettings:
             raise ConfigError("case.optimizer", "a mapping", optimizer)
         known = {"objective", "alpha", "solver", "yaw_frame", "sigma"}
         if set(optimizer) - known:
-            raise ConfigError("case.optimizer", f"keys among {sorted(known)}",
-                              sorted(set(optimizer) - known))
+            raise ConfigError(
+                "case.optimizer", f"keys among {sorted(known)}", sorted(set(optimizer) - known)
+            )
         spec: dict[str, Any] = {}
-        mapping = {"control_period": "control_period_s", "first_update": "first_update_s",
-                   "wind_direction_sigma_turbine": "sigma_turbine_deg",
-                   "robust_points": "robust_points", "variant": "variant",
-                   "estimator": "estimator", "yaw_rate": "yaw_rate_deg_s", "seed": "seed"}
+        mapping = {
+            "control_period": "control_period_s",
+            "first_update": "first_update_s",
+            "wind_direction_sigma_turbine": "sigma_turbine_deg",
+            "robust_points": "robust_points",
+            "variant": "variant",
+            "estimator": "estimator",
+            "yaw_rate": "yaw_rate_deg_s",
+            "seed": "seed",
+        }
         for key, name in mapping.items():
             if key in section:
                 spec[name] = section[key]
@@ -148,8 +155,11 @@ class ControllerSettings:
             spec["yaw_bounds"] = tuple(float(v) for v in section["yaw_bounds"])
         if "open_loop_xi" in section:
             xi = section["open_loop_xi"]
-            spec["open_loop_xi"] = (float(xi["wind_direction_offset"]),
-                                    float(xi["turbulence_intensity"]), float(xi["wind_speed"]))
+            spec["open_loop_xi"] = (
+                float(xi["wind_direction_offset"]),
+                float(xi["turbulence_intensity"]),
+                float(xi["wind_speed"]),
+            )
         spec.update({k: v for k, v in overrides.items() if v is not None})
         return cls(**spec)
 
@@ -195,8 +205,9 @@ class WindFarmController:
         self.nominal_direction = case.wind_direction
         self._rng = np.random.default_rng(self.settings.seed)
         self.updates: list[UpdateRecord] = []
-        self._estimator = None if self.settings.variant in ("greedy", "open-loop") else \
-            self._make_estimator()
+        self._estimator = (
+            None if self.settings.variant in ("greedy", "open-loop") else self._make_estimator()
+        )
         self.reset()
 
     def _make_estimator(self):
@@ -220,8 +231,11 @@ class WindFarmController:
             self._estimator.reset()
 
     def initial_setpoints(self) -> Setpoints:
-        return Setpoints(yaw_deg=np.zeros(self.n_turbines), pitch_deg=np.zeros(self.n_turbines),
-                         wind_direction_deg=self.nominal_direction)
+        return Setpoints(
+            yaw_deg=np.zeros(self.n_turbines),
+            pitch_deg=np.zeros(self.n_turbines),
+            wind_direction_deg=self.nominal_direction,
+        )
 
     # ------------------------------------------------------------------ the loop
     def update(self, time_s: float, measurements: Measurements) -> Setpoints | None:
@@ -234,16 +248,22 @@ class WindFarmController:
         control_step = t + 1e-9 >= self._next_update and self.settings.variant != "greedy"
         if self._estimator is not None:
             readings = self._wind_direction_readings() if control_step else None
-            self._estimator.update(t, measurements.generator_power_W,
-                                   self._yaw_relative_to(self.nominal_direction),
-                                   wind_directions_deg=readings)
+            self._estimator.update(
+                t,
+                measurements.generator_power_W,
+                self._yaw_relative_to(self.nominal_direction),
+                wind_directions_deg=readings,
+            )
         if control_step:
             self._control_update(t)
             self._next_update += self.settings.control_period_s
         step = self.settings.yaw_rate_deg_s * dt
         self._yaw = self._yaw + np.clip(self._target - self._yaw, -step, step)
-        return Setpoints(yaw_deg=self._yaw, pitch_deg=np.zeros(self.n_turbines),
-                         wind_direction_deg=self._direction)
+        return Setpoints(
+            yaw_deg=self._yaw,
+            pitch_deg=np.zeros(self.n_turbines),
+            wind_direction_deg=self._direction,
+        )
 
     def _yaw_relative_to(self, direction: float) -> np.ndarray:
         """Current set-points [deg] as misalignments from ``direction`` [deg]."""
@@ -251,7 +271,8 @@ class WindFarmController:
 
     def _wind_direction_readings(self) -> np.ndarray:
         return self.nominal_direction + self.settings.sigma_turbine_deg * self._rng.standard_normal(
-            self.n_turbines)
+            self.n_turbines
+        )
 
     def _control_update(self, t: float) -> None:
         from robustwf.optimization import optimize_yaw
@@ -265,26 +286,52 @@ class WindFarmController:
             direction = float(wind_direction_from_paper(offset, self.nominal_direction))
         else:
             est = self._estimator.estimate()
-            speed, ti, direction = (est.wind_speed_m_s, est.turbulence_intensity,
-                                    est.wind_direction_deg)
+            speed, ti, direction = (
+                est.wind_speed_m_s,
+                est.turbulence_intensity,
+                est.wind_direction_deg,
+            )
         sigma = s.robust_sigma(self.n_turbines)
-        inflow = Inflow(wind_speed=speed, wind_direction=direction, turbulence_intensity=ti,
-                        air_density=self.case.inflow.air_density,
-                        shear_exponent=self.case.inflow.shear_exponent,
-                        reference_height=self.case.inflow.reference_height)
+        inflow = Inflow(
+            wind_speed=speed,
+            wind_direction=direction,
+            turbulence_intensity=ti,
+            air_density=self.case.inflow.air_density,
+            shear_exponent=self.case.inflow.shear_exponent,
+            reference_height=self.case.inflow.reference_height,
+        )
         scenarios = wind_direction_scenarios(inflow, sigma, n=s.robust_points)
-        result = optimize_yaw(self.case.farm, self.case.model, scenarios, s.objective,
-                              alpha=s.alpha, bounds=s.yaw_bounds, yaw_frame=s.yaw_frame,
-                              solver=s.solver)
+        result = optimize_yaw(
+            self.case.farm,
+            self.case.model,
+            scenarios,
+            s.objective,
+            alpha=s.alpha,
+            bounds=s.yaw_bounds,
+            yaw_frame=s.yaw_frame,
+            solver=s.solver,
+        )
         # re-reference the current set-points to the new direction, then aim at the optimum
         self._yaw = self._yaw_relative_to(direction)
         self._direction = float(direction)
         self._target = np.asarray(result.yaw, dtype=float)
-        record = UpdateRecord(time_s=t, wind_speed_m_s=float(speed), turbulence_intensity=float(ti),
-                              wind_direction_deg=float(direction), sigma_deg=sigma,
-                              yaw_deg=self._target.copy(),
-                              expected_power_W=float(result.expected_farm_power),
-                              wall_s=time.perf_counter() - start)
+        record = UpdateRecord(
+            time_s=t,
+            wind_speed_m_s=float(speed),
+            turbulence_intensity=float(ti),
+            wind_direction_deg=float(direction),
+            sigma_deg=sigma,
+            yaw_deg=self._target.copy(),
+            expected_power_W=float(result.expected_farm_power),
+            wall_s=time.perf_counter() - start,
+        )
         self.updates.append(record)
-        log.info("t=%.0f s: Xi=[%.2f deg, %.3f, %.2f m/s], sigma=%.2f deg, yaw=%s", t,
-                 direction, ti, speed, sigma, np.round(self._target, 1))
+        log.info(
+            "t=%.0f s: Xi=[%.2f deg, %.3f, %.2f m/s], sigma=%.2f deg, yaw=%s",
+            t,
+            direction,
+            ti,
+            speed,
+            sigma,
+            np.round(self._target, 1),
+        )

@@ -38,8 +38,11 @@ class Farm:
         x = np.atleast_1d(np.asarray(self.x, dtype=float))
         y = np.atleast_1d(np.asarray(self.y, dtype=float))
         if x.ndim != 1 or x.shape != y.shape or x.size == 0:
-            raise ConfigError("farm.x/farm.y", "two 1-D coordinate lists of equal, non-zero length",
-                              (x.shape, y.shape))
+            raise ConfigError(
+                "farm.x/farm.y",
+                "two 1-D coordinate lists of equal, non-zero length",
+                (x.shape, y.shape),
+            )
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             raise ConfigError("farm.x/farm.y", "finite coordinates [m]", (x, y))
         object.__setattr__(self, "x", x)
@@ -51,12 +54,20 @@ class Farm:
         return int(self.x.size)
 
     @classmethod
-    def grid(cls, n_rows: int, n_cols: int, spacing_x: float, spacing_y: float,
-             turbine: Turbine | None = None, name: str = "grid") -> Farm:
+    def grid(
+        cls,
+        n_rows: int,
+        n_cols: int,
+        spacing_x: float,
+        spacing_y: float,
+        turbine: Turbine | None = None,
+        name: str = "grid",
+    ) -> Farm:
         """A rectangular layout: ``n_cols`` columns along x (downstream for 270 deg) of
         ``n_rows`` turbines along y; spacings in metres. Turbines are numbered column by column."""
-        xs, ys = np.meshgrid(np.arange(n_cols) * spacing_x, np.arange(n_rows) * spacing_y,
-                             indexing="xy")
+        xs, ys = np.meshgrid(
+            np.arange(n_cols) * spacing_x, np.arange(n_rows) * spacing_y, indexing="xy"
+        )
         return cls(x=xs.T.ravel(), y=ys.T.ravel(), turbine=turbine or nrel5mw(), name=name)
 
     def with_turbine(self, turbine: Turbine) -> Farm:
@@ -81,8 +92,14 @@ def load_windio_farm(source: str | Path | dict, turbine: Turbine | None = None) 
         data = yaml.safe_load(Path(source).read_text())
     if not isinstance(data, dict):
         raise ConfigError("wind_farm", "a mapping", type(data).__name__)
-    known = {"name", "layouts", "turbines", "electrical_substations", "electrical_collection_array",
-             "foundations"}
+    known = {
+        "name",
+        "layouts",
+        "turbines",
+        "electrical_substations",
+        "electrical_collection_array",
+        "foundations",
+    }
     unknown = set(data) - known
     if unknown:
         raise ConfigError("wind_farm", f"keys among {sorted(known)}", sorted(unknown))
@@ -100,20 +117,28 @@ def load_windio_farm(source: str | Path | dict, turbine: Turbine | None = None) 
         raise ConfigError("wind_farm.layouts.coordinates", "a mapping with x and y", coords)
     for key in ("x", "y"):
         if key not in coords:
-            raise ConfigError(f"wind_farm.layouts.coordinates.{key}", "a list of numbers (missing)",
-                              sorted(coords))
+            raise ConfigError(
+                f"wind_farm.layouts.coordinates.{key}",
+                "a list of numbers (missing)",
+                sorted(coords),
+            )
     unknown = set(coords) - {"x", "y"}
     if unknown:
         raise ConfigError("wind_farm.layouts.coordinates", "only x and y", sorted(unknown))
     if turbine is None:
         turbine = load_windio_turbine(data["turbines"]) if "turbines" in data else nrel5mw()
-    return Farm(x=_floats(coords["x"], "x"), y=_floats(coords["y"], "y"), turbine=turbine,
-                name=str(data.get("name", "windio")))
+    return Farm(
+        x=_floats(coords["x"], "x"),
+        y=_floats(coords["y"], "y"),
+        turbine=turbine,
+        name=str(data.get("name", "windio")),
+    )
 
 
 def _floats(values: ArrayLike, name: str) -> np.ndarray:
     try:
         return np.asarray(values, dtype=float)
     except (TypeError, ValueError) as err:
-        raise ConfigError(f"wind_farm.layouts.coordinates.{name}", "a list of numbers",
-                          values) from err
+        raise ConfigError(
+            f"wind_farm.layouts.coordinates.{name}", "a list of numbers", values
+        ) from err

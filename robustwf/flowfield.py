@@ -70,10 +70,22 @@ def sample_points(
     z_ref = turbine.hub_height if inflow.reference_height is None else inflow.reference_height
     u_init = u_s[:, None] * (zp[None, :] / z_ref) ** inflow.shear_exponent
     out = np.empty((n_s, xp.size))
-    kernel.sample(model.kind, np.array(_param_matrix(model, n_s, params), order="C"), xt, yt,
-                  np.ascontiguousarray(result.yaw), result.thrust_coefficient,
-                  result.turbulence_intensity, xq, yq, zp, u_init, float(turbine.hub_height),
-                  float(turbine.rotor_diameter), out)
+    kernel.sample(
+        model.kind,
+        np.array(_param_matrix(model, n_s, params), order="C"),
+        xt,
+        yt,
+        np.ascontiguousarray(result.yaw),
+        result.thrust_coefficient,
+        result.turbulence_intensity,
+        xq,
+        yq,
+        zp,
+        u_init,
+        float(turbine.hub_height),
+        float(turbine.rotor_diameter),
+        out,
+    )
     return out
 
 
@@ -103,9 +115,13 @@ def hub_plane(
     gx, gy = np.meshgrid(xs, ys)
     z = farm.turbine.hub_height if height is None else height
     u = sample_points(farm, gx, gy, z, inflow, controls, model, params)
-    da = xr.DataArray(u.reshape(u.shape[0], ys.size, xs.size), dims=("scenario", "y", "x"),
-                      coords={"x": ("x", xs, {"units": "m"}), "y": ("y", ys, {"units": "m"})},
-                      name="u", attrs={"height_m": float(z)})
+    da = xr.DataArray(
+        u.reshape(u.shape[0], ys.size, xs.size),
+        dims=("scenario", "y", "x"),
+        coords={"x": ("x", xs, {"units": "m"}), "y": ("y", ys, {"units": "m"})},
+        name="u",
+        attrs={"height_m": float(z)},
+    )
     return _attrs(da, "m/s", "streamwise wind speed")
 
 
@@ -132,8 +148,11 @@ def cross_slices(
     d, hub = farm.turbine.rotor_diameter, farm.turbine.hub_height
     xd = np.atleast_1d(np.asarray(x_over_d, dtype=float))
     yd = np.linspace(-2, 2, 41) if y_over_d is None else np.atleast_1d(np.asarray(y_over_d, float))
-    zs = np.linspace(max(hub - d, 1.0), hub + d, 21) if z is None else np.atleast_1d(
-        np.asarray(z, dtype=float))
+    zs = (
+        np.linspace(max(hub - d, 1.0), hub + d, 21)
+        if z is None
+        else np.atleast_1d(np.asarray(z, dtype=float))
+    )
     wd = float(inflow.arrays()[1][0])
     theta = np.deg2rad(wd - 270.0)
     ex = np.array([np.cos(theta), -np.sin(theta)])  # downstream unit vector (farm frame)
@@ -145,8 +164,11 @@ def cross_slices(
     da = xr.DataArray(
         u.reshape(u.shape[0], xd.size, yd.size, zs.size),
         dims=("scenario", "x_D", "y_D", "z"),
-        coords={"x_D": ("x_D", xd, {"units": "1"}), "y_D": ("y_D", yd, {"units": "1"}),
-                "z": ("z", zs, {"units": "m"})},
+        coords={
+            "x_D": ("x_D", xd, {"units": "1"}),
+            "y_D": ("y_D", yd, {"units": "1"}),
+            "z": ("z", zs, {"units": "m"}),
+        },
         name="u",
         attrs={"turbine": turbine},
     )

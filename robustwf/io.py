@@ -57,8 +57,9 @@ def atomic_path(path: str | Path, make_parents: bool = True) -> Iterator[Path]:
         raise
 
 
-def write_netcdf(dataset: Any, path: str | Path, make_parents: bool = True,
-                 **to_netcdf: Any) -> Path:
+def write_netcdf(
+    dataset: Any, path: str | Path, make_parents: bool = True, **to_netcdf: Any
+) -> Path:
     """Write an :class:`xarray.Dataset` to NetCDF atomically; keyword arguments go to
     ``Dataset.to_netcdf`` (the engine is :data:`NETCDF_ENGINE`)."""
     with atomic_path(path, make_parents) as tmp:

@@ -42,8 +42,9 @@ def moving_average(values: np.ndarray, dt_s: float, half_window_s: float = 50.0)
     return (num / den).reshape(arr.shape)
 
 
-def plot_closed_loop(run: ClosedLoopRun, path: str | Path, greedy: ClosedLoopRun | None = None
-                     ) -> Path:
+def plot_closed_loop(
+    run: ClosedLoopRun, path: str | Path, greedy: ClosedLoopRun | None = None
+) -> Path:
     """The paper's power figure for one run: turbine power, yaw and farm power over time."""
     plt = _pyplot()
     ds = run.plant
@@ -83,8 +84,9 @@ def plot_farm_power(runs: dict[str, ClosedLoopRun], path: str | Path) -> Path:
     for name, run in runs.items():
         t = run.plant["time"].values
         dt = float(t[1] - t[0]) if t.size > 1 else 1.0
-        ax.plot(t, moving_average(run.plant["true_power_W"].values, dt).sum(axis=1) / 1e6,
-                label=name)
+        ax.plot(
+            t, moving_average(run.plant["true_power_W"].values, dt).sum(axis=1) / 1e6, label=name
+        )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("farm power [MW] (50 s centred mean)")
     ax.legend()
@@ -95,15 +97,17 @@ def plot_farm_power(runs: dict[str, ClosedLoopRun], path: str | Path) -> Path:
     return path
 
 
-def plot_flow_field(field: xr.DataArray, path: str | Path, farm: Farm | None = None,
-                    title: str = "") -> Path:
+def plot_flow_field(
+    field: xr.DataArray, path: str | Path, farm: Farm | None = None, title: str = ""
+) -> Path:
     """A hub-height plane (dims y, x; or scenario, y, x: the first scenario) [m/s]."""
     plt = _pyplot()
     da = field.isel(scenario=0) if "scenario" in field.dims else field
     fig, ax = plt.subplots(figsize=(9, 4.5))
-    mesh = ax.pcolormesh(da["x"].values, da["y"].values, da.values, shading="auto",
-                         cmap="coolwarm")
-    fig.colorbar(mesh, ax=ax, label=f"{da.attrs.get('long_name', 'u')} [{da.attrs.get('units', '')}]")
+    mesh = ax.pcolormesh(da["x"].values, da["y"].values, da.values, shading="auto", cmap="coolwarm")
+    fig.colorbar(
+        mesh, ax=ax, label=f"{da.attrs.get('long_name', 'u')} [{da.attrs.get('units', '')}]"
+    )
     if farm is not None:
         ax.plot(farm.x, farm.y, "k|", ms=12, mew=2)
         for i, (x, y) in enumerate(zip(farm.x, farm.y)):

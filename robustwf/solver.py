@@ -81,14 +81,19 @@ class Inflow:
         if not np.isfinite(self.shear_exponent):
             raise InputError("shear_exponent", "a finite number [-]", self.shear_exponent)
         if self.reference_height is not None and not (
-                np.isfinite(self.reference_height) and self.reference_height > 0):
-            raise InputError("reference_height", "a positive height [m] or None",
-                             self.reference_height)
+            np.isfinite(self.reference_height) and self.reference_height > 0
+        ):
+            raise InputError(
+                "reference_height", "a positive height [m] or None", self.reference_height
+            )
         try:
             u, wd, ti = np.broadcast_arrays(u, wd, ti)
         except ValueError as err:
-            raise InputError("inflow", "wind_speed, wind_direction and turbulence_intensity of "
-                             "equal length or scalars", (u.shape, wd.shape, ti.shape)) from err
+            raise InputError(
+                "inflow",
+                "wind_speed, wind_direction and turbulence_intensity of equal length or scalars",
+                (u.shape, wd.shape, ti.shape),
+            ) from err
         return np.array(u), np.array(wd), np.array(ti)
 
 
@@ -197,10 +202,14 @@ class FarmResult:
             "yaw": ("deg", "yaw misalignment (FLORIS sign)"),
             "pitch": ("deg", "blade pitch"),
         }
-        data = {k: (dims, getattr(self, k), {"units": u, "long_name": n})
-                for k, (u, n) in units.items()}
-        data["farm_power"] = (("scenario",), self.farm_power, {"units": "W",
-                                                               "long_name": "farm power"})
+        data = {
+            k: (dims, getattr(self, k), {"units": u, "long_name": n}) for k, (u, n) in units.items()
+        }
+        data["farm_power"] = (
+            ("scenario",),
+            self.farm_power,
+            {"units": "W", "long_name": "farm power"},
+        )
         coords = {
             "wind_speed": ("scenario", self.wind_speed, {"units": "m/s"}),
             "wind_direction": ("scenario", self.wind_direction, {"units": "deg"}),
@@ -209,9 +218,12 @@ class FarmResult:
         return xr.Dataset(data, coords=coords, attrs={"model": self.model})
 
 
-def rotate_to_wind_frame(x: np.ndarray, y: np.ndarray, wind_direction: np.ndarray,
-                         center: tuple[float, float] | None = None
-                         ) -> tuple[np.ndarray, np.ndarray]:
+def rotate_to_wind_frame(
+    x: np.ndarray,
+    y: np.ndarray,
+    wind_direction: np.ndarray,
+    center: tuple[float, float] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Rotate farm coordinates [m] into each scenario's wind frame (flow along +x).
 
     The rotation is about ``center`` (default: the middle of the layout's bounding box, as
@@ -225,8 +237,9 @@ def rotate_to_wind_frame(x: np.ndarray, y: np.ndarray, wind_direction: np.ndarra
     return dx * c - dy * s + center[0], dx * s + dy * c + center[1]
 
 
-def _controls(controls: Controls | None, n_s: int, n_t: int, wind_direction: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]:
+def _controls(
+    controls: Controls | None, n_s: int, n_t: int, wind_direction: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     controls = controls or Controls()
     out = []
     for name in ("yaw", "pitch"):
@@ -234,8 +247,9 @@ def _controls(controls: Controls | None, n_s: int, n_t: int, wind_direction: np.
         try:
             arr = np.broadcast_to(value, (n_s, n_t))
         except ValueError as err:
-            raise InputError(name, f"a scalar, ({n_t},) or ({n_s}, {n_t}) array",
-                             value.shape) from err
+            raise InputError(
+                name, f"a scalar, ({n_t},) or ({n_s}, {n_t}) array", value.shape
+            ) from err
         if not np.all(np.isfinite(arr)):
             raise InputError(name, "finite numbers (no NaN or inf)", value)
         out.append(arr)
@@ -256,8 +270,12 @@ def _param_matrix(model: WakeModel, n_s: int, params: ArrayLike | None) -> np.nd
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != kernel.N_PARAMS or arr.shape[0] not in (1, n_s):
-        raise InputError("params", f"an array of shape ({kernel.N_PARAMS},), (1, "
-                         f"{kernel.N_PARAMS}) or ({n_s}, {kernel.N_PARAMS})", arr.shape)
+        raise InputError(
+            "params",
+            f"an array of shape ({kernel.N_PARAMS},), (1, "
+            f"{kernel.N_PARAMS}) or ({n_s}, {kernel.N_PARAMS})",
+            arr.shape,
+        )
     if not np.all(np.isfinite(arr)):
         raise InputError("params", "finite numbers", arr)
     return np.broadcast_to(arr, (n_s, kernel.N_PARAMS))
@@ -319,11 +337,27 @@ def evaluate(
     else:
         pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
     out = [np.empty((n_s, n_t)) for _ in range(4)]
-    kernel.sweep(model.kind, np.array(params_sn, order="C"), order, xr_st, yr_st,
-                 np.ascontiguousarray(yaw_st), np.ascontiguousarray(pitch_st),
-                 u_init_sp, dy_p, dz_p, ti_s, float(diameter), float(model.ti_range),
-                 turbine.wind_speed, turbine.ct, pitch_grid, pws_grid, np.ascontiguousarray(ct_ratio),
-                 *out)
+    kernel.sweep(
+        model.kind,
+        np.array(params_sn, order="C"),
+        order,
+        xr_st,
+        yr_st,
+        np.ascontiguousarray(yaw_st),
+        np.ascontiguousarray(pitch_st),
+        u_init_sp,
+        dy_p,
+        dz_p,
+        ti_s,
+        float(diameter),
+        float(model.ti_range),
+        turbine.wind_speed,
+        turbine.ct,
+        pitch_grid,
+        pws_grid,
+        np.ascontiguousarray(ct_ratio),
+        *out,
+    )
     rotor_speed, ct_st, ai_st, ti_st = out
     power_st = turbine_power(turbine, rotor_speed, yaw_st, pitch_st, inflow.air_density)
 

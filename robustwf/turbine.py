@@ -133,7 +133,9 @@ class Turbine:
         for name in ("wind_speed", "power", "ct"):
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.ndim != 1 or arr.size < 2 or not np.all(np.isfinite(arr)):
-                raise ConfigError(f"turbine.{name}", "a 1-D table of at least 2 finite numbers", arr)
+                raise ConfigError(
+                    f"turbine.{name}", "a 1-D table of at least 2 finite numbers", arr
+                )
             object.__setattr__(self, name, arr)
         if not (self.wind_speed.size == self.power.size == self.ct.size):
             raise ConfigError(
@@ -271,9 +273,23 @@ def nrel5mw(rotor_diameter: float | None = None, hub_height: float = 90.0) -> Tu
     )
 
 
-_WINDIO_TURBINE_KEYS = {"name", "hub_height", "rotor_diameter", "performance", "cost", "description"}
-_WINDIO_PERFORMANCE_KEYS = {"power_curve", "Cp_curve", "Ct_curve", "rated_power", "cutin_wind_speed",
-                            "cutout_wind_speed", "rated_wind_speed"}
+_WINDIO_TURBINE_KEYS = {
+    "name",
+    "hub_height",
+    "rotor_diameter",
+    "performance",
+    "cost",
+    "description",
+}
+_WINDIO_PERFORMANCE_KEYS = {
+    "power_curve",
+    "Cp_curve",
+    "Ct_curve",
+    "rated_power",
+    "cutin_wind_speed",
+    "cutout_wind_speed",
+    "rated_wind_speed",
+}
 
 
 def _curve(mapping: Any, where: str, xkey: str, ykey: str) -> tuple[np.ndarray, np.ndarray]:
@@ -332,23 +348,32 @@ def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.22
         raise ConfigError("turbine.performance", "a mapping", perf)
     unknown = set(perf) - _WINDIO_PERFORMANCE_KEYS
     if unknown:
-        raise ConfigError("turbine.performance", f"keys among {sorted(_WINDIO_PERFORMANCE_KEYS)}",
-                          sorted(unknown))
+        raise ConfigError(
+            "turbine.performance", f"keys among {sorted(_WINDIO_PERFORMANCE_KEYS)}", sorted(unknown)
+        )
     if "Ct_curve" not in perf:
         raise ConfigError("turbine.performance.Ct_curve", "a Ct curve (missing)", sorted(perf))
     d = _positive_float(data["rotor_diameter"], "turbine.rotor_diameter")
     hub = _positive_float(data["hub_height"], "turbine.hub_height")
-    ws_ct, ct = _curve(perf["Ct_curve"], "turbine.performance.Ct_curve", "Ct_wind_speeds", "Ct_values")
+    ws_ct, ct = _curve(
+        perf["Ct_curve"], "turbine.performance.Ct_curve", "Ct_wind_speeds", "Ct_values"
+    )
     if "power_curve" in perf:
-        ws_p, p = _curve(perf["power_curve"], "turbine.performance.power_curve",
-                         "power_wind_speeds", "power_values")
+        ws_p, p = _curve(
+            perf["power_curve"],
+            "turbine.performance.power_curve",
+            "power_wind_speeds",
+            "power_values",
+        )
     elif "Cp_curve" in perf:
-        ws_p, cp = _curve(perf["Cp_curve"], "turbine.performance.Cp_curve",
-                          "Cp_wind_speeds", "Cp_values")
+        ws_p, cp = _curve(
+            perf["Cp_curve"], "turbine.performance.Cp_curve", "Cp_wind_speeds", "Cp_values"
+        )
         p = 0.5 * ref_air_density * np.pi * d**2 / 4.0 * cp * ws_p**3
     else:
-        raise ConfigError("turbine.performance", "'power_curve' or 'Cp_curve' (both missing)",
-                          sorted(perf))
+        raise ConfigError(
+            "turbine.performance", "'power_curve' or 'Cp_curve' (both missing)", sorted(perf)
+        )
     ws = np.union1d(ws_p, ws_ct)
     return Turbine(
         name=str(data.get("name", "windio")),
@@ -359,4 +384,3 @@ def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.22
         ct=np.interp(ws, ws_ct, ct),
         ref_air_density=ref_air_density,
     )
-

@@ -19,8 +19,9 @@ def float_list(text: str) -> list[float]:
     try:
         return [float(v) for v in text.split(",") if v.strip() != ""]
     except ValueError as err:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, received {text!r}"
-                                         ) from err
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, received {text!r}"
+        ) from err
 
 
 def add_farm_options(parser: argparse.ArgumentParser) -> None:
@@ -31,13 +32,20 @@ def add_farm_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--farm", type=Path, help="windIO wind_farm YAML file")
     g.add_argument("--x", type=float_list, help="turbine x coordinates [m], comma-separated")
     g.add_argument("--y", type=float_list, help="turbine y coordinates [m], comma-separated")
-    g.add_argument("--turbine", default="nrel5mw",
-                   help="turbine: 'nrel5mw' or a windIO turbine YAML file")
+    g.add_argument(
+        "--turbine", default="nrel5mw", help="turbine: 'nrel5mw' or a windIO turbine YAML file"
+    )
     g.add_argument("--rotor-diameter", type=float, help="override the rotor diameter [m]")
-    g.add_argument("--model", choices=["bastankhah2016", "floris-gauss"],
-                   help="wake formulation (default: the case's, else bastankhah2016)")
-    g.add_argument("--params", type=Path,
-                   help="YAML file of parameter overrides (keys of WakeParams; optional 'base')")
+    g.add_argument(
+        "--model",
+        choices=["bastankhah2016", "floris-gauss"],
+        help="wake formulation (default: the case's, else bastankhah2016)",
+    )
+    g.add_argument(
+        "--params",
+        type=Path,
+        help="YAML file of parameter overrides (keys of WakeParams; optional 'base')",
+    )
 
 
 def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
@@ -54,8 +62,11 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         turbine = load_windio_turbine(Path(args.turbine))
     sources = [args.case is not None, args.farm is not None, args.x is not None]
     if sum(sources) != 1:
-        raise InputError("--case/--farm/--x", "exactly one way to give the farm",
-                         {"case": args.case, "farm": args.farm, "x": args.x})
+        raise InputError(
+            "--case/--farm/--x",
+            "exactly one way to give the farm",
+            {"case": args.case, "farm": args.farm, "x": args.x},
+        )
     inflow = Inflow()
     model_spec: Any = None
     if args.case is not None:

@@ -10,16 +10,26 @@ from robustwf.commands.common import add_farm_options, farm_and_model, float_lis
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("evaluate", help="evaluate the surrogate for one operating point",
-                       description="Evaluate the steady-state wake surrogate: power, speed, TI "
-                                   "and thrust of every turbine.")
+    p = sub.add_parser(
+        "evaluate",
+        help="evaluate the surrogate for one operating point",
+        description="Evaluate the steady-state wake surrogate: power, speed, TI "
+        "and thrust of every turbine.",
+    )
     add_farm_options(p)
     p.add_argument("--wind-speed", type=float, help="free-stream wind speed [m/s]")
-    p.add_argument("--wind-direction", type=float,
-                   help="meteorological wind direction [deg] (270 = from the west)")
+    p.add_argument(
+        "--wind-direction",
+        type=float,
+        help="meteorological wind direction [deg] (270 = from the west)",
+    )
     p.add_argument("--ti", type=float, help="ambient turbulence intensity [-]")
-    p.add_argument("--yaw", type=float_list, help="yaw per turbine [deg], comma-separated "
-                   "(FLORIS sign: positive deflects the wake to -y for wind from 270)")
+    p.add_argument(
+        "--yaw",
+        type=float_list,
+        help="yaw per turbine [deg], comma-separated "
+        "(FLORIS sign: positive deflects the wake to -y for wind from 270)",
+    )
     p.add_argument("--pitch", type=float_list, help="blade pitch per turbine [deg]")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
@@ -32,7 +42,9 @@ def run(args: argparse.Namespace) -> int:
     farm, model, inflow = farm_and_model(args)
     inflow = Inflow(
         wind_speed=inflow.wind_speed if args.wind_speed is None else args.wind_speed,
-        wind_direction=inflow.wind_direction if args.wind_direction is None else args.wind_direction,
+        wind_direction=inflow.wind_direction
+        if args.wind_direction is None
+        else args.wind_direction,
         turbulence_intensity=inflow.turbulence_intensity if args.ti is None else args.ti,
         air_density=inflow.air_density,
         shear_exponent=inflow.shear_exponent,
@@ -56,13 +68,17 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(payload)
     else:
-        print(f"model {model.name}; wind {float(np.atleast_1d(inflow.wind_speed)[0]):.2f} m/s from "
-              f"{float(np.atleast_1d(inflow.wind_direction)[0]):.1f} deg, "
-              f"TI {float(np.atleast_1d(inflow.turbulence_intensity)[0]):.3f}")
+        print(
+            f"model {model.name}; wind {float(np.atleast_1d(inflow.wind_speed)[0]):.2f} m/s from "
+            f"{float(np.atleast_1d(inflow.wind_direction)[0]):.1f} deg, "
+            f"TI {float(np.atleast_1d(inflow.turbulence_intensity)[0]):.3f}"
+        )
         print(f"{'turbine':>7} {'yaw deg':>8} {'u m/s':>7} {'TI':>6} {'Ct':>6} {'power MW':>9}")
         for i in range(n):
-            print(f"{i:>7} {r.yaw[0, i]:8.2f} {r.rotor_speed[0, i]:7.3f} "
-                  f"{r.turbulence_intensity[0, i]:6.3f} {r.thrust_coefficient[0, i]:6.3f} "
-                  f"{r.power[0, i] / 1e6:9.4f}")
+            print(
+                f"{i:>7} {r.yaw[0, i]:8.2f} {r.rotor_speed[0, i]:7.3f} "
+                f"{r.turbulence_intensity[0, i]:6.3f} {r.thrust_coefficient[0, i]:6.3f} "
+                f"{r.power[0, i] / 1e6:9.4f}"
+            )
         print(f"farm power {r.farm_power[0] / 1e6:.4f} MW")
     return 0

@@ -13,21 +13,33 @@ from robustwf.commands.common import print_json
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "run", help="run the closed-loop benchmark on a plant over the ZeroMQ link",
+        "run",
+        help="run the closed-loop benchmark on a plant over the ZeroMQ link",
         description="Run the paper's four controllers (greedy, open-loop, closed-loop "
-                    "deterministic, closed-loop robust) against the plant over the real SOWFA "
-                    "link, on the same seeded inflow, and print the paper's comparison table.")
+        "deterministic, closed-loop robust) against the plant over the real SOWFA "
+        "link, on the same seeded inflow, and print the paper's comparison table.",
+    )
     p.add_argument("case", nargs="?", default="acc2019", help="case name or YAML file")
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
     p.add_argument("--duration", type=float, default=None, help="simulated time [s] (2000)")
     p.add_argument("--seed", type=int, default=0, help="inflow and noise seed")
-    p.add_argument("--controllers", default=",".join(("greedy", "open-loop", "closed-loop",
-                                                       "robust")),
-                   help="comma-separated subset of greedy,open-loop,closed-loop,robust")
-    p.add_argument("--estimator", choices=["batch", "ukf"], default="batch",
-                   help="estimator of the closed-loop controllers")
-    p.add_argument("--plant", choices=["emulator", "foxes"], default="emulator",
-                   help="the plant (default: the built-in emulator)")
+    p.add_argument(
+        "--controllers",
+        default=",".join(("greedy", "open-loop", "closed-loop", "robust")),
+        help="comma-separated subset of greedy,open-loop,closed-loop,robust",
+    )
+    p.add_argument(
+        "--estimator",
+        choices=["batch", "ukf"],
+        default="batch",
+        help="estimator of the closed-loop controllers",
+    )
+    p.add_argument(
+        "--plant",
+        choices=["emulator", "foxes"],
+        default="emulator",
+        help="the plant (default: the built-in emulator)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=run)
@@ -44,8 +56,11 @@ def _table(runs, names) -> str:
         row = f"{f'{a:.0f}-{b:.0f}':>12}"
         for n in names:
             ours = means[n][w]
-            gain = "" if greedy is None or n == "greedy" else \
-                f" ({100 * (ours / greedy[w] - 1):+.1f}%)"
+            gain = (
+                ""
+                if greedy is None or n == "greedy"
+                else f" ({100 * (ours / greedy[w] - 1):+.1f}%)"
+            )
             row += f"{f'{ours:.2f}{gain} / {PAPER_TABLE_MW[n][w]:.2f}':>22}"
         lines.append(row)
     return "\n".join(lines)
@@ -62,14 +77,17 @@ def run(args: argparse.Namespace) -> int:
     names = tuple(n.strip() for n in args.controllers.split(",") if n.strip())
     unknown = set(names) - set(VARIANTS)
     if unknown or not names:
-        raise InputError("--controllers", f"a comma-separated subset of {VARIANTS}", args.controllers)
+        raise InputError(
+            "--controllers", f"a comma-separated subset of {VARIANTS}", args.controllers
+        )
     case = load_case(args.case)
     emulator = emulator_settings_from_case(case.sections, duration_s=args.duration, seed=args.seed)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    runs = run_benchmark(case, names, emulator, out, args.estimator, args.plant,
-                         show_progress=not args.json)
+    runs = run_benchmark(
+        case, names, emulator, out, args.estimator, args.plant, show_progress=not args.json
+    )
     wall = time.perf_counter() - start
     figures = {}
     if not args.no_figures:
@@ -84,13 +102,20 @@ def run(args: argparse.Namespace) -> int:
             "controllers": {
                 n: {
                     "mean_farm_power_W": means[n],
-                    "gain_over_greedy_pct": (100 * (means[n] / means["greedy"] - 1)
-                                             if "greedy" in means else None),
-                    "updates": [{"time_s": u.time_s, "wind_speed_m_s": u.wind_speed_m_s,
-                                 "turbulence_intensity": u.turbulence_intensity,
-                                 "wind_direction_deg": u.wind_direction_deg,
-                                 "yaw_deg": u.yaw_deg, "wall_s": u.wall_s}
-                                for u in runs[n].updates],
+                    "gain_over_greedy_pct": (
+                        100 * (means[n] / means["greedy"] - 1) if "greedy" in means else None
+                    ),
+                    "updates": [
+                        {
+                            "time_s": u.time_s,
+                            "wind_speed_m_s": u.wind_speed_m_s,
+                            "turbulence_intensity": u.turbulence_intensity,
+                            "wind_direction_deg": u.wind_direction_deg,
+                            "yaw_deg": u.yaw_deg,
+                            "wall_s": u.wall_s,
+                        }
+                        for u in runs[n].updates
+                    ],
                     "exchanges": runs[n].n_exchanges,
                     "paths": runs[n].paths,
                 }
@@ -100,19 +125,25 @@ def run(args: argparse.Namespace) -> int:
         }
         print_json(payload)
         return 0
-    print(f"\nClosed-loop benchmark '{case.name}' on the {args.plant} plant "
-          f"({emulator.duration_s:.0f} s, dt {emulator.dt_s} s, seed {emulator.seed}); "
-          f"wall time {wall:.1f} s")
-    print("Mean farm power per window; in brackets the gain over greedy; after the slash the "
-          "paper's LES value. Xi in the paper's frame: phi counter-clockwise from the nominal "
-          "direction, yaw in FLORIS's (= the paper's) sign.")
+    print(
+        f"\nClosed-loop benchmark '{case.name}' on the {args.plant} plant "
+        f"({emulator.duration_s:.0f} s, dt {emulator.dt_s} s, seed {emulator.seed}); "
+        f"wall time {wall:.1f} s"
+    )
+    print(
+        "Mean farm power per window; in brackets the gain over greedy; after the slash the "
+        "paper's LES value. Xi in the paper's frame: phi counter-clockwise from the nominal "
+        "direction, yaw in FLORIS's (= the paper's) sign."
+    )
     print(_table(runs, names))
     for n in names:
         for u in runs[n].updates:
             phi = float(paper_wind_direction(u.wind_direction_deg, case.wind_direction))
-            print(f"  {n:>11} t={u.time_s:6.0f} s  Xi=[{phi:+5.1f} deg, "
-                  f"{100 * u.turbulence_intensity:4.1f} %, {u.wind_speed_m_s:5.2f} m/s]  "
-                  f"yaw={np.round(u.yaw_deg, 1).tolist()}  ({u.wall_s:.2f} s)")
+            print(
+                f"  {n:>11} t={u.time_s:6.0f} s  Xi=[{phi:+5.1f} deg, "
+                f"{100 * u.turbulence_intensity:4.1f} %, {u.wind_speed_m_s:5.2f} m/s]  "
+                f"yaw={np.round(u.yaw_deg, 1).tolist()}  ({u.wall_s:.2f} s)"
+            )
     print(f"Time series and figures in {out}/")
     return 0
 
@@ -124,24 +155,37 @@ def _figures(case, runs, names, emulator, out: Path, flow_field: bool = True) ->
     from robustwf.plotting import plot_closed_loop, plot_farm_power, plot_flow_field
     from robustwf.solver import Controls, Inflow
 
-    figures = {"farm_power": str(plot_farm_power({n: runs[n] for n in names},
-                                                 out / "farm_power.png"))}
+    figures = {
+        "farm_power": str(plot_farm_power({n: runs[n] for n in names}, out / "farm_power.png"))
+    }
     greedy = runs.get("greedy")
     for n in names:
-        figures[f"{n}_timeseries"] = str(plot_closed_loop(runs[n], out / f"{n}_timeseries.png",
-                                                          greedy))
+        figures[f"{n}_timeseries"] = str(
+            plot_closed_loop(runs[n], out / f"{n}_timeseries.png", greedy)
+        )
     show = names[-1]
     ds = runs[show].plant.sel(time=slice(900.0, 1200.0))
     if flow_field and ds.sizes.get("time", 0) > 0:
-        inflow = Inflow(wind_speed=float(ds["wind_speed"].mean()),
-                        wind_direction=float(ds["wind_direction"].mean()),
-                        turbulence_intensity=emulator.turbulence_intensity,
-                        shear_exponent=emulator.shear_exponent)
-        plane = hub_plane(case.farm, inflow, Controls(yaw=ds["yaw_deg"].mean("time").values),
-                          model=_plant_model(emulator))
-        figures["flow_field"] = str(plot_flow_field(
-            plane, out / f"{show}_flow_900-1200s.png", case.farm,
-            f"{show}: plant model, mean yaw and inflow of 900-1200 s"))
+        inflow = Inflow(
+            wind_speed=float(ds["wind_speed"].mean()),
+            wind_direction=float(ds["wind_direction"].mean()),
+            turbulence_intensity=emulator.turbulence_intensity,
+            shear_exponent=emulator.shear_exponent,
+        )
+        plane = hub_plane(
+            case.farm,
+            inflow,
+            Controls(yaw=ds["yaw_deg"].mean("time").values),
+            model=_plant_model(emulator),
+        )
+        figures["flow_field"] = str(
+            plot_flow_field(
+                plane,
+                out / f"{show}_flow_900-1200s.png",
+                case.farm,
+                f"{show}: plant model, mean yaw and inflow of 900-1200 s",
+            )
+        )
     return figures
 
 

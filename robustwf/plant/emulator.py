@@ -46,8 +46,15 @@ from robustwf.solver import Controls, Inflow, RotorGrid, evaluate, rotate_to_win
 from robustwf.turbine import power as turbine_power
 from robustwf.wake.models import get_model
 
-__all__ = ["EmulatorSettings", "InflowRealisation", "PlantEmulator", "run_emulator",
-           "plant_time_series", "rotor_loads", "turbine_outputs"]
+__all__ = [
+    "EmulatorSettings",
+    "InflowRealisation",
+    "PlantEmulator",
+    "run_emulator",
+    "plant_time_series",
+    "rotor_loads",
+    "turbine_outputs",
+]
 
 #: NREL 5-MW rotor: optimal tip-speed ratio [-], rated rotor speed [rad/s], generator efficiency.
 _TSR = 7.55
@@ -114,27 +121,44 @@ class EmulatorSettings:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("duration_s", "dt_s", "wind_speed", "yaw_rate_deg_s", "convection_factor",
-                     "speed_tau_s", "direction_tau_s", "rotor_turbulence_tau_s", "air_density"):
+        for name in (
+            "duration_s",
+            "dt_s",
+            "wind_speed",
+            "yaw_rate_deg_s",
+            "convection_factor",
+            "speed_tau_s",
+            "direction_tau_s",
+            "rotor_turbulence_tau_s",
+            "air_density",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise InputError(f"emulator.{name}", "a positive number", value)
-        for name in ("speed_std", "direction_std", "rotor_turbulence", "speed_heterogeneity",
-                     "direction_heterogeneity", "power_noise"):
+        for name in (
+            "speed_std",
+            "direction_std",
+            "rotor_turbulence",
+            "speed_heterogeneity",
+            "direction_heterogeneity",
+            "power_noise",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise InputError(f"emulator.{name}", "a non-negative number", value)
         if not 0 <= self.turbulence_intensity <= 1:
-            raise InputError("emulator.turbulence_intensity", "a value in [0, 1]",
-                             self.turbulence_intensity)
+            raise InputError(
+                "emulator.turbulence_intensity", "a value in [0, 1]", self.turbulence_intensity
+            )
 
     @property
     def n_steps(self) -> int:
         return int(round(self.duration_s / self.dt_s))
 
 
-def _ou(rng: np.random.Generator, n: int, dt: float, std: float, tau: float,
-        shape: tuple[int, ...] = ()) -> np.ndarray:
+def _ou(
+    rng: np.random.Generator, n: int, dt: float, std: float, tau: float, shape: tuple[int, ...] = ()
+) -> np.ndarray:
     """Stationary Ornstein-Uhlenbeck samples, shape (n, *shape), zero mean, std ``std``."""
     phi = math.exp(-dt / tau)
     out = np.empty((n, *shape))
@@ -159,16 +183,23 @@ class InflowRealisation:
     direction_offset_t: np.ndarray
 
     @classmethod
-    def generate(cls, settings: EmulatorSettings, n_turbines: int, n_extra: int = 0
-                 ) -> InflowRealisation:
+    def generate(
+        cls, settings: EmulatorSettings, n_turbines: int, n_extra: int = 0
+    ) -> InflowRealisation:
         """Draw the realisation; ``n_extra`` more steps precede t = 0 for the advection lag."""
         rng = np.random.default_rng(settings.seed)
         s = settings
         n = s.n_steps + n_extra + 1
         speed = s.wind_speed + _ou(rng, n, s.dt_s, s.speed_std, s.speed_tau_s)
         direction = s.wind_direction + _ou(rng, n, s.dt_s, s.direction_std, s.direction_tau_s)
-        rotor = _ou(rng, n, s.dt_s, s.rotor_turbulence * s.turbulence_intensity,
-                    s.rotor_turbulence_tau_s, (n_turbines,))
+        rotor = _ou(
+            rng,
+            n,
+            s.dt_s,
+            s.rotor_turbulence * s.turbulence_intensity,
+            s.rotor_turbulence_tau_s,
+            (n_turbines,),
+        )
         return cls(
             time_s=(np.arange(n) - n_extra) * s.dt_s,
             wind_speed=np.maximum(speed, 0.5),
@@ -201,8 +232,9 @@ class PlantEmulator:
         dx_ij = xr_[0][None, :] - xr_[0][:, None]  # x_j - x_i
         speed = s.convection_factor * s.wind_speed
         self.delay_steps_ij = np.rint(np.maximum(dx_ij, 0.0) / speed / s.dt_s).astype(int)
-        self.advection_steps_t = np.rint((xr_[0] - xr_[0].min()) / s.wind_speed / s.dt_s
-                                         ).astype(int)
+        self.advection_steps_t = np.rint((xr_[0] - xr_[0].min()) / s.wind_speed / s.dt_s).astype(
+            int
+        )
         self.history = int(self.delay_steps_ij.max()) + 1
         self.inflow = InflowRealisation.generate(s, n_t, n_extra=int(self.advection_steps_t.max()))
         self._n_extra = int(self.advection_steps_t.max())
@@ -251,31 +283,57 @@ class PlantEmulator:
         yaw_ji[diag, diag] = yaw_t
         yaw_ji = np.clip(yaw_ji, -89.0, 89.0)
 
-        inflow = Inflow(wind_speed=wind_t, wind_direction=dir_t,
-                        turbulence_intensity=np.full(n_t, s.turbulence_intensity),
-                        air_density=s.air_density, shear_exponent=s.shear_exponent)
-        result = evaluate(self.farm, inflow, Controls(yaw=yaw_ji,
-                                                      pitch=np.broadcast_to(self.pitch_t,
-                                                                            (n_t, n_t))),
-                          self.model, self.rotor_grid)
-        u_rot = result.rotor_speed[diag, diag] * (1.0 + self.inflow.rotor_factor_kt[
-            k + self._n_extra])
+        inflow = Inflow(
+            wind_speed=wind_t,
+            wind_direction=dir_t,
+            turbulence_intensity=np.full(n_t, s.turbulence_intensity),
+            air_density=s.air_density,
+            shear_exponent=s.shear_exponent,
+        )
+        result = evaluate(
+            self.farm,
+            inflow,
+            Controls(yaw=yaw_ji, pitch=np.broadcast_to(self.pitch_t, (n_t, n_t))),
+            self.model,
+            self.rotor_grid,
+        )
+        u_rot = result.rotor_speed[diag, diag] * (
+            1.0 + self.inflow.rotor_factor_kt[k + self._n_extra]
+        )
         self._k += 1
-        return turbine_outputs(self.farm.turbine, s, self._rng, self.inflow, k + self._n_extra,
-                               u_rot, yaw_t, self.pitch_t, result.thrust_coefficient[diag, diag],
-                               self.heading_t)
+        return turbine_outputs(
+            self.farm.turbine,
+            s,
+            self._rng,
+            self.inflow,
+            k + self._n_extra,
+            u_rot,
+            yaw_t,
+            self.pitch_t,
+            result.thrust_coefficient[diag, diag],
+            self.heading_t,
+        )
 
 
-def turbine_outputs(turbine, settings: EmulatorSettings, rng: np.random.Generator,
-                    inflow: InflowRealisation, index: int, u_rot: np.ndarray, yaw_t: np.ndarray,
-                    pitch_t: np.ndarray, ct_t: np.ndarray, heading_t: np.ndarray
-                    ) -> dict[str, np.ndarray]:
+def turbine_outputs(
+    turbine,
+    settings: EmulatorSettings,
+    rng: np.random.Generator,
+    inflow: InflowRealisation,
+    index: int,
+    u_rot: np.ndarray,
+    yaw_t: np.ndarray,
+    pitch_t: np.ndarray,
+    ct_t: np.ndarray,
+    heading_t: np.ndarray,
+) -> dict[str, np.ndarray]:
     """What a plant reports for one step ``index`` of ``inflow`` (see :meth:`PlantEmulator.step`):
     power from the rotor-effective speeds ``u_rot`` [m/s] with measurement noise, loads as
     SOWFA reports them, and the truth. Shared by every plant behind the link."""
     u_rot = np.maximum(u_rot, 0.0)
-    p_true = turbine_power(turbine, u_rot, np.clip(yaw_t, -89.0, 89.0), pitch_t,
-                           settings.air_density)
+    p_true = turbine_power(
+        turbine, u_rot, np.clip(yaw_t, -89.0, 89.0), pitch_t, settings.air_density
+    )
     p_meas = p_true * (1.0 + settings.power_noise * rng.standard_normal(u_rot.size))
     torque, thrust = rotor_loads(turbine, u_rot, p_true, ct_t, settings.air_density)
     return {
@@ -292,8 +350,9 @@ def turbine_outputs(turbine, settings: EmulatorSettings, rng: np.random.Generato
     }
 
 
-def rotor_loads(turbine, u_rot: np.ndarray, power_W: np.ndarray, ct: np.ndarray,
-                air_density: float) -> tuple[np.ndarray, np.ndarray]:
+def rotor_loads(
+    turbine, u_rot: np.ndarray, power_W: np.ndarray, ct: np.ndarray, air_density: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Rotor torque and thrust divided by air density, as SOWFA reports them.
 
     The rotor turns at the NREL 5-MW's optimal tip-speed ratio up to its rated speed
@@ -306,25 +365,34 @@ def rotor_loads(turbine, u_rot: np.ndarray, power_W: np.ndarray, ct: np.ndarray,
     return torque / air_density, 0.5 * turbine.rotor_area * ct * u_rot**2
 
 
-def plant_time_series(rows: list[dict[str, np.ndarray]], settings: EmulatorSettings, complete: bool
-             ) -> xr.Dataset:
+def plant_time_series(
+    rows: list[dict[str, np.ndarray]], settings: EmulatorSettings, complete: bool
+) -> xr.Dataset:
     def stack(key: str) -> np.ndarray:
         return np.array([r[key] for r in rows])
 
     t = stack("time_s")
     tt = ("time", "turbine")
-    units = {"power_W": ("W", "measured generator power"),
-             "true_power_W": ("W", "generator power without measurement noise"),
-             "torque_per_rho": ("m5 s-2", "rotor torque divided by air density"),
-             "thrust_per_rho": ("m4 s-2", "rotor thrust divided by air density"),
-             "yaw_deg": ("deg", "yaw misalignment (FLORIS sign)"),
-             "heading_deg": ("deg", "nacelle heading (compass)"),
-             "rotor_speed": ("m/s", "rotor-effective wind speed")}
+    units = {
+        "power_W": ("W", "measured generator power"),
+        "true_power_W": ("W", "generator power without measurement noise"),
+        "torque_per_rho": ("m5 s-2", "rotor torque divided by air density"),
+        "thrust_per_rho": ("m4 s-2", "rotor thrust divided by air density"),
+        "yaw_deg": ("deg", "yaw misalignment (FLORIS sign)"),
+        "heading_deg": ("deg", "nacelle heading (compass)"),
+        "rotor_speed": ("m/s", "rotor-effective wind speed"),
+    }
     data = {k: (tt, stack(k), {"units": u, "long_name": n}) for k, (u, n) in units.items()}
-    data["wind_speed"] = (("time",), stack("wind_speed"), {"units": "m/s",
-                                                          "long_name": "farm-wide wind speed"})
-    data["wind_direction"] = (("time",), stack("wind_direction"),
-                              {"units": "deg", "long_name": "farm-wide wind direction"})
+    data["wind_speed"] = (
+        ("time",),
+        stack("wind_speed"),
+        {"units": "m/s", "long_name": "farm-wide wind speed"},
+    )
+    data["wind_direction"] = (
+        ("time",),
+        stack("wind_direction"),
+        {"units": "deg", "long_name": "farm-wide wind direction"},
+    )
     attrs = {f"emulator_{k}": v for k, v in asdict(settings).items()}
     attrs["complete"] = int(complete)
     return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"})}, attrs=attrs)
@@ -366,8 +434,9 @@ def run_emulator(
     rows: list[dict[str, np.ndarray]] = []
     n = settings.n_steps
     every = max(n // 20, 1)
-    with SowfaStandIn(address, farm.n_turbines, "2019", timeout_s=timeout_s,
-                      seed=settings.seed) as sowfa:
+    with SowfaStandIn(
+        address, farm.n_turbines, "2019", timeout_s=timeout_s, seed=settings.seed
+    ) as sowfa:
         for k in range(n):
             m = plant.step()
             rows.append(m)
@@ -400,4 +469,3 @@ def emulator_settings_from_case(sections: dict, **overrides: float) -> EmulatorS
     spec.update(plant)
     spec.update({k: v for k, v in overrides.items() if v is not None})
     return EmulatorSettings(**spec)
-

@@ -36,16 +36,18 @@ def near_wake_length_bastankhah2016(diameter, yaw_deg, ct, ti, alpha, beta):
     """Near-wake length x0 [m] (the paper's Eq.):
     ``x0/D = cos(gamma) (1 + sqrt(1-Ct)) / (sqrt(2) (alpha I + beta (1 - sqrt(1-Ct))))``."""
     s = math.sqrt(1.0 - ct)
-    return diameter * math.cos(math.radians(yaw_deg)) * (1.0 + s) / (
-        _SQRT2 * (alpha * ti + beta * (1.0 - s))
+    return (
+        diameter
+        * math.cos(math.radians(yaw_deg))
+        * (1.0 + s)
+        / (_SQRT2 * (alpha * ti + beta * (1.0 - s)))
     )
 
 
 @elementwise
 def near_wake_length_floris(diameter, yaw_deg, ct, ti, alpha, beta):
     """FLORIS v4.7's near-wake length [m]: the paper's form with ``4 alpha`` and ``2 beta``."""
-    return near_wake_length_bastankhah2016(diameter, yaw_deg, ct, ti, 4.0 * alpha,
-                                                  2.0 * beta)
+    return near_wake_length_bastankhah2016(diameter, yaw_deg, ct, ti, 4.0 * alpha, 2.0 * beta)
 
 
 @elementwise

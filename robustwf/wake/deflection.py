@@ -28,7 +28,8 @@ _SQRT2 = math.sqrt(2.0)
 
 @elementwise
 def initial_skew_angle(gamma, ct):
-    """Initial wake skew angle theta [rad] = ``0.3 gamma / cos(gamma) (1 - sqrt(1 - Ct cos(gamma)))``.
+    """Initial wake skew angle theta [rad]:
+    ``0.3 gamma / cos(gamma) (1 - sqrt(1 - Ct cos(gamma)))``.
 
     ``gamma`` [rad] is the deflecting angle (positive deflects towards +y), ``ct`` [-].
     """
@@ -78,8 +79,7 @@ def deflection_bastankhah2016(dx, x0, yaw_deg, ct, diameter, k, ad, bd):
     grow = k * (dx - x0)
     s_sigma = math.sqrt((sigma_y0 + grow) * (sigma_z0 + grow) / (sigma_y0 * sigma_z0))
     c0 = 1.0 - math.sqrt(1.0 - ct)
-    log_term = log_deflection(theta, c0, math.sqrt(ct), sigma_y0 * sigma_z0, k * k * ct,
-                                     s_sigma)
+    log_term = log_deflection(theta, c0, math.sqrt(ct), sigma_y0 * sigma_z0, k * k * ct, s_sigma)
     return math.tan(theta) * x0 + log_term + offset
 
 
@@ -111,5 +111,8 @@ def deflection_floris(dx, yaw_deg, ct, ti, diameter, alpha, beta, ka, kb, ad, bd
     sigma_y0 = sigma_z0 * cg
     grow = k * (dx - x0)
     s_sigma = math.sqrt((grow + sigma_y0) * (grow + sigma_z0) / (sigma_y0 * sigma_z0))
-    return delta0 + log_deflection(theta, c0, math.sqrt(m0), sigma_y0 * sigma_z0,
-                                          k * k * m0, s_sigma) + offset
+    return (
+        delta0
+        + log_deflection(theta, c0, math.sqrt(m0), sigma_y0 * sigma_z0, k * k * m0, s_sigma)
+        + offset
+    )

@@ -20,7 +20,15 @@ from robustwf.wake import deficit as _d
 from robustwf.wake import deflection as _f
 from robustwf.wake import turbulence as _t
 
-__all__ = ["BASTANKHAH_MAX", "BASTANKHAH_SOS", "FLORIS_GAUSS", "N_PARAMS", "sweep", "sample", "ct_lookup"]
+__all__ = [
+    "BASTANKHAH_MAX",
+    "BASTANKHAH_SOS",
+    "FLORIS_GAUSS",
+    "N_PARAMS",
+    "sweep",
+    "sample",
+    "ct_lookup",
+]
 
 BASTANKHAH_MAX = 0
 BASTANKHAH_SOS = 1
@@ -38,8 +46,12 @@ def _bilinear(xg, yg, table, x, y):
     j = min(max(np.searchsorted(yg, y) - 1, 0), yg.size - 2)
     tx = (x - xg[i]) / (xg[i + 1] - xg[i])
     ty = (y - yg[j]) / (yg[j + 1] - yg[j])
-    return ((1 - tx) * (1 - ty) * table[i, j] + tx * (1 - ty) * table[i + 1, j]
-            + (1 - tx) * ty * table[i, j + 1] + tx * ty * table[i + 1, j + 1])
+    return (
+        (1 - tx) * (1 - ty) * table[i, j]
+        + tx * (1 - ty) * table[i + 1, j]
+        + (1 - tx) * ty * table[i, j + 1]
+        + tx * ty * table[i + 1, j + 1]
+    )
 
 
 @numba.njit(cache=True)
@@ -57,9 +69,30 @@ def ct_lookup(u, yaw_deg, pitch, ws_tab, ct_tab, pitch_grid, pws_grid, ct_ratio)
 
 
 @numba.njit(cache=True)
-def sweep(kind, params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p, ti_s,
-          diameter, ti_range, ws_tab, ct_tab, pitch_grid, pws_grid, ct_ratio,
-          rotor_speed, ct_out, ai_out, ti_out):
+def sweep(
+    kind,
+    params,
+    order,
+    x_st,
+    y_st,
+    yaw_st,
+    pitch_st,
+    u_init_sp,
+    dy_p,
+    dz_p,
+    ti_s,
+    diameter,
+    ti_range,
+    ws_tab,
+    ct_tab,
+    pitch_grid,
+    pws_grid,
+    ct_ratio,
+    rotor_speed,
+    ct_out,
+    ai_out,
+    ti_out,
+):
     """Solve every scenario in place.
 
     Parameters
@@ -127,41 +160,57 @@ def sweep(kind, params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz
                     for p in range(n_p):
                         t_src = ti[k, p]
                         if t_src != t_prev:
-                            delta = _f.deflection_floris(dx, yaw, ct, t_src, diameter,
-                                                                alpha, beta, ka, kb, ad, bd)
+                            delta = _f.deflection_floris(
+                                dx, yaw, ct, t_src, diameter, alpha, beta, ka, kb, ad, bd
+                            )
                             t_prev = t_src
-                        dfc[p] = _d.deficit_floris(dx, dyc + dy_p[p] - delta, dz_p[p],
-                                                          yaw, ct, t_src, diameter, alpha, beta,
-                                                          ka, kb)
+                        dfc[p] = _d.deficit_floris(
+                            dx,
+                            dyc + dy_p[p] - delta,
+                            dz_p[p],
+                            yaw,
+                            ct,
+                            t_src,
+                            diameter,
+                            alpha,
+                            beta,
+                            ka,
+                            kb,
+                        )
                         vel = dfc[p] * u_init_sp[s, p]
                         wake_sq[j, p] += vel * vel
                         if vel > 0.05:
                             hits += 1
                     if dx <= 15.0 * diameter and hits > 0:
-                        added = hits / n_p * _t.crespo_hernandez(
-                            ai, amb, dx / diameter, c_ti, a_ti, i_ti, d_ti)
+                        added = (
+                            hits
+                            / n_p
+                            * _t.crespo_hernandez(ai, amb, dx / diameter, c_ti, a_ti, i_ti, d_ti)
+                        )
                         for p in range(n_p):
                             if abs(dyc + dy_p[p]) < 2.0 * diameter:
                                 ti[j, p] = _t.combine_max(ti[j, p], added, amb)
                 else:
                     t_src = ti[k, 0]
                     kk = ka * t_src + kb
-                    x0 = _d.near_wake_length_bastankhah2016(diameter, yaw, ct, t_src,
-                                                                   alpha, beta)
-                    delta = _f.deflection_bastankhah2016(dx, x0, yaw, ct, diameter, kk,
-                                                                ad, bd)
+                    x0 = _d.near_wake_length_bastankhah2016(diameter, yaw, ct, t_src, alpha, beta)
+                    delta = _f.deflection_bastankhah2016(dx, x0, yaw, ct, diameter, kk, ad, bd)
                     for p in range(n_p):
                         dyw = dyc + dy_p[p] - delta
-                        dfc[p] = _d.deficit_bastankhah2016(dx, dyw, dz_p[p], x0, yaw, ct,
-                                                           diameter, kk)
+                        dfc[p] = _d.deficit_bastankhah2016(
+                            dx, dyw, dz_p[p], x0, yaw, ct, diameter, kk
+                        )
                         vel = dfc[p] * u_init_sp[s, p]
                         wake_sq[j, p] += vel * vel
                     overlap = _d.wake_overlap_fraction(
-                        dyc - delta, 0.5 * diameter,
-                        _d.wake_radius_bastankhah2016(dx, x0, yaw, diameter, kk))
+                        dyc - delta,
+                        0.5 * diameter,
+                        _d.wake_radius_bastankhah2016(dx, x0, yaw, diameter, kk),
+                    )
                     if dx < ti_range * diameter and overlap > 0.0:
                         added = overlap * _t.crespo_hernandez(
-                            ai, t_src, dx / diameter, c_ti, a_ti, i_ti, d_ti)
+                            ai, t_src, dx / diameter, c_ti, a_ti, i_ti, d_ti
+                        )
                         if kind == BASTANKHAH_MAX:
                             ti[j, 0] = _t.combine_max(ti[j, 0], added, amb)
                         else:
@@ -169,8 +218,22 @@ def sweep(kind, params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz
 
 
 @numba.njit(cache=True)
-def sample(kind, params, x_st, y_st, yaw_st, ct_st, ti_st, xp_sn, yp_sn, zp_n, u_init_sn,
-           hub_height, diameter, u_out):
+def sample(
+    kind,
+    params,
+    x_st,
+    y_st,
+    yaw_st,
+    ct_st,
+    ti_st,
+    xp_sn,
+    yp_sn,
+    zp_n,
+    u_init_sn,
+    hub_height,
+    diameter,
+    u_out,
+):
     """Streamwise speed [m/s] at N points per scenario, in place in ``u_out`` (S, N).
 
     ``x_st, y_st`` (S, T) and ``xp_sn, yp_sn`` (S, N) are wind-frame coordinates [m]; ``zp_n``
@@ -201,10 +264,12 @@ def sample(kind, params, x_st, y_st, yaw_st, ct_st, ti_st, xp_sn, yp_sn, zp_n, u
                 dy = yp_sn[s, n] - y_st[s, t]
                 dz = zp_n[n] - hub_height
                 if floris:
-                    delta = _f.deflection_floris(dx, yaw, ct, ti, diameter, alpha, beta, ka, kb,
-                                                 ad, bd)
-                    dfc = _d.deficit_floris(dx, dy - delta, dz, yaw, ct, ti, diameter, alpha,
-                                            beta, ka, kb)
+                    delta = _f.deflection_floris(
+                        dx, yaw, ct, ti, diameter, alpha, beta, ka, kb, ad, bd
+                    )
+                    dfc = _d.deficit_floris(
+                        dx, dy - delta, dz, yaw, ct, ti, diameter, alpha, beta, ka, kb
+                    )
                 else:
                     delta = _f.deflection_bastankhah2016(dx, x0, yaw, ct, diameter, kk, ad, bd)
                     dfc = _d.deficit_bastankhah2016(dx, dy - delta, dz, x0, yaw, ct, diameter, kk)

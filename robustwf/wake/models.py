@@ -38,8 +38,18 @@ from robustwf.wake.params import WakeParams, parameter_set
 
 __all__ = ["WakeModel", "Bastankhah2016", "FlorisGauss", "MODELS", "get_model"]
 
-_PARAM_ORDER = ("alpha", "beta", "ka", "kb", "ad", "bd", "ti_constant", "ti_ai", "ti_initial",
-                "ti_downstream")
+_PARAM_ORDER = (
+    "alpha",
+    "beta",
+    "ka",
+    "kb",
+    "ad",
+    "bd",
+    "ti_constant",
+    "ti_ai",
+    "ti_initial",
+    "ti_downstream",
+)
 
 
 class WakeModel(Protocol):
@@ -127,8 +137,9 @@ class FlorisGauss:
 MODELS: dict[str, type] = {"bastankhah2016": Bastankhah2016, "floris-gauss": FlorisGauss}
 
 
-def get_model(model: "str | WakeModel | None" = None, params: "WakeParams | str | None" = None
-              ) -> WakeModel:
+def get_model(
+    model: "str | WakeModel | None" = None, params: "WakeParams | str | None" = None
+) -> WakeModel:
     """A wake model from a name (``"bastankhah2016"`` default, ``"floris-gauss"``) or itself."""
     if model is None:
         model = "bastankhah2016"

@@ -86,7 +86,9 @@ class WakeParams:
         required = {"alpha", "beta", "ka", "kb"}
         missing = required - set(mapping)
         if missing:
-            raise ConfigError("params", f"values for {sorted(required)}", f"missing {sorted(missing)}")
+            raise ConfigError(
+                "params", f"values for {sorted(required)}", f"missing {sorted(missing)}"
+            )
         return cls(**mapping)
 
 
@@ -98,8 +100,9 @@ _CH_FLORIS = dict(ti_constant=0.5, ti_ai=0.8, ti_initial=0.1, ti_downstream=-0.3
 PARAMETER_SETS: dict[str, dict[str, WakeParams]] = {
     "bastankhah2016": {
         "paper": WakeParams(alpha=3.16, beta=0.328, ka=0.174, kb=9.69e-4, ad=-1.34e-3, bd=-2.68e-3),
-        "florisse_m": WakeParams(alpha=2.32, beta=0.154, ka=0.3837, kb=0.0037, ad=-4.5 / 126.4,
-                                 bd=-0.01),
+        "florisse_m": WakeParams(
+            alpha=2.32, beta=0.154, ka=0.3837, kb=0.0037, ad=-4.5 / 126.4, bd=-0.01
+        ),
         "floris_v4": WakeParams(alpha=4 * 0.58, beta=2 * 0.077, ka=0.38, kb=0.004, **_CH_FLORIS),
     },
     "floris-gauss": {
