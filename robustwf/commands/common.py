@@ -11,7 +11,7 @@ import numpy as np
 
 from robustwf.errors import ConfigError, InputError
 
-__all__ = ["add_farm_options", "farm_and_model", "float_list", "print_json"]
+__all__ = ["add_farm_options", "farm_and_model", "float_list", "inflow_from_args", "print_json"]
 
 
 def float_list(text: str) -> list[float]:
@@ -102,6 +102,16 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     else:
         model = build_model(model_spec)
     return farm, model, inflow
+
+
+def inflow_from_args(args: argparse.Namespace, inflow: Any) -> Any:
+    """``inflow`` with ``--wind-speed`` [m/s], ``--wind-direction`` [deg] and ``--ti`` [-]
+    applied where given."""
+    from dataclasses import replace
+
+    changes = {"wind_speed": args.wind_speed, "wind_direction": args.wind_direction,
+               "turbulence_intensity": args.ti}
+    return replace(inflow, **{k: v for k, v in changes.items() if v is not None})
 
 
 def print_json(payload: dict[str, Any]) -> None:

@@ -6,7 +6,13 @@ import argparse
 
 import numpy as np
 
-from robustwf.commands.common import add_farm_options, farm_and_model, float_list, print_json
+from robustwf.commands.common import (
+    add_farm_options,
+    farm_and_model,
+    float_list,
+    inflow_from_args,
+    print_json,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,19 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from robustwf.errors import InputError
-    from robustwf.solver import Controls, Inflow, evaluate
+    from robustwf.solver import Controls, evaluate
 
     farm, model, inflow = farm_and_model(args)
-    inflow = Inflow(
-        wind_speed=inflow.wind_speed if args.wind_speed is None else args.wind_speed,
-        wind_direction=inflow.wind_direction
-        if args.wind_direction is None
-        else args.wind_direction,
-        turbulence_intensity=inflow.turbulence_intensity if args.ti is None else args.ti,
-        air_density=inflow.air_density,
-        shear_exponent=inflow.shear_exponent,
-        reference_height=inflow.reference_height,
-    )
+    inflow = inflow_from_args(args, inflow)
     n = farm.n_turbines
     for name in ("yaw", "pitch"):
         value = getattr(args, name)

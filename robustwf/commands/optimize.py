@@ -7,7 +7,13 @@ import re
 
 import numpy as np
 
-from robustwf.commands.common import add_farm_options, farm_and_model, float_list, print_json
+from robustwf.commands.common import (
+    add_farm_options,
+    farm_and_model,
+    float_list,
+    inflow_from_args,
+    print_json,
+)
 
 __all__ = ["register", "run"]
 
@@ -106,19 +112,9 @@ def run(args: argparse.Namespace) -> int:
     """Run the optimisation and print its result."""
     from robustwf.conventions import paper_yaw_from_yaw
     from robustwf.optimization import optimize_yaw, wind_direction_scenarios
-    from robustwf.solver import Inflow
 
     farm, model, inflow = farm_and_model(args)
-    inflow = Inflow(
-        wind_speed=inflow.wind_speed if args.wind_speed is None else args.wind_speed,
-        wind_direction=inflow.wind_direction
-        if args.wind_direction is None
-        else args.wind_direction,
-        turbulence_intensity=inflow.turbulence_intensity if args.ti is None else args.ti,
-        air_density=inflow.air_density,
-        shear_exponent=inflow.shear_exponent,
-        reference_height=inflow.reference_height,
-    )
+    inflow = inflow_from_args(args, inflow)
     scenarios = wind_direction_scenarios(
         inflow, args.sigma, n=args.points, method=args.discretisation
     )
