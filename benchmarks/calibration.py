@@ -81,7 +81,7 @@ def main() -> None:
         print(f"| {seed} | {r.generations} | {r.n_parameter_sets} | {r.n_batched_calls} | "
               f"{r.cpu_time:.1f} | {r.wall_time:.1f} | {r.rmse:.4f} |")
     print("\nFitted parameters (seed 0 ... n): " + "; ".join(
-        ", ".join(f"{n}={v:.4g}" for n, v in zip(r.names, r.x)) for r in runs))
+        ", ".join(f"{n}={v:.4g}" for n, v in zip(r.names, r.x, strict=False)) for r in runs))
 
 
 if __name__ == "__main__":

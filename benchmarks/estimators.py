@@ -201,7 +201,8 @@ def render(rows: list[dict], args: argparse.Namespace, elapsed: float) -> str:
                f"{_fmt(r['settle_i'], '.0f')} |"))
     lines += [
         "",
-        "Cost per `update` call on this machine (wall clock; the batch's mean includes the refits):",
+        "Cost per `update` call on this machine (wall clock; the batch's mean includes the "
+        "refits):",
         "",
         "| scenario | estimator | median [ms] | mean [ms] | per refit [ms] | refits per run |",
         "|---|---|---:|---:|---:|---:|",

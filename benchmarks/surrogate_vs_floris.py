@@ -164,9 +164,10 @@ def fmt(seconds: float) -> str:
 
 
 def machine() -> dict[str, str]:
+    from importlib.metadata import version
+
     import numba
     import numexpr
-    from importlib.metadata import version
 
     cpu = platform.processor() or "unknown"
     try:
@@ -201,8 +202,8 @@ def report(timings: list[Timing], info: dict[str, str], command: str) -> str:
     lines = ["# Surrogate speed: robustwf against FLORIS 4.7", ""]
     lines += [f"- {k}: {v}" for k, v in info.items()]
     lines += [f"- command: `{command}`", ""]
-    lines += ["Times are medians per call (per scenario for b) on the machine above; ratio = FLORIS "
-              "time / robustwf time. FLORIS: `set(yaw_angles)` + `run()` + "
+    lines += ["Times are medians per call (per scenario for b) on the machine above; ratio = "
+              "FLORIS time / robustwf time. FLORIS: `set(yaw_angles)` + `run()` + "
               "`get_turbine_powers()`; robustwf: `evaluate(..., model=\"floris-gauss\")`. "
               "Both are configured identically (see the script's docstring).", ""]
     lines += ["| case | FLORIS time | robustwf time | ratio | goal | met? |",

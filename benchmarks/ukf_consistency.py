@@ -84,7 +84,8 @@ def main(argv: list[str] | None = None) -> None:
     lo, hi = stats.chi2.ppf([0.005, 0.995], 3 * args.runs) / args.runs
     print(f"{args.runs} runs x {args.steps} steps, seeds {args.seed}-{args.seed + args.runs - 1}; "
           f"99 % interval of the per-step average NEES: [{lo:.2f}, {hi:.2f}]\n")
-    print("| sensors | set-points | persistent term | NEES | steps inside | U | I | phi | wall [s] |")
+    print("| sensors | set-points | persistent term | NEES | steps inside | U | I | phi "
+          "| wall [s] |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|")
     for direction_std, label in ((0.05, "0.05 deg"), (6.0, "6 deg")):
         for name, yaw in SET_POINTS.items():

@@ -325,7 +325,7 @@ class CalibrationResult:
             "calibration": {
                 "fitted": {n: {"value": float(v), "stderr": float(e),
                                "bounds": [float(b) for b in self.bounds[n]]}
-                           for n, v, e in zip(self.names, self.x, self.stderr)},
+                           for n, v, e in zip(self.names, self.x, self.stderr, strict=False)},
                 "rmse_m_s": float(self.rmse),
                 "rmse_initial_m_s": float(self.rmse_initial),
                 "rmse_by_distance_m_s": {f"{k:g}D": float(v)
@@ -488,7 +488,8 @@ def calibrate(
                      f"{convergence:.3g} (stops at 1)")
 
     de = differential_evolution(
-        cost, list(zip(lo, hi)), vectorized=True, updating="deferred", popsize=popsize,
+        cost, list(zip(lo, hi, strict=True)), vectorized=True, updating="deferred",
+        popsize=popsize,
         maxiter=maxiter, tol=tol, seed=seed, polish=False, x0=x_initial, callback=callback)
     progress(f"differential evolution: {de.nit} generations, RMSE {de.fun:.4f} m/s")
     x = np.clip(de.x, lo, hi)
@@ -518,12 +519,12 @@ def calibrate(
     stderr = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     r_final_nan = np.where(finite_cn, r_final, np.nan)
     r_initial_nan = np.where(finite_cn, r_initial, np.nan)
-    fitted = dict(zip(names, map(float, x)))
+    fitted = dict(zip(names, map(float, x), strict=False))
     try:
         params_out = base_model.params.with_overrides(fitted)
     except ConfigError as err:
         raise InputError("bounds", "bounds that keep every parameter valid", fitted) from err
-    at_bound = [n for n, v, a, b in zip(names, x, lo, hi)
+    at_bound = [n for n, v, a, b in zip(names, x, lo, hi, strict=False)
                 if min(v - a, b - v) < 1e-6 * (b - a)]
     return CalibrationResult(
         params=params_out, names=names, x=np.asarray(x, float), stderr=stderr,
@@ -696,7 +697,7 @@ def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
     st_label = [f"col{i}_{s:g}D" for i, _ in enumerate(columns) for s in stations_D]
     keep = (st_x >= xs.min()) & (st_x <= xs.max())
     st_x = st_x[keep]
-    st_label = [lab for lab, kp in zip(st_label, keep) if kp]
+    st_label = [lab for lab, kp in zip(st_label, keep, strict=False) if kp]
     ix = [int(np.argmin(np.abs(xs - x))) for x in st_x]
     prof_model = u_plane[:, :, ix].transpose(0, 2, 1)
     prof_hifi = hifi[:, ix].T

@@ -186,7 +186,7 @@ def plot_flow_field(
     )
     if farm is not None:
         ax.plot(farm.x, farm.y, "k|", ms=12, mew=2)
-        for i, (x, y) in enumerate(zip(farm.x, farm.y)):
+        for i, (x, y) in enumerate(zip(farm.x, farm.y, strict=False)):
             ax.annotate(f"T{i + 1}", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")

@@ -45,7 +45,8 @@ def template(yaws=(-20.0, 0.0, 20.0, 0.0, 0.0, 20.0), pitches=(0.0, 0.0, 0.0, 2.
                 "yaw": ("case", list(yaws)), "pitch": ("case", list(pitches)),
                 "inflow": ("case", ["synthetic"] * n), "wind_speed": ("case", np.full(n, 8.0)),
                 "turbulence_intensity": ("case", list(tis)),
-                "rotor_diameter": ("case", np.full(n, D)), "hub_height": ("case", np.full(n, 90.0))},
+                "rotor_diameter": ("case", np.full(n, D)),
+                "hub_height": ("case", np.full(n, 90.0))},
     )
     return apply_schema(ds, SLICES, float32=False)
 
@@ -57,7 +58,7 @@ def clean() -> xr.Dataset:
 
 def test_identifiability_noise_free(clean):
     r = calibrate(clean, initial="florisse_m", popsize=10, maxiter=120, seed=1)
-    fitted = dict(zip(r.names, r.x))
+    fitted = dict(zip(r.names, r.x, strict=False))
     for name, tol in TOLERANCE.items():
         assert fitted[name] == pytest.approx(getattr(TRUTH, name), rel=tol), name
     for name, tol in TOLERANCE_ABS.items():
@@ -70,7 +71,7 @@ def test_identifiability_with_noise():
     noisy = synthetic_slices(template(), TRUTH, noise_std=0.05, rng=np.random.default_rng(3))
     r = calibrate(noisy, initial="florisse_m", popsize=10, maxiter=120, seed=2)
     assert r.rmse == pytest.approx(0.05, rel=0.05)  # the noise level
-    for name, value, se in zip(r.names, r.x, r.stderr):
+    for name, value, se in zip(r.names, r.x, r.stderr, strict=False):
         truth = getattr(TRUTH, name)
         assert se > 0
         # within 5 standard errors, and the stated tolerances widened 3x for the noise

@@ -16,7 +16,6 @@ from robustwf.turbine import nrel5mw, power
 from robustwf.wake.models import Bastankhah2016, FlorisGauss
 from robustwf.wake.params import parameter_set
 
-
 # --- the shipped acc2019 case --------------------------------------------------------------------
 
 def test_acc2019_loads(acc2019):

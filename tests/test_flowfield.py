@@ -21,7 +21,8 @@ def test_points_at_the_rotor_reproduce_the_solver_rotor_speed(wd):
     """bastankhah2016 keeps one TI per rotor, so sampling at a rotor's points is exact."""
     theta = np.deg2rad(wd - 270.0)
     ex, ey = np.array([np.cos(theta), -np.sin(theta)]), np.array([np.sin(theta), np.cos(theta)])
-    pos = np.array([0.0, 5 * D, 10 * D])[:, None] * ex + np.array([0.0, 0.3 * D, -0.2 * D])[:, None] * ey
+    along = np.array([0.0, 5 * D, 10 * D])[:, None] * ex
+    pos = along + np.array([0.0, 0.3 * D, -0.2 * D])[:, None] * ey
     farm = Farm(pos[:, 0], pos[:, 1], T)
     inflow = Inflow(8.0, wd, 0.07)
     controls = Controls([15.0, -10.0, 0.0])

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from robustwf.errors import InputError
 from robustwf.farm import Farm
 from robustwf.plant.emulator import EmulatorSettings, InflowRealisation, PlantEmulator
-from robustwf.errors import InputError
 from robustwf.turbine import nrel5mw
 
 QUIET = dict(speed_std=0.0, direction_std=0.0, rotor_turbulence=0.0, speed_heterogeneity=0.0,

@@ -14,8 +14,8 @@ import xarray as xr
 
 distributed = pytest.importorskip("distributed")
 
-from robustwf.errors import InputError
-from robustwf.studies import (
+from robustwf.errors import InputError  # noqa: E402 (after importorskip)
+from robustwf.studies import (  # noqa: E402
     SIZES,
     STUDIES,
     Study,
@@ -26,7 +26,7 @@ from robustwf.studies import (
     run_study,
     study_module,
 )
-from robustwf.studies.common import control_windows, mean_ci, n_updates
+from robustwf.studies.common import control_windows, mean_ci, n_updates  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 

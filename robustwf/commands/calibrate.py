@@ -115,7 +115,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     result.extra["data_source"] = str(ds.attrs.get("source", ""))
     result.save_yaml(args.out)
     print(f"{'parameter':>10} {'value':>12} {'stderr':>10}   bounds")
-    for n, v, e in zip(result.names, result.x, result.stderr):
+    for n, v, e in zip(result.names, result.x, result.stderr, strict=False):
         lo, hi = result.bounds[n]
         print(f"{n:>10} {v:12.5g} {e:10.2g}   [{lo:.3g}, {hi:.3g}]")
     print("RMSE [m/s] per slice distance (initial -> calibrated):")

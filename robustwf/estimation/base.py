@@ -195,7 +195,8 @@ def controller_settings(case: Case) -> dict[str, Any]:
     weights = np.asarray(section.get("estimator_weights", np.ones(n_t)), dtype=float)
     if weights.shape != (n_t,) or not np.all(np.isfinite(weights)) or np.any(weights <= 0):
         raise ConfigError("case.controller.estimator_weights",
-                          f"{n_t} positive weights, one per turbine", section.get("estimator_weights"))
+                          f"{n_t} positive weights, one per turbine",
+                          section.get("estimator_weights"))
 
     def pair(key: str, default: tuple[float, float]) -> tuple[float, float]:
         return check_bounds(f"case.controller.{key}", section.get(key, default), ConfigError)

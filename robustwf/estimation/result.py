@@ -103,7 +103,9 @@ class Estimate:
             if not math.isfinite(value):
                 raise InputError(name, "a finite number", value)
             object.__setattr__(self, name, value)
-        object.__setattr__(self, "wind_direction_deg", float(wrap_direction(self.wind_direction_deg)))
+        object.__setattr__(
+            self, "wind_direction_deg", float(wrap_direction(self.wind_direction_deg))
+        )
         cov = np.array(self.covariance, dtype=float)
         if cov.shape != (3, 3):
             raise InputError("covariance", "a (3, 3) matrix in the order [U, I, phi]", cov.shape)
@@ -262,7 +264,8 @@ class HistoryRecorder:
         long_names = ("free-stream wind speed", "ambient turbulence intensity",
                       "wind direction (meteorological)")
         data: dict[str, Any] = {}
-        for j, (name, unit, long) in enumerate(zip(STATE_NAMES, STATE_UNITS, long_names)):
+        rows = zip(STATE_NAMES, STATE_UNITS, long_names, strict=True)
+        for j, (name, unit, long) in enumerate(rows):
             data[name] = ("time", mean[:, j].copy(), {"units": unit, "long_name": long})
             data[f"{name}_std"] = ("time", std[:, j].copy(),
                                    {"units": unit, "long_name": f"standard deviation of {long}"})

@@ -406,7 +406,9 @@ class WindDirectionEstimator:
         if int(max_consecutive_rejections) < 1:
             raise InputError("max_consecutive_rejections", "an integer >= 1",
                              max_consecutive_rejections)
-        if initial_std_deg is not None and not (np.isfinite(initial_std_deg) and initial_std_deg > 0):
+        if initial_std_deg is not None and not (
+            np.isfinite(initial_std_deg) and initial_std_deg > 0
+        ):
             raise InputError("initial_std_deg", "a positive standard deviation [deg]",
                              initial_std_deg)
         self.random_walk_deg_per_sqrt_s = float(random_walk_deg_per_sqrt_s)
@@ -515,7 +517,9 @@ class WindDirectionEstimator:
                 else:
                     self._rejections = 0
                     gain = self.variance_deg2_ / s
-                    self.direction_deg_ = float(wrap_direction(self.direction_deg_ + gain * innovation))
+                    self.direction_deg_ = float(
+                        wrap_direction(self.direction_deg_ + gain * innovation)
+                    )
                     self.variance_deg2_ = (1.0 - gain) * self.variance_deg2_
         self._last = self._make_estimate(_time.perf_counter() - start, diagnostics)
         self._recorder.append(self._last, m.time_s)

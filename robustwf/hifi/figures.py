@@ -62,7 +62,7 @@ def slice_comparison(ds, param_sets: Mapping[str, WakeParams], path: str | Path,
     vmin = np.nanmin([np.nanmin(p[1]) for p in panels])
     vmax = np.nanmax([np.nanmax(p[1]) for p in panels])
     fig, axes = new_figure(len(panels), 1, figsize=(6.5, 2.2 * len(panels)), sharex=True)
-    for ax, (title, u) in zip(np.atleast_1d(axes), panels):
+    for ax, (title, u) in zip(np.atleast_1d(axes), panels, strict=False):
         im = ax.pcolormesh(y / d, (z - hub) / d, u.T, vmin=vmin, vmax=vmax, shading="auto",
                            cmap="viridis")
         ax.set_title(title, fontsize=9)
@@ -138,7 +138,7 @@ def validation_figures(result, folder: str | Path, prefix: str = "validation") -
     fig, axes = new_figure(len(panels), 1, figsize=(7.5, 2.6 * len(panels)), sharex=True)
     vmin = np.nanmin(panels[0][1])
     vmax = np.nanmax(panels[0][1])
-    for ax, (title, u) in zip(np.atleast_1d(axes), panels):
+    for ax, (title, u) in zip(np.atleast_1d(axes), panels, strict=False):
         im = ax.pcolormesh(x, y, u, vmin=vmin, vmax=vmax, shading="auto", cmap="viridis")
         ax.plot(ds["turbine_x"].values, ds["turbine_y"].values, "w|", ms=12)
         ax.set_title(title, fontsize=9)
@@ -179,7 +179,8 @@ def validation_figures(result, folder: str | Path, prefix: str = "validation") -
     for i, n in enumerate(names):
         ax.bar(t + (i + 1) * width, ds["power"].values[i] / 1e6, width, label=n)
     ax.set_xticks(t + 0.4 - width / 2)
-    ax.set_xticklabels([f"T{i + 1}\n{g:+.0f}°" for i, g in zip(t, ds["yaw"].values)], fontsize=8)
+    labels = [f"T{i + 1}\n{g:+.0f}°" for i, g in zip(t, ds["yaw"].values, strict=True)]
+    ax.set_xticklabels(labels, fontsize=8)
     ax.set_ylabel("power [MW]")
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)

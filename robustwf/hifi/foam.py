@@ -460,8 +460,9 @@ def _fv_options(case: FoamCase) -> str:
         if case.disk_model == "normal-force":
             t = disk.thrust_per_density(case.diameter)
             force = tuple(-t * c for c in n)
-            parts.append(f"""// disk {i}: yaw {disk.yaw:g} deg, Ct {disk.ct:.6f} at {disk.reference_speed:.4f} m/s,
-// T/rho = {t:.3f} m^4/s^2 along n = {_vec(n)}
+            parts.append(f"// disk {i}: yaw {disk.yaw:g} deg, Ct {disk.ct:.6f} "
+                         f"at {disk.reference_speed:.4f} m/s,\n"
+                         f"""// T/rho = {t:.3f} m^4/s^2 along n = {_vec(n)}
 disk{i}
 {{
     type            vectorSemiImplicitSource;
@@ -478,8 +479,9 @@ disk{i}
             a = 0.5 * (1.0 - math.sqrt(1.0 - disk.ct))
             cp_input = disk.ct * (1.0 - a)
             up = (disk.x - 2.5 * case.diameter, disk.y, case.hub_height)
-            parts.append(f"""// disk {i}: actuationDiskSource, a = 1 - Cp/Ct = {a:.6f} gives Ct {disk.ct:.6f}
-disk{i}
+            parts.append(f"// disk {i}: actuationDiskSource, a = 1 - Cp/Ct = {a:.6f} "
+                         f"gives Ct {disk.ct:.6f}\n"
+                         f"""disk{i}
 {{
     type            actuationDiskSource;
     fields          (U);

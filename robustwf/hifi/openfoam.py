@@ -564,13 +564,15 @@ def generate_farm(out: str | Path, workdir: str | Path, settings: FarmSettings |
 
     def disks_for(speeds: np.ndarray) -> tuple[foam.Disk, ...]:
         return tuple(foam.Disk(float(x), float(y), float(g), _thrust_coefficient(
-            float(u), 0.0, d), float(u)) for x, y, g, u in zip(x_t, y_t, yaw, speeds))
+            float(u), 0.0, d), float(u)) for x, y, g, u in zip(x_t, y_t, yaw, speeds, strict=False))
 
     base_case = foam.FoamCase(
         name="farm", disks=disks_for(u0), inflow=inflow, x_axis=x_axis, y_axis=y_axis,
         z_axis=z_axis, diameter=d, hub_height=s.hub_height, disk_model=s.disk_model,
         disk_thickness=s.disk_cells * s.cell, iterations=sum(fs.stages), hub_plane=True,
-        probes=tuple((float(x) + 3 * d, float(y), s.hub_height) for x, y in zip(x_t, y_t)),
+        probes=tuple(
+            (float(x) + 3 * d, float(y), s.hub_height) for x, y in zip(x_t, y_t, strict=True)
+        ),
         n_procs=s.n_procs)
     normals = np.array([dk.normal for dk in base_case.disks])
     history: list[list[float]] = [list(map(float, u0))]

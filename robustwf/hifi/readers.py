@@ -180,7 +180,7 @@ def read_sowfa_turbine_output(directory: str | Path, quantities: Iterable[str] |
                 del store[key]
             scale = SOWFA_QUANTITIES[name][1]
             store.update({(float(t), int(i)): float(v) * scale
-                          for t, i, v in zip(time, turbine, values)})
+                          for t, i, v in zip(time, turbine, values, strict=False)})
         if not found:
             raise DataError(name, f"a SOWFA file '{name}' in {root}", "missing")
     times = np.array(sorted({k[0] for s in series.values() for k in s}))
@@ -342,7 +342,7 @@ def _read_vtp(path: Path) -> Surface:
         if "connectivity" in arrays and "offsets" in arrays:
             conn, offs = arrays["connectivity"].astype(int), arrays["offsets"].astype(int)
             starts = np.concatenate([[0], offs[:-1]])
-            faces = tuple(conn[s:e] for s, e in zip(starts, offs))
+            faces = tuple(conn[s:e] for s, e in zip(starts, offs, strict=False))
     point_data = {e.get("Name"): _vtp_array(e, header_type, path).astype(float)
                   for e in piece.findall("./PointData/DataArray")}
     cell_data = {e.get("Name"): _vtp_array(e, header_type, path).astype(float)

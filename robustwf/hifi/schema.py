@@ -13,8 +13,9 @@ Schemas
     rotor diameters, 3, 5, 7, 10 by default), ``y`` (lateral offset from the rotor centre [m])
     and ``z`` (height above ground [m]). Required: ``u`` (case, x_D, y, z) [m/s]; optional
     ``u_background`` (the same points without the turbine), ``v``, ``w`` [m/s], ``tke``
-    [m^2/s^2], ``blockage_factor`` (case, x_D) [-]. Per-case coordinates ``yaw`` [deg, surrogate sign], ``pitch`` [deg],
-    ``inflow`` (inflow type), ``wind_speed`` (U_inf at hub height) [m/s],
+    [m^2/s^2], ``blockage_factor`` (case, x_D) [-]. Per-case coordinates ``yaw`` [deg,
+    surrogate sign], ``pitch`` [deg], ``inflow`` (inflow type), ``wind_speed`` (U_inf at hub
+    height) [m/s],
     ``turbulence_intensity`` [-], ``rotor_diameter`` [m], ``hub_height`` [m].
 ``timeseries`` (:data:`TIMESERIES`)
     Turbine time series. Dims ``time`` [s] and ``turbine``. Variables (each optional, at least
@@ -25,8 +26,8 @@ Schemas
 ``farm_flow`` (:data:`FARM_FLOW`)
     Farm flow fields on a horizontal plane. Dims ``y``, ``x`` [m] (farm frame) and
     ``turbine``. Required ``u`` (y, x) [m/s]; optional ``u_background`` (y, x), ``v`` (y, x)
-    ``blockage_factor`` (x) and per turbine ``turbine_x``, ``turbine_y`` [m], ``yaw``, ``pitch`` [deg], ``power``
-    [W], ``rotor_wind_speed`` [m/s], ``thrust_coefficient`` [-].
+    ``blockage_factor`` (x) and per turbine ``turbine_x``, ``turbine_y`` [m], ``yaw``,
+    ``pitch`` [deg], ``power`` [W], ``rotor_wind_speed`` [m/s], ``thrust_coefficient`` [-].
 """
 
 from __future__ import annotations

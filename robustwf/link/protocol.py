@@ -114,7 +114,8 @@ class FieldLayout:
             if name.startswith("_") or name in _RESERVED_MEASUREMENT_NAMES:
                 raise ConfigError(
                     "layout.inputs",
-                    f"names not starting with '_' and not one of {sorted(_RESERVED_MEASUREMENT_NAMES)}",
+                    "names not starting with '_' and not one of "
+                    f"{sorted(_RESERVED_MEASUREMENT_NAMES)}",
                     name,
                 )
         if len(set(inputs)) != len(inputs):

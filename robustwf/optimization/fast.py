@@ -401,7 +401,8 @@ def _polish_batched(
     f, g = value_and_gradient(z)
     pairs: list[tuple[np.ndarray, np.ndarray]] = []
     success, message, nit = False, "iteration limit", 0
-    for nit in range(1, maxiter + 1):
+    for _ in range(maxiter):
+        nit += 1
         free = ~(((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0)))
         pg = np.where(free, g, 0.0)
         if np.max(np.abs(pg), initial=0.0) <= gtol:

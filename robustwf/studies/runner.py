@@ -212,7 +212,7 @@ class Study:
         """The coordinates of every case, in C order of ``dims``."""
         names = list(self.dims)
         for values in product(*self.dims.values()):
-            yield dict(zip(names, values))
+            yield dict(zip(names, values, strict=False))
 
     def key(self, coords: Mapping[str, Any]) -> str:
         """The key (file stem) of the case at ``coords``; see :func:`case_key`.

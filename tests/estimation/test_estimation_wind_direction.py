@@ -189,6 +189,7 @@ def test_sequential_estimator_predicts_without_measurement(case):
     e0 = est.update(0.0)
     e1 = est.update(100.0, wind_directions_deg=np.full(9, np.nan))
     assert e1.wind_direction_deg == pytest.approx(10.0)
-    assert e1.wind_direction_deg_std**2 == pytest.approx(e0.wind_direction_deg_std**2 + 0.5**2 * 100)
+    expected = e0.wind_direction_deg_std**2 + 0.5**2 * 100
+    assert e1.wind_direction_deg_std**2 == pytest.approx(expected)
     with pytest.raises(InputError, match="time_s"):
         est.update(50.0)

@@ -1,4 +1,5 @@
-"""Risk measures: expectation, CVaR of the loss and worst case, and how they reduce to each other."""
+"""Risk measures: expectation, CVaR of the loss and worst case, and how they reduce to each
+other."""
 
 from __future__ import annotations
 
