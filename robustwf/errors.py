@@ -1,12 +1,25 @@
-"""Typed errors of robustwf.
+"""Typed errors of robustwf, and the one family of value checks that raise them.
 
 Every error that comes from bad input names the field, what was expected and what was
 received, so a user can fix the call without reading the source.
+
+The checks
+    :func:`check_finite`, :func:`check_range`, :func:`check_positive` and :func:`check_bounds`
+    share one conversion and one interval test, so their strictness is stated in their
+    arguments rather than in copies. Every check rejects NaN, infinity, booleans (a bool or a
+    boolean array) and values that are not numbers; an interval says which ends it includes
+    (``closed``); a positive quantity says whether zero is allowed (``allow_zero``); a pair of
+    bounds may be required to lie within an interval (``within``). Each raises ``error``
+    (:class:`InputError` by default, or a subclass such as :class:`ConfigError` for case files)
+    naming the field, and returns the value as a float (a scalar) or a float array.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = [
     "RobustWFError",
@@ -17,6 +30,7 @@ __all__ = [
     "ProtocolError",
     "check_bounds",
     "check_finite",
+    "check_positive",
     "check_range",
 ]
 
@@ -82,8 +96,52 @@ class ProtocolError(InputError):
     """
 
 
-def check_finite(field: str, value: Any) -> None:
-    """Raise :class:`InputError` if ``value`` holds NaN or infinity.
+_CLOSED = ("both", "neither", "left", "right")
+
+
+def _numbers(field: str, value: Any, expected: str, error: type[InputError]) -> np.ndarray:
+    """``value`` as a float array; ``error`` if it holds booleans, non-numbers, NaN or inf."""
+    import numpy as np
+
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind in "bc":
+            raise TypeError("a boolean or complex value")
+        if isinstance(value, (list, tuple)) and any(
+                isinstance(v, (bool, np.bool_)) for v in np.asarray(value, dtype=object).flat):
+            raise TypeError("a boolean in the sequence")
+        arr = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise error(field, expected, value) from err
+    if not np.all(np.isfinite(arr)):
+        raise error(field, expected, value)
+    return arr
+
+
+def _out(arr: np.ndarray) -> float | np.ndarray:
+    return float(arr) if arr.ndim == 0 else arr
+
+
+def _interval(low: float, high: float, closed: str) -> tuple[str, Any]:
+    """The interval's text and its membership test."""
+    if closed not in _CLOSED:
+        raise InputError("closed", f"one of {list(_CLOSED)}", closed)
+    left, right = closed in ("both", "left"), closed in ("both", "right")
+    text = f"{'[' if left else '('}{low}, {high}{']' if right else ')'}"
+
+    def inside(arr: np.ndarray) -> np.ndarray:
+        return (arr >= low if left else arr > low) & (arr <= high if right else arr < high)
+
+    return text, inside
+
+
+def _unit(unit: str) -> str:
+    return f" [{unit}]" if unit else ""
+
+
+def check_finite(field: str, value: Any, *, error: type[InputError] = InputError,
+                 unit: str = "") -> float | np.ndarray:
+    """``value`` as floats, or ``error`` if it holds NaN, infinity or anything but numbers.
 
     Parameters
     ----------
@@ -91,41 +149,22 @@ def check_finite(field: str, value: Any) -> None:
         Name of the argument, shown in the error.
     value
         A number or array-like of numbers.
-    """
-    import numpy as np
-
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise InputError(field, "finite numbers (no NaN or inf)", value)
-
-
-def check_bounds(field: str, value: Any, error: type[InputError] = InputError
-                 ) -> tuple[float, float]:
-    """A pair ``(low, high)`` of finite numbers with ``low < high``, or ``error`` naming
-    ``field``.
-
-    Parameters
-    ----------
-    field
-        Name of the argument or case key, shown in the error.
-    value
-        The pair.
     error
         The error class raised (:class:`InputError`, or :class:`ConfigError` for case files).
+    unit
+        Unit of the value, shown in the error (``"m"``).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The value: a float for a scalar, else a float array.
     """
-    import numpy as np
-
-    try:
-        low, high = (float(v) for v in value)
-    except (TypeError, ValueError) as err:
-        raise error(field, "a pair [low, high]", value) from err
-    if not (np.isfinite(low) and np.isfinite(high) and low < high):
-        raise error(field, "finite bounds with low < high", value)
-    return low, high
+    return _out(_numbers(field, value, f"finite numbers{_unit(unit)} (no NaN or inf)", error))
 
 
-def check_range(field: str, value: Any, low: float, high: float, *, closed: str = "both") -> None:
-    """Raise :class:`InputError` unless every element of ``value`` lies in the interval.
+def check_range(field: str, value: Any, low: float, high: float, *, closed: str = "both",
+                error: type[InputError] = InputError, unit: str = "") -> float | np.ndarray:
+    """``value`` as floats, or ``error`` unless every element is a number in the interval.
 
     Parameters
     ----------
@@ -138,14 +177,97 @@ def check_range(field: str, value: Any, low: float, high: float, *, closed: str 
     closed
         ``"both"`` for [low, high], ``"neither"`` for (low, high), ``"left"`` for [low, high),
         ``"right"`` for (low, high].
+    error
+        The error class raised (:class:`InputError`, or :class:`ConfigError` for case files).
+    unit
+        Unit of the value and bounds, shown in the error (``"deg"``).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The value: a float for a scalar, else a float array.
     """
     import numpy as np
 
-    arr = np.asarray(value, dtype=float)
-    check_finite(field, arr)
-    lo_ok = arr >= low if closed in ("both", "left") else arr > low
-    hi_ok = arr <= high if closed in ("both", "right") else arr < high
-    if not np.all(lo_ok & hi_ok):
-        lb = "[" if closed in ("both", "left") else "("
-        rb = "]" if closed in ("both", "right") else ")"
-        raise InputError(field, f"values in {lb}{low}, {high}{rb}", value)
+    text, inside = _interval(low, high, closed)
+    expected = f"values in {text}{_unit(unit)}"
+    arr = _numbers(field, value, expected, error)
+    if not np.all(inside(arr)):
+        raise error(field, expected, value)
+    return _out(arr)
+
+
+def check_positive(field: str, value: Any, *, allow_zero: bool = False,
+                   error: type[InputError] = InputError, unit: str = "") -> float | np.ndarray:
+    """``value`` as floats, or ``error`` unless every element is a finite number > 0 (>= 0 with
+    ``allow_zero``).
+
+    Parameters
+    ----------
+    field
+        Name of the argument, shown in the error.
+    value
+        A number or array-like of numbers.
+    allow_zero
+        Accept zero (a non-negative quantity).
+    error
+        The error class raised (:class:`InputError`, or :class:`ConfigError` for case files).
+    unit
+        Unit of the value, shown in the error (``"m"``).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The value: a float for a scalar, else a float array.
+    """
+    import numpy as np
+
+    kind = "non-negative" if allow_zero else "positive"
+    plural = isinstance(value, (list, tuple, np.ndarray)) and np.ndim(np.asarray(value,
+                                                                               dtype=object)) > 0
+    expected = (f"{kind} numbers" if plural else f"a {kind} number") + _unit(unit)
+    arr = _numbers(field, value, expected, error)
+    _, inside = _interval(0.0, np.inf, "left" if allow_zero else "neither")
+    if not np.all(inside(arr)):
+        raise error(field, expected, value)
+    return _out(arr)
+
+
+def check_bounds(field: str, value: Any, error: type[InputError] = InputError, *,
+                 within: tuple[float, float] | None = None, closed: str = "both"
+                 ) -> tuple[float, float]:
+    """A pair ``(low, high)`` of finite numbers with ``low < high``, or ``error`` naming
+    ``field``.
+
+    Parameters
+    ----------
+    field
+        Name of the argument or case key, shown in the error.
+    value
+        The pair.
+    error
+        The error class raised (:class:`InputError`, or :class:`ConfigError` for case files).
+    within
+        An interval ``(a, b)`` that both bounds must lie in; ``None`` for any finite bounds.
+    closed
+        Which ends of ``within`` a bound may equal, as for :func:`check_range`.
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)``.
+    """
+    import numpy as np
+
+    try:
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError) as err:
+        raise error(field, "a pair [low, high]", value) from err
+    expected = "finite bounds with low < high"
+    if within is not None:
+        text, inside = _interval(float(within[0]), float(within[1]), closed)
+        expected += f" in {text}"
+    pair = _numbers(field, list(value), expected, error)
+    if not low < high or (within is not None and not np.all(inside(pair))):
+        raise error(field, expected, value)
+    return low, high

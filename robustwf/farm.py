@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robustwf.errors import ConfigError
+from robustwf.errors import ConfigError, check_finite
 from robustwf.turbine import Turbine, nrel5mw
 
 __all__ = ["Farm", "load_windio_farm"]
@@ -43,8 +43,7 @@ class Farm:
                 "two 1-D coordinate lists of equal, non-zero length",
                 (x.shape, y.shape),
             )
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-            raise ConfigError("farm.x/farm.y", "finite coordinates [m]", (x, y))
+        check_finite("farm.x/farm.y", (x, y), error=ConfigError, unit="m")
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
 

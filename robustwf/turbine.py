@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 from scipy.interpolate import RegularGridInterpolator
 
 from robustwf.datafiles import data_path
-from robustwf.errors import ConfigError
+from robustwf.errors import ConfigError, check_finite, check_positive
 
 __all__ = [
     "Turbine",
@@ -154,8 +154,9 @@ class Turbine:
 
     def __post_init__(self) -> None:
         for name in ("wind_speed", "power", "ct"):
-            arr = np.asarray(getattr(self, name), dtype=float)
-            if arr.ndim != 1 or arr.size < 2 or not np.all(np.isfinite(arr)):
+            arr = np.atleast_1d(check_finite(f"turbine.{name}", getattr(self, name),
+                                             error=ConfigError))
+            if arr.ndim != 1 or arr.size < 2:
                 raise ConfigError(
                     f"turbine.{name}", "a 1-D table of at least 2 finite numbers", arr
                 )
@@ -168,10 +169,9 @@ class Turbine:
             )
         if np.any(np.diff(self.wind_speed) <= 0):
             raise ConfigError("turbine.wind_speed", "strictly increasing values", self.wind_speed)
-        for name in ("rotor_diameter", "hub_height", "ref_air_density"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ConfigError(f"turbine.{name}", "a positive number", value)
+        for name, unit in (("rotor_diameter", "m"), ("hub_height", "m"),
+                           ("ref_air_density", "kg/m^3")):
+            check_positive(f"turbine.{name}", getattr(self, name), error=ConfigError, unit=unit)
 
     @property
     def rotor_area(self) -> float:
@@ -351,16 +351,6 @@ def _curve(mapping: Any, where: str, xkey: str, ykey: str) -> tuple[np.ndarray, 
     return x, y
 
 
-def _positive_float(value: Any, field: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(field, "a positive number [m]", value) from err
-    if not (np.isfinite(out) and out > 0):
-        raise ConfigError(field, "a positive number [m]", value)
-    return out
-
-
 def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.225) -> Turbine:
     """Load a turbine from a windIO ``turbine`` YAML file or mapping.
 
@@ -400,8 +390,9 @@ def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.22
         )
     if "Ct_curve" not in perf:
         raise ConfigError("turbine.performance.Ct_curve", "a Ct curve (missing)", sorted(perf))
-    d = _positive_float(data["rotor_diameter"], "turbine.rotor_diameter")
-    hub = _positive_float(data["hub_height"], "turbine.hub_height")
+    d = check_positive("turbine.rotor_diameter", data["rotor_diameter"], error=ConfigError,
+                       unit="m")
+    hub = check_positive("turbine.hub_height", data["hub_height"], error=ConfigError, unit="m")
     ws_ct, ct = _curve(
         perf["Ct_curve"], "turbine.performance.Ct_curve", "Ct_wind_speeds", "Ct_values"
     )
