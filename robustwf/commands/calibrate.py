@@ -205,7 +205,7 @@ def run_validate(args: argparse.Namespace) -> int:
     if args.out is not None:
         save(result.dataset, args.out)
     if args.figures is not None:
-        from robustwf.hifi import figures
+        from robustwf.plotting import calibration as figures
 
         for path in figures.validation_figures(result, args.figures):
             progress(f"wrote {path}")
