@@ -16,6 +16,7 @@ The checks
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -100,29 +101,35 @@ _CLOSED = ("both", "neither", "left", "right")
 
 
 def _numbers(field: str, value: Any, expected: str, error: type[InputError]) -> np.ndarray:
-    """``value`` as a float array; ``error`` if it holds booleans, non-numbers, NaN or inf."""
+    """``value`` as a float array; ``error`` if it holds booleans, complex numbers, anything
+    else that is not a number, NaN or inf."""
     import numpy as np
 
     try:
         raw = np.asarray(value)
-        if raw.dtype.kind in "bc":
-            raise TypeError("a boolean or complex value")
-        if isinstance(value, (list, tuple)) and any(
-                isinstance(v, (bool, np.bool_)) for v in np.asarray(value, dtype=object).flat):
-            raise TypeError("a boolean in the sequence")
-        arr = np.asarray(raw, dtype=float)
+        arr = None if raw.dtype.kind in "bc" else np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as err:
         raise error(field, expected, value) from err
-    if not np.all(np.isfinite(arr)):
+    has_bool = arr is None or (isinstance(value, (list, tuple)) and any(
+        isinstance(v, (bool, np.bool_)) for v in np.asarray(value, dtype=object).flat))
+    if has_bool or not np.all(np.isfinite(arr)):
         raise error(field, expected, value)
     return arr
 
 
-def _out(arr: np.ndarray) -> float | np.ndarray:
+def _checked(field: str, value: Any, expected: str, error: type[InputError],
+             inside: Callable[[np.ndarray], np.ndarray] | None = None) -> float | np.ndarray:
+    """``value`` as a float (a scalar) or a float array, every element finite and ``inside``."""
+    import numpy as np
+
+    arr = _numbers(field, value, expected, error)
+    if inside is not None and not np.all(inside(arr)):
+        raise error(field, expected, value)
     return float(arr) if arr.ndim == 0 else arr
 
 
-def _interval(low: float, high: float, closed: str) -> tuple[str, Any]:
+def _interval(low: float, high: float, closed: str
+              ) -> tuple[str, Callable[[np.ndarray], np.ndarray]]:
     """The interval's text and its membership test."""
     if closed not in _CLOSED:
         raise InputError("closed", f"one of {list(_CLOSED)}", closed)
@@ -159,7 +166,7 @@ def check_finite(field: str, value: Any, *, error: type[InputError] = InputError
     float or numpy.ndarray
         The value: a float for a scalar, else a float array.
     """
-    return _out(_numbers(field, value, f"finite numbers{_unit(unit)} (no NaN or inf)", error))
+    return _checked(field, value, f"finite numbers{_unit(unit)} (no NaN or inf)", error)
 
 
 def check_range(field: str, value: Any, low: float, high: float, *, closed: str = "both",
@@ -187,14 +194,8 @@ def check_range(field: str, value: Any, low: float, high: float, *, closed: str 
     float or numpy.ndarray
         The value: a float for a scalar, else a float array.
     """
-    import numpy as np
-
     text, inside = _interval(low, high, closed)
-    expected = f"values in {text}{_unit(unit)}"
-    arr = _numbers(field, value, expected, error)
-    if not np.all(inside(arr)):
-        raise error(field, expected, value)
-    return _out(arr)
+    return _checked(field, value, f"values in {text}{_unit(unit)}", error, inside)
 
 
 def check_positive(field: str, value: Any, *, allow_zero: bool = False,
@@ -220,17 +221,11 @@ def check_positive(field: str, value: Any, *, allow_zero: bool = False,
     float or numpy.ndarray
         The value: a float for a scalar, else a float array.
     """
-    import numpy as np
-
     kind = "non-negative" if allow_zero else "positive"
-    plural = isinstance(value, (list, tuple, np.ndarray)) and np.ndim(np.asarray(value,
-                                                                               dtype=object)) > 0
+    plural = isinstance(value, (list, tuple)) or getattr(value, "ndim", 0) > 0
     expected = (f"{kind} numbers" if plural else f"a {kind} number") + _unit(unit)
-    arr = _numbers(field, value, expected, error)
-    _, inside = _interval(0.0, np.inf, "left" if allow_zero else "neither")
-    if not np.all(inside(arr)):
-        raise error(field, expected, value)
-    return _out(arr)
+    _, inside = _interval(0.0, float("inf"), "left" if allow_zero else "neither")
+    return _checked(field, value, expected, error, inside)
 
 
 def check_bounds(field: str, value: Any, error: type[InputError] = InputError, *,

@@ -141,6 +141,28 @@ def test_argument_errors(clean):
     assert err.value.field == "yaw"
 
 
+def test_bounds_and_noise_go_through_the_check_family(clean):
+    with pytest.raises(InputError) as err:
+        calibrate(clean, params=("ka",), bounds={"ka": (0.1, float("nan"))})
+    assert err.value.field == "bounds.ka"
+    with pytest.raises(InputError) as err:
+        calibrate(clean, params=("ka",), bounds={"ka": "wide"})
+    assert err.value.field == "bounds.ka"
+    for noise in (-0.1, float("nan"), True):
+        with pytest.raises(InputError) as err:
+            synthetic_slices(clean, TRUTH, noise_std=noise)
+        assert err.value.field == "noise_std"
+
+
+def test_the_package_keeps_one_job_per_module():
+    import robustwf.calibration as pkg
+    from robustwf.calibration import fit, slices, synthetic, validation
+
+    assert pkg.calibrate is fit.calibrate and pkg.SliceProblem is slices.SliceProblem
+    assert pkg.synthetic_slices is synthetic.synthetic_slices
+    assert pkg.validate_farm is validation.validate_farm
+
+
 def test_uniform_reference_ignores_the_background():
     ds = template(shear=0.0)
     problem = SliceProblem.from_dataset(synthetic_slices(ds, TRUTH, reference="uniform"),
@@ -255,3 +277,21 @@ def test_blockage_factor_scales_the_background():
     assert np.abs(r_on).max() < 1e-5  # float32 data
     np.testing.assert_allclose(r_off[:, far], -0.02 / 1.02 * syn["u"].values.reshape(
         r_off.shape)[:, far], rtol=1e-3, atol=1e-6)
+
+
+def test_calibration_figures_are_written_from_plotting(clean, tmp_path):
+    from robustwf.hifi import figures as old_path
+    from robustwf.plotting import rmse_by_distance, slice_comparison, validation_figures
+
+    assert old_path.validation_figures is validation_figures
+    nominal = parameter_set("bastankhah2016", "florisse_m")
+    paths = [slice_comparison(clean, {"truth": TRUTH, "nominal": nominal},
+                              tmp_path / "slice.png", case="c0", x_D=5.0),
+             rmse_by_distance({"truth": {3.0: 0.0, 5.0: 0.0}, "nominal": {3.0: 0.2, 5.0: 0.1}},
+                              tmp_path / "rmse.png")]
+    result = validate_farm(farm_flow_from_surrogate(TRUTH), {"truth": TRUTH, "nominal": nominal})
+    paths += validation_figures(result, tmp_path / "validation")
+    assert [p.name for p in paths[2:]] == ["validation_flow.png", "validation_wake_profiles.png",
+                                           "validation_power.png"]
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", p

@@ -146,6 +146,10 @@ def test_pitch_never_raises_power_above_rated(u):
     (dict(rotor_diameter=-1.0), "turbine.rotor_diameter"),
     (dict(hub_height=0.0), "turbine.hub_height"),
     (dict(ref_air_density=float("nan")), "turbine.ref_air_density"),
+    (dict(ct=["0.8", "high", "0.1"]), "turbine.ct"),
+    (dict(wind_speed=np.array([True, False, True])), "turbine.wind_speed"),
+    (dict(hub_height=True), "turbine.hub_height"),
+    (dict(rotor_diameter="wide"), "turbine.rotor_diameter"),
 ])
 def test_turbine_checks_its_tables(change, field):
     base = dict(name="t", rotor_diameter=100.0, hub_height=80.0,
@@ -272,3 +276,10 @@ def test_windio_non_numeric_geometry_names_the_field():
     with pytest.raises(ConfigError) as err:
         load_windio_turbine(add(windio(), "ninety", "hub_height"))
     assert err.value.field == "turbine.hub_height"
+
+
+def test_windio_geometry_errors_name_the_unit():
+    with pytest.raises(ConfigError) as err:
+        load_windio_turbine(add(windio(), -90.0, "hub_height"))
+    assert err.value.field == "turbine.hub_height"
+    assert err.value.expected == "a positive number [m]"
