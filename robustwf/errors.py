@@ -175,8 +175,6 @@ def check_range(field: str, value: Any, low: float, high: float, *, closed: str 
 
     Parameters
     ----------
-    field
-        Name of the argument, shown in the error.
     value
         A number or array-like of numbers; NaN and infinity are rejected.
     low, high
@@ -184,10 +182,8 @@ def check_range(field: str, value: Any, low: float, high: float, *, closed: str 
     closed
         ``"both"`` for [low, high], ``"neither"`` for (low, high), ``"left"`` for [low, high),
         ``"right"`` for (low, high].
-    error
-        The error class raised (:class:`InputError`, or :class:`ConfigError` for case files).
-    unit
-        Unit of the value and bounds, shown in the error (``"deg"``).
+    field, error, unit
+        As for :func:`check_finite` (the unit is that of the value and the bounds).
 
     Returns
     -------
@@ -205,16 +201,12 @@ def check_positive(field: str, value: Any, *, allow_zero: bool = False,
 
     Parameters
     ----------
-    field
-        Name of the argument, shown in the error.
     value
         A number or array-like of numbers.
     allow_zero
         Accept zero (a non-negative quantity).
-    error
-        The error class raised (:class:`InputError`, or :class:`ConfigError` for case files).
-    unit
-        Unit of the value, shown in the error (``"m"``).
+    field, error, unit
+        As for :func:`check_finite`.
 
     Returns
     -------
