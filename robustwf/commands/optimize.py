@@ -13,6 +13,8 @@ from robustwf.commands.common import (
     inflow_from_args,
     print_json,
 )
+from robustwf.optimization.objectives import OBJECTIVES
+from robustwf.optimization.settings import SOLVERS
 
 __all__ = ["register", "run"]
 
@@ -60,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--objective",
-        choices=["expected", "cvar", "worst"],
+        choices=list(OBJECTIVES),
         default="expected",
         help="expected farm power (default), CVaR of the power loss, or worst case",
     )
@@ -91,7 +93,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--solver",
-        choices=["fast", "scp"],
+        choices=list(SOLVERS),
         default="fast",
         help="fast: batched sweep + L-BFGS-B/SLSQP (default); scp: cvxpy "
         "sequential convex programme",

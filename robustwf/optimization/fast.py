@@ -10,16 +10,19 @@ sign of the yaw, so a local method started at zero yaw sits on a saddle. The sol
    Fleming et al. 2022, batched per group instead of per turbine);
 2. **polishes** the sweep's result with a quasi-Newton method on batched finite-difference
    gradients (the point, its ``n`` or ``2n`` perturbations and all scenarios in one call): for
-   the expected power a projected L-BFGS whose backtracking line search evaluates all its trial
-   steps in one more call (or scipy's L-BFGS-B, ``polish="lbfgsb"``, which needs a gradient
-   batch at every trial); SLSQP on the epigraph form (worst case) or the Rockafellar-Uryasev
-   form (CVaR), whose constraint Jacobian is the per-scenario Jacobian of the same call;
+   a smooth objective (the expected power) a projected L-BFGS whose backtracking line search
+   evaluates all its trial steps in one more call (or scipy's L-BFGS-B, ``polish="lbfgsb"``,
+   which needs a gradient batch at every trial); for a non-smooth one SLSQP on its epigraph
+   (:meth:`robustwf.optimization.objectives.Objective.epigraph`: the epigraph form of the worst
+   case, the Rockafellar-Uryasev form of CVaR), whose constraint Jacobian is the per-scenario
+   Jacobian of the same call;
 3. **refines** with a batched coordinate pattern search (moves of +-1, +-0.25 and +-0.05 deg of
    every variable, all in one call per round), because the surrogate's added-turbulence
    overlap makes the objective jump by a few hundred W to a few kW where a wake edge crosses a
    rotor point, and a gradient method stops on the near side of such a step.
 
-The best candidate evaluated anywhere is returned.
+The best candidate evaluated anywhere is returned. The settings are a
+:class:`~robustwf.optimization.settings.FastSolverSettings`, validated when made.
 
 References
 ----------
@@ -36,16 +39,9 @@ from scipy.optimize import OptimizeResult, minimize
 
 from robustwf.errors import InputError
 from robustwf.optimization.problem import YawProblem
+from robustwf.optimization.settings import FastSolverSettings, check_count
 
-__all__ = [
-    "SolverOutput",
-    "check_count",
-    "check_positive",
-    "check_steps",
-    "refine",
-    "solve_fast",
-    "sweep",
-]
+__all__ = ["SolverOutput", "refine", "solve_fast", "sweep"]
 
 
 @dataclass
@@ -71,58 +67,6 @@ class SolverOutput:
     status: str
     success: bool
     message: str
-
-
-def check_positive(name: str, value: float) -> float:
-    """Validate a positive finite number.
-
-    Parameters
-    ----------
-    name
-        Name of the argument, shown in the error.
-    value
-        The number.
-    """
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as err:
-        raise InputError(name, "a positive number", value) from err
-    if not (np.isfinite(value) and value > 0):
-        raise InputError(name, "a positive number", value)
-    return value
-
-
-def check_steps(name: str, steps: tuple[float, ...]) -> tuple[float, ...]:
-    """Validate a sequence of positive step sizes [deg].
-
-    Parameters
-    ----------
-    name
-        Name of the argument, shown in the error.
-    steps
-        The step sizes [deg].
-    """
-    try:
-        return tuple(check_positive(name, v) for v in steps)
-    except TypeError as err:
-        raise InputError(name, "a sequence of positive step sizes [deg]", steps) from err
-
-
-def check_count(name: str, value: int, low: int = 1) -> int:
-    """Validate an integer count >= ``low``.
-
-    Parameters
-    ----------
-    name
-        Name of the argument, shown in the error.
-    value
-        The count; ``bool`` is rejected.
-    low
-        The smallest count allowed.
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise InputError(name, f"an integer >= {low}", value)
-    return int(value)
 
 
 def sweep(
@@ -312,7 +256,16 @@ def _penalty_gradient(problem: YawProblem, x: np.ndarray) -> np.ndarray:
     return grad
 
 
-def _polish_expected(
+def _smooth_gradient(
+    problem: YawProblem, x: np.ndarray, p_s: np.ndarray, jac_sn: np.ndarray
+) -> np.ndarray:
+    """Gradient [W/deg] (n,) of a smooth objective minus the travel penalty: the objective's
+    derivative in the scenario powers times their Jacobian."""
+    dr_dp = problem.risk_measure.gradient(p_s[None, :], problem.scenarios.weights)[0]
+    return dr_dp @ jac_sn - _penalty_gradient(problem, x)
+
+
+def _polish_lbfgsb(
     problem: YawProblem,
     x: np.ndarray,
     cache: _Cache,
@@ -322,12 +275,11 @@ def _polish_expected(
     ftol: float,
     gtol: float,
 ):
-    w = problem.scenarios.weights
 
     def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
         xx = z * scale_x
-        value, _, jac = cache(xx)
-        grad = w @ jac - _penalty_gradient(problem, xx)
+        value, p_s, jac = cache(xx)
+        grad = _smooth_gradient(problem, xx, p_s, jac)
         return -value / scale_f, -grad * scale_x / scale_f
 
     bounds = problem.bounds / scale_x
@@ -387,14 +339,13 @@ def _polish_batched(
     gradient at every trial), which matters where the objective's jumps make line searches
     fail and for large farms.
     """
-    w = problem.scenarios.weights
     lo, hi = (problem.bounds / scale_x).T
     steps = 0.5 ** np.arange(n_steps)
 
     def value_and_gradient(z: np.ndarray) -> tuple[float, np.ndarray]:
         xx = z * scale_x
-        value, _, jac = cache(xx)
-        grad = w @ jac - _penalty_gradient(problem, xx)
+        value, p_s, jac = cache(xx)
+        grad = _smooth_gradient(problem, xx, p_s, jac)
         return -value / scale_f, -grad * scale_x / scale_f
 
     z = np.clip(x / scale_x, lo, hi)
@@ -434,7 +385,7 @@ def _polish_batched(
     return OptimizeResult(x=z * scale_x, fun=f, nit=nit, success=success, message=message)
 
 
-def _polish_risk(
+def _polish_epigraph(
     problem: YawProblem,
     x: np.ndarray,
     cache: _Cache,
@@ -443,27 +394,27 @@ def _polish_risk(
     maxiter: int,
     ftol: float,
 ):
-    """SLSQP on the epigraph (worst case) or Rockafellar-Uryasev (CVaR) form.
+    """SLSQP on the objective's epigraph: ``t <= P_s`` (worst case) or the
+    Rockafellar-Uryasev form ``t - z_s <= P_s``, ``z >= 0`` (CVaR).
 
     Variables ``[x / scale_x, (t - t0) / scale_t, z / scale_t]`` with ``scale_t`` the spread of
-    the scenario powers, so that every variable moves on a similar scale.
+    the constrained scenario powers, so that every variable moves on a similar scale.
     """
     n = x.size
-    w = problem.scenarios.weights
-    worst = problem.objective == "worst" or problem.alpha >= 1.0
-    keep = w > 0 if worst else np.ones(w.size, dtype=bool)
-    n_s = int(keep.sum())
-    n_aux = 0 if worst else n_s
-    w_tail = w[keep] / (1.0 - problem.alpha) if not worst else None
+    epigraph = problem.risk_measure.epigraph(problem.scenarios.weights)
+    slack = epigraph.slack_weights is not None
     _, p0 = cache.values(x)
-    q0 = p0[keep] / scale_f
+    q0 = epigraph.select(p0) / scale_f
+    n_s = q0.size
+    n_aux = n_s if slack else 0
+    w_tail = epigraph.slack_weights / epigraph.tail if slack else None
     t0 = float(q0.min())
     scale_t = max(float(q0.max() - q0.min()), 1e-4)
 
     def fun(v: np.ndarray) -> float:
         xx = v[:n] * scale_x
         out = -(t0 + scale_t * v[n]) + problem.penalty(xx[None, :])[0] / scale_f
-        if not worst:
+        if slack:
             out += scale_t * (w_tail @ v[n + 1 :])
         return out
 
@@ -471,19 +422,19 @@ def _polish_risk(
         g = np.zeros(v.size)
         g[:n] = _penalty_gradient(problem, v[:n] * scale_x) * scale_x / scale_f
         g[n] = -scale_t
-        if not worst:
+        if slack:
             g[n + 1 :] = scale_t * w_tail
         return g
 
     def cons(v: np.ndarray) -> np.ndarray:
         _, p_s = cache.values(v[:n] * scale_x)
-        out = (p_s[keep] / scale_f - t0) / scale_t - v[n]
-        return out if worst else out + v[n + 1 :]
+        out = (epigraph.select(p_s) / scale_f - t0) / scale_t - v[n]
+        return out + v[n + 1 :] if slack else out
 
     def cons_jac(v: np.ndarray) -> np.ndarray:
         _, _, jac_sn = cache(v[:n] * scale_x)
-        blocks = [jac_sn[keep] * scale_x / scale_f / scale_t, -np.ones((n_s, 1))]
-        if not worst:
+        blocks = [epigraph.select(jac_sn.T).T * scale_x / scale_f / scale_t, -np.ones((n_s, 1))]
+        if slack:
             blocks.append(np.eye(n_s))
         return np.hstack(blocks)
 
@@ -503,20 +454,15 @@ def _polish_risk(
 def solve_fast(
     problem: YawProblem,
     x0: np.ndarray | None = None,
-    *,
-    global_stage: bool = True,
-    sweep_points: int = 5,
-    sweep_passes: int = 1,
-    group_tolerance: float = 1.0,
-    fd_step: float = 0.01,
-    fd_scheme: str = "central",
-    refine_steps: tuple[float, ...] = (1.0, 0.25, 0.05),
-    polish: str = "batched",
-    maxiter: int = 100,
-    ftol: float | None = None,
-    gtol: float = 1e-8,
+    settings: FastSolverSettings | None = None,
 ) -> SolverOutput:
-    """Solve ``problem``: batched sweep, finite-difference gradient polish, batched refine.
+    """Solve ``problem``: batched sweep, local polish, batched refine.
+
+    The polish of a smooth objective (:attr:`~robustwf.optimization.objectives.Objective.smooth`)
+    is L-BFGS on its finite-difference gradient; that of a non-smooth one SLSQP on its epigraph
+    (:meth:`~robustwf.optimization.objectives.Objective.epigraph`). A second gradient polish
+    after the refine gains next to nothing: the refined point usually sits on the edge of a jump,
+    where finite differences point across the jump and the line search fails.
 
     Parameters
     ----------
@@ -524,68 +470,37 @@ def solve_fast(
         The problem (its counters and best-seen candidate are updated).
     x0
         Start yaw [deg] (T,) or decision vector (n,); default zero yaw.
-    global_stage
-        Run the serial-refine sweep before the polish.
-    sweep_points, sweep_passes, group_tolerance
-        See :func:`sweep`.
-    fd_step
-        Finite-difference step [deg].
-    fd_scheme
-        ``"central"`` (2n + 1 candidates per gradient) or ``"forward"`` (n + 1).
-    refine_steps
-        Step sizes [deg] of the coordinate pattern search (:func:`refine`) after the polish
-        (``()`` skips it). A second gradient polish after it gains next to nothing: the
-        refined point usually sits on the edge of a jump, where finite differences point
-        across the jump and the line search fails.
-    polish
-        Local method for the expected power: ``"batched"`` (projected L-BFGS with a batched
-        line search, default) or ``"lbfgsb"`` (scipy's L-BFGS-B). The risk objectives always
-        use SLSQP.
-    maxiter
-        Iteration limit of the polish.
-    ftol
-        Objective tolerance of the polish, relative to the objective: L-BFGS's ``ftol``
-        (default 1e-10) or SLSQP's (default 1e-6; the surrogate's added-turbulence overlap
-        makes the objective jump by a few kW where a wake edge crosses a rotor point, and SLSQP
-        creeps along such steps for long at tighter tolerances).
-    gtol
-        Projected-gradient tolerance of L-BFGS (objective scaled by its best value, yaw by
-        10 deg).
+    settings
+        The solver's settings (default :class:`~robustwf.optimization.settings.FastSolverSettings`
+        with its defaults).
     """
-    fd_step = check_positive("fd_step", fd_step)
-    refine_steps = check_steps("refine_steps", refine_steps)
-    if polish not in ("batched", "lbfgsb"):
-        raise InputError("polish", "'batched' or 'lbfgsb'", polish)
-    maxiter = check_count("maxiter", maxiter)
+    s = FastSolverSettings() if settings is None else settings
+    if not isinstance(s, FastSolverSettings):
+        raise InputError("settings", "a FastSolverSettings", settings)
     x = problem.initial(x0)
     baseline = problem.baseline()
     iterations = 0
-    if global_stage:
+    if s.global_stage:
         x, calls = sweep(
-            problem, x, sweep_points, sweep_passes, group_tolerance, extra=baseline[None, :]
+            problem, x, s.sweep_points, s.sweep_passes, s.group_tolerance, extra=baseline[None, :]
         )
         iterations += calls
-    cache = _Cache(problem, fd_step, fd_scheme)
+    cache = _Cache(problem, s.fd_step, s.fd_scheme)
     value, _ = cache.values(x)
     if problem.best_x is not None and problem.best_value > value:
         x = problem.best_x.copy()
     scale_f = max(abs(problem.best_value), 1.0)
     scale_x = 10.0
-    if problem.objective == "expected" and polish == "batched":
-        res = _polish_batched(
-            problem, x, cache, scale_x, scale_f, maxiter, 1e-10 if ftol is None else ftol, gtol
-        )
-    elif problem.objective == "expected":
-        res = _polish_expected(
-            problem, x, cache, scale_x, scale_f, maxiter, 1e-10 if ftol is None else ftol, gtol
+    if not problem.risk_measure.smooth:
+        res = _polish_epigraph(
+            problem, x, cache, scale_x, scale_f, s.maxiter, s.epigraph_ftol()
         )
     else:
-        res = _polish_risk(
-            problem, x, cache, scale_x, scale_f, maxiter, 1e-6 if ftol is None else ftol
-        )
+        polish = _polish_batched if s.polish == "batched" else _polish_lbfgsb
+        res = polish(problem, x, cache, scale_x, scale_f, s.maxiter, s.smooth_ftol(), s.gtol)
     iterations += int(res.nit)
-    if refine_steps:
-        iterations += refine(problem, problem.best_x, refine_steps)[1]
+    if s.refine_steps:
+        iterations += refine(problem, problem.best_x, s.refine_steps)[1]
     status = "converged" if res.success else "stopped"
     return SolverOutput(
         x=problem.best_x.copy(),

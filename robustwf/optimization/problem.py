@@ -27,8 +27,9 @@ from numpy.typing import ArrayLike
 from robustwf.conventions import heading_from_yaw
 from robustwf.errors import InputError
 from robustwf.farm import Farm
-from robustwf.optimization.objectives import OBJECTIVES, check_objective
+from robustwf.optimization.objectives import make_objective
 from robustwf.optimization.scenarios import Scenarios
+from robustwf.optimization.settings import FD_SCHEMES
 from robustwf.solver import Controls, RotorGrid, evaluate, rotate_to_wind_frame
 from robustwf.wake.models import WakeModel, get_model
 
@@ -99,7 +100,8 @@ class YawProblem:
     scenarios
         Weighted ambient conditions and the nominal wind direction.
     objective
-        ``"expected"``, ``"cvar"`` or ``"worst"`` (see :mod:`robustwf.optimization.objectives`).
+        A name of :data:`~robustwf.optimization.objectives.OBJECTIVES`: ``"expected"``,
+        ``"cvar"`` or ``"worst"``; the objective object is :attr:`risk_measure`.
     alpha
         CVaR level in [0, 1] (used by ``"cvar"``).
     yaw_bounds
@@ -146,8 +148,9 @@ class YawProblem:
         self.farm = farm
         self.model = get_model(model)
         self.scenarios = scenarios
+        self.risk_measure = make_objective(objective, alpha)
         self.objective = objective
-        self.alpha = check_objective(objective, alpha)
+        self.alpha = float(alpha)
         self.yaw_frame = yaw_frame
         self.rotor_grid = rotor_grid
         n_t = farm.n_turbines
@@ -300,8 +303,7 @@ class YawProblem:
         x_kn
             The candidate decision vectors, (K, n).
         """
-        w = self.scenarios.weights
-        return OBJECTIVES[self.objective](p_ks, w, self.alpha) - self.penalty(x_kn)
+        return self.risk_measure.value(p_ks, self.scenarios.weights) - self.penalty(x_kn)
 
     def evaluate(self, x_kn: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Objective values (K,) [W] and scenario powers (K, S) [W] of candidates (K, n).
@@ -362,8 +364,8 @@ class YawProblem:
         extra_values
             Objective values of ``extra`` [W], (M,).
         """
-        if scheme not in ("central", "forward"):
-            raise InputError("scheme", "'central' or 'forward'", scheme)
+        if scheme not in FD_SCHEMES:
+            raise InputError("scheme", f"one of {list(FD_SCHEMES)}", scheme)
         n = x.size
         lo, hi = self.bounds.T
         upper = np.minimum(x + step, hi)
