@@ -36,6 +36,7 @@ from robustwf.conventions import wind_direction_from_paper
 from robustwf.errors import ConfigError, InputError, check_bounds
 from robustwf.estimation.base import ESTIMATOR_KEYS
 from robustwf.link.controller import Measurements, Setpoints
+from robustwf.optimization.settings import check_optimizer
 
 __all__ = [
     "CONTROLLER_KEYS",
@@ -143,6 +144,7 @@ class ControllerSettings:
         check_bounds("yaw_bounds", self.yaw_bounds)
         if self.pitch_bounds is not None:
             check_bounds("pitch_bounds", self.pitch_bounds)
+        check_optimizer(self.objective, self.alpha, self.solver, self.yaw_frame)
 
     @classmethod
     def from_case(cls, case: Case, **overrides: Any) -> ControllerSettings:

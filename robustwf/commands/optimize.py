@@ -14,7 +14,7 @@ from robustwf.commands.common import (
     print_json,
 )
 from robustwf.optimization.objectives import OBJECTIVES
-from robustwf.optimization.settings import SOLVERS
+from robustwf.optimization.settings import SOLVERS, YAW_FRAMES
 
 __all__ = ["register", "run"]
 
@@ -86,7 +86,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--yaw-frame",
-        choices=["heading", "wind"],
+        choices=list(YAW_FRAMES),
         default="heading",
         help="heading: the nacelle heading is held while the wind direction varies "
         "(default); wind: the misalignment is held (the 2019 code)",

@@ -25,17 +25,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robustwf.conventions import heading_from_yaw
-from robustwf.errors import InputError
+from robustwf.errors import InputError, check_finite, check_range
 from robustwf.farm import Farm
 from robustwf.optimization.objectives import make_objective
 from robustwf.optimization.scenarios import Scenarios
-from robustwf.optimization.settings import FD_SCHEMES
+from robustwf.optimization.settings import FD_SCHEMES, YAW_FRAMES
 from robustwf.solver import Controls, RotorGrid, evaluate, rotate_to_wind_frame
 from robustwf.wake.models import WakeModel, get_model
 
 __all__ = ["YAW_FRAMES", "Counters", "YawProblem", "as_bounds"]
-
-YAW_FRAMES = ("heading", "wind")
 
 
 @dataclass
@@ -79,8 +77,7 @@ def as_bounds(name: str, bounds: ArrayLike, n: int, *, limit: float | None = Non
         arr = np.broadcast_to(arr, (n, 2))
     if arr.shape != (n, 2):
         raise InputError(name, f"(low, high) or an array of shape ({n}, 2) [deg]", arr.shape)
-    if not np.all(np.isfinite(arr)):
-        raise InputError(name, "finite bounds (no NaN or inf)", bounds)
+    check_finite(name, arr)
     if np.any(arr[:, 0] > arr[:, 1]):
         raise InputError(name, "low <= high for every turbine (bounds are inverted)", bounds)
     if limit is not None and np.any(np.abs(arr) >= limit):
@@ -172,8 +169,7 @@ class YawProblem:
         else:
             self.pitch_bounds = None
             fixed = np.asarray(pitch, dtype=float)
-            if not np.all(np.isfinite(fixed)):
-                raise InputError("pitch", "finite numbers [deg]", pitch)
+            check_finite("pitch", fixed)
             try:
                 self.fixed_pitch = np.array(np.broadcast_to(fixed, (n_t,)))
             except ValueError as err:
@@ -189,8 +185,7 @@ class YawProblem:
             raise InputError(
                 "yaw_travel_penalty", "a number >= 0 [W/deg^2]", yaw_travel_penalty
             ) from err
-        if not (np.isfinite(self.yaw_travel_penalty) and self.yaw_travel_penalty >= 0):
-            raise InputError("yaw_travel_penalty", "a number >= 0 [W/deg^2]", yaw_travel_penalty)
+        check_range("yaw_travel_penalty", self.yaw_travel_penalty, 0.0, np.inf, closed="left")
         self.counters = Counters()
         self.best_x: np.ndarray | None = None
         self.best_value = -np.inf

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from robustwf.errors import InputError, check_range
+from robustwf.optimization.objectives import make_objective
 
 if TYPE_CHECKING:
     from robustwf.optimization.fast import SolverOutput
@@ -32,15 +33,19 @@ __all__ = [
     "FD_SCHEMES",
     "POLISH_METHODS",
     "SOLVERS",
+    "YAW_FRAMES",
     "FastSolverSettings",
     "ScpSettings",
     "SolverSettings",
     "check_count",
+    "check_optimizer",
     "check_positive",
     "check_steps",
     "solver_settings",
 ]
 
+#: frames of the yaw set-points (:mod:`robustwf.optimization.problem`)
+YAW_FRAMES = ("heading", "wind")
 #: finite-difference schemes of :meth:`robustwf.optimization.problem.YawProblem.gradient_batch`
 FD_SCHEMES = ("central", "forward")
 #: local methods of the fast solver for a smooth objective
@@ -321,8 +326,7 @@ def solver_settings(
         ``None`` (the defaults), a mapping of setting names to values, or the solver's settings
         object itself.
     """
-    if not isinstance(solver, str) or solver not in SOLVERS:
-        raise InputError("solver", f"one of {sorted(SOLVERS)}", solver)
+    _choice("solver", solver, tuple(SOLVERS))
     cls = SOLVERS[solver]
     if options is None:
         return cls()
@@ -337,3 +341,26 @@ def solver_settings(
     if unknown:
         raise InputError("options", f"keys among {known} (options of solver {solver!r})", unknown)
     return cls(**options)
+
+
+def check_optimizer(objective: str, alpha: float, solver: str, yaw_frame: str = "heading") -> None:
+    """Validate the names and level an optimisation is chosen by, against the registries.
+
+    Raises :class:`~robustwf.errors.InputError` naming the field, as
+    :func:`robustwf.optimization.optimize_yaw` would; for settings that are checked when made
+    (the controller's) rather than at the first optimisation.
+
+    Parameters
+    ----------
+    objective
+        A key of :data:`~robustwf.optimization.objectives.OBJECTIVES`.
+    alpha
+        The CVaR level in [0, 1].
+    solver
+        A key of :data:`SOLVERS`.
+    yaw_frame
+        One of :data:`YAW_FRAMES`.
+    """
+    make_objective(objective, alpha)
+    _choice("solver", solver, tuple(SOLVERS))
+    _choice("yaw_frame", yaw_frame, YAW_FRAMES)
