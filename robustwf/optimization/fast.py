@@ -46,7 +46,7 @@ __all__ = ["SolverOutput", "refine", "solve_fast", "sweep"]
 
 @dataclass
 class SolverOutput:
-    """What a solver hands back to :func:`robustwf.optimization.optimize_yaw`.
+    """What a solver hands back to :func:`robustwf.optimization.optimize.optimize_yaw`.
 
     Parameters
     ----------

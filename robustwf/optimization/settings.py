@@ -3,7 +3,7 @@
 :data:`SOLVERS` maps each solver name to its settings class; ``settings.solve(problem, x0)``
 runs that solver. :func:`solver_settings` makes the settings of a named solver from a mapping
 of options (unknown keys are an error that lists the known ones), which is what
-:func:`robustwf.optimization.optimize_yaw` does with its ``options``.
+:func:`robustwf.optimization.optimize.optimize_yaw` does with its ``options``.
 
 Example
 -------
@@ -347,7 +347,7 @@ def check_optimizer(objective: str, alpha: float, solver: str, yaw_frame: str = 
     """Validate the names and level an optimisation is chosen by, against the registries.
 
     Raises :class:`~robustwf.errors.InputError` naming the field, as
-    :func:`robustwf.optimization.optimize_yaw` would; for settings that are checked when made
+    :func:`robustwf.optimization.optimize.optimize_yaw` would; for settings checked when made
     (the controller's) rather than at the first optimisation.
 
     Parameters
