@@ -275,6 +275,7 @@ def _polish_lbfgsb(
     ftol: float,
     gtol: float,
 ):
+    """scipy's L-BFGS-B on the finite-difference gradient of a smooth objective."""
 
     def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
         xx = z * scale_x
