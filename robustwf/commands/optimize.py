@@ -13,6 +13,8 @@ from robustwf.commands.common import (
     inflow_from_args,
     print_json,
 )
+from robustwf.optimization.objectives import OBJECTIVES
+from robustwf.optimization.settings import SOLVERS, YAW_FRAMES
 
 __all__ = ["register", "run"]
 
@@ -60,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--objective",
-        choices=["expected", "cvar", "worst"],
+        choices=list(OBJECTIVES),
         default="expected",
         help="expected farm power (default), CVaR of the power loss, or worst case",
     )
@@ -84,14 +86,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--yaw-frame",
-        choices=["heading", "wind"],
+        choices=list(YAW_FRAMES),
         default="heading",
         help="heading: the nacelle heading is held while the wind direction varies "
         "(default); wind: the misalignment is held (the 2019 code)",
     )
     p.add_argument(
         "--solver",
-        choices=["fast", "scp"],
+        choices=list(SOLVERS),
         default="fast",
         help="fast: batched sweep + L-BFGS-B/SLSQP (default); scp: cvxpy "
         "sequential convex programme",

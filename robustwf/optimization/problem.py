@@ -25,16 +25,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robustwf.conventions import heading_from_yaw
-from robustwf.errors import InputError
+from robustwf.errors import InputError, check_finite, check_range
 from robustwf.farm import Farm
-from robustwf.optimization.objectives import OBJECTIVES, check_objective
+from robustwf.optimization.objectives import make_objective
 from robustwf.optimization.scenarios import Scenarios
+from robustwf.optimization.settings import FD_SCHEMES, YAW_FRAMES
 from robustwf.solver import Controls, RotorGrid, evaluate, rotate_to_wind_frame
 from robustwf.wake.models import WakeModel, get_model
 
 __all__ = ["YAW_FRAMES", "Counters", "YawProblem", "as_bounds"]
-
-YAW_FRAMES = ("heading", "wind")
 
 
 @dataclass
@@ -78,8 +77,7 @@ def as_bounds(name: str, bounds: ArrayLike, n: int, *, limit: float | None = Non
         arr = np.broadcast_to(arr, (n, 2))
     if arr.shape != (n, 2):
         raise InputError(name, f"(low, high) or an array of shape ({n}, 2) [deg]", arr.shape)
-    if not np.all(np.isfinite(arr)):
-        raise InputError(name, "finite bounds (no NaN or inf)", bounds)
+    check_finite(name, arr)
     if np.any(arr[:, 0] > arr[:, 1]):
         raise InputError(name, "low <= high for every turbine (bounds are inverted)", bounds)
     if limit is not None and np.any(np.abs(arr) >= limit):
@@ -99,7 +97,8 @@ class YawProblem:
     scenarios
         Weighted ambient conditions and the nominal wind direction.
     objective
-        ``"expected"``, ``"cvar"`` or ``"worst"`` (see :mod:`robustwf.optimization.objectives`).
+        A name of :data:`~robustwf.optimization.objectives.OBJECTIVES`: ``"expected"``,
+        ``"cvar"`` or ``"worst"``; the objective object is :attr:`risk_measure`.
     alpha
         CVaR level in [0, 1] (used by ``"cvar"``).
     yaw_bounds
@@ -146,8 +145,9 @@ class YawProblem:
         self.farm = farm
         self.model = get_model(model)
         self.scenarios = scenarios
+        self.risk_measure = make_objective(objective, alpha)
         self.objective = objective
-        self.alpha = check_objective(objective, alpha)
+        self.alpha = float(alpha)
         self.yaw_frame = yaw_frame
         self.rotor_grid = rotor_grid
         n_t = farm.n_turbines
@@ -169,8 +169,7 @@ class YawProblem:
         else:
             self.pitch_bounds = None
             fixed = np.asarray(pitch, dtype=float)
-            if not np.all(np.isfinite(fixed)):
-                raise InputError("pitch", "finite numbers [deg]", pitch)
+            check_finite("pitch", fixed)
             try:
                 self.fixed_pitch = np.array(np.broadcast_to(fixed, (n_t,)))
             except ValueError as err:
@@ -186,8 +185,7 @@ class YawProblem:
             raise InputError(
                 "yaw_travel_penalty", "a number >= 0 [W/deg^2]", yaw_travel_penalty
             ) from err
-        if not (np.isfinite(self.yaw_travel_penalty) and self.yaw_travel_penalty >= 0):
-            raise InputError("yaw_travel_penalty", "a number >= 0 [W/deg^2]", yaw_travel_penalty)
+        check_range("yaw_travel_penalty", self.yaw_travel_penalty, 0.0, np.inf, closed="left")
         self.counters = Counters()
         self.best_x: np.ndarray | None = None
         self.best_value = -np.inf
@@ -300,8 +298,7 @@ class YawProblem:
         x_kn
             The candidate decision vectors, (K, n).
         """
-        w = self.scenarios.weights
-        return OBJECTIVES[self.objective](p_ks, w, self.alpha) - self.penalty(x_kn)
+        return self.risk_measure.value(p_ks, self.scenarios.weights) - self.penalty(x_kn)
 
     def evaluate(self, x_kn: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Objective values (K,) [W] and scenario powers (K, S) [W] of candidates (K, n).
@@ -362,8 +359,8 @@ class YawProblem:
         extra_values
             Objective values of ``extra`` [W], (M,).
         """
-        if scheme not in ("central", "forward"):
-            raise InputError("scheme", "'central' or 'forward'", scheme)
+        if scheme not in FD_SCHEMES:
+            raise InputError("scheme", f"one of {list(FD_SCHEMES)}", scheme)
         n = x.size
         lo, hi = self.bounds.T
         upper = np.minimum(x + step, hi)
