@@ -1,9 +1,10 @@
 """Closed-loop runs over the real ZeroMQ link: controller server here, plant in its own process.
 
-:func:`run_closed_loop` runs one controller variant against the plant emulator (or any plant
-with the same entry point); :func:`run_benchmark` runs the paper's four (greedy, open-loop,
-closed-loop deterministic, closed-loop robust) on the same seeded inflow and gathers the
-paper's comparison table.
+:func:`run_closed_loop` runs one controller variant against a registered plant
+(:data:`robustwf.plant.registry.PLANTS`: the emulator, foxes), stepped by the one driver
+:func:`robustwf.plant.driver.run_plant`; :func:`run_benchmark` runs the paper's four (greedy,
+open-loop, closed-loop deterministic, closed-loop robust) on the same seeded inflow and gathers
+the paper's comparison table.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from robustwf.cases import Case
 from robustwf.control import VARIANTS, ControllerSettings, UpdateRecord, WindFarmController
 from robustwf.errors import InputError, LinkError
 from robustwf.link.server import LinkServer
-from robustwf.plant.emulator import EmulatorSettings, run_emulator
+from robustwf.plant.base import RunSettings
+from robustwf.plant.registry import PLANTS, PlantEntry, get_plant
 
 __all__ = [
     "WINDOWS",
@@ -54,18 +56,12 @@ PAPER_TABLE_MW = {
 }
 
 
-def _emulator_entry(address: str, farm: Any, settings: Any, out: str, options: Any) -> None:
-    run_emulator(address, farm, settings, out=out)
+def _plant_process(entry: PlantEntry, address: str, farm: Any, settings: RunSettings, own: Any,
+                   out: str) -> None:
+    """The plant process: the driver runs the plant against the server at ``address``."""
+    from robustwf.plant.driver import run_plant
 
-
-def _foxes_entry(address: str, farm: Any, settings: Any, out: str, options: Any) -> None:
-    from robustwf.plant.foxes_plant import run_foxes_plant
-
-    run_foxes_plant(address, farm, settings, out=out, foxes_settings=options)
-
-
-#: plant name -> entry point run in the plant's own process
-PLANTS: dict[str, Callable[..., None]] = {"emulator": _emulator_entry, "foxes": _foxes_entry}
+    run_plant(address, farm, entry, settings, own, out=out)
 
 
 @dataclass(frozen=True)
@@ -126,10 +122,10 @@ def window_means(plant: xr.Dataset, windows=WINDOWS) -> np.ndarray:
 def run_closed_loop(
     case: Case,
     variant: str = "robust",
-    emulator: EmulatorSettings | None = None,
+    emulator: RunSettings | None = None,
     controller: ControllerSettings | None = None,
     out_dir: str | Path | None = None,
-    plant: str = "emulator",
+    plant: str | PlantEntry = "emulator",
     progress: Callable[[str, float], None] | None = None,
     timeout_s: float = 600.0,
     plant_options: Any = None,
@@ -146,38 +142,36 @@ def run_closed_loop(
     variant
         One of :data:`robustwf.control.VARIANTS`.
     emulator
-        Plant settings (duration, inflow, seed ...).
+        Run settings of the plant (:class:`~robustwf.plant.base.RunSettings`: duration, inflow,
+        seed ...); an :class:`~robustwf.plant.emulator.EmulatorSettings` also gives the
+        emulator's physics.
     controller
         Controller settings; default from the case with ``variant``.
     out_dir
         Folder for ``<variant>_plant.nc`` and ``<variant>_link.nc``; ``None`` writes nothing
         but a temporary plant file.
     plant
-        ``"emulator"`` (built in) or ``"foxes"``.
+        A key of :data:`robustwf.plant.registry.PLANTS` (``"emulator"``, ``"foxes"``) or an
+        entry.
     progress
         Called with (variant, fraction done) about twice a second.
     timeout_s
         Longest wall time of the run [s].
     plant_options
-        Settings of the plant beyond ``emulator``: a
-        :class:`~robustwf.plant.foxes_plant.FoxesSettings` for ``"foxes"`` (default its
-        defaults); must be ``None`` for ``"emulator"``.
+        The plant's own settings, an instance of its entry's settings class
+        (:class:`~robustwf.plant.emulator.EmulatorPhysics`,
+        :class:`~robustwf.plant.foxes_plant.FoxesSettings`); default its defaults (or the
+        physics of an ``EmulatorSettings``).
     """
     import tempfile
 
     if variant not in VARIANTS:
         raise InputError("variant", f"one of {VARIANTS}", variant)
-    if plant not in PLANTS:
-        raise InputError("plant", f"one of {sorted(PLANTS)}", plant)
-    if plant == "foxes":
-        from robustwf.plant.foxes_plant import FoxesSettings, check_available
+    from robustwf.plant.driver import split_settings
 
-        check_available()  # a clear message here, not a traceback from the plant process
-        if plant_options is not None and not isinstance(plant_options, FoxesSettings):
-            raise InputError("plant_options", "a FoxesSettings or None", plant_options)
-    elif plant_options is not None:
-        raise InputError("plant_options", f"None for the {plant!r} plant", plant_options)
-    emulator = emulator or EmulatorSettings()
+    entry = get_plant(plant)
+    entry.check_available()  # a clear message here, not a traceback from the plant process
+    run_settings, own = split_settings(entry, emulator, plant_options)
     settings = controller or ControllerSettings.from_case(case, variant=variant)
     if settings.variant != variant:
         settings = replace(settings, variant=variant)
@@ -205,13 +199,13 @@ def run_closed_loop(
     thread.start()
     ctx = mp.get_context("spawn")
     proc = ctx.Process(
-        target=PLANTS[plant],
-        args=(server.endpoint, case.farm, emulator, str(plant_path), plant_options),
+        target=_plant_process,
+        args=(entry, server.endpoint, case.farm, run_settings, own, str(plant_path)),
         daemon=True,
     )
     proc.start()
     try:
-        n_total = emulator.n_steps
+        n_total = run_settings.n_steps
         while proc.is_alive():
             proc.join(0.5)
             if progress is not None:
@@ -267,10 +261,10 @@ def _print_progress(variant: str, fraction: float) -> None:
 def run_benchmark(
     case: Case,
     variants: tuple[str, ...] = VARIANTS,
-    emulator: EmulatorSettings | None = None,
+    emulator: RunSettings | None = None,
     out_dir: str | Path | None = None,
     estimator: str = "batch",
-    plant: str = "emulator",
+    plant: str | PlantEntry = "emulator",
     show_progress: bool = True,
     plant_options: Any = None,
 ) -> dict[str, ClosedLoopRun]:
@@ -283,17 +277,17 @@ def run_benchmark(
     variants
         Controller variants to run, each one of :data:`robustwf.control.VARIANTS`.
     emulator
-        Plant settings (duration, inflow, seed ...), the same for every variant.
+        Run settings of the plant (duration, inflow, seed ...), the same for every variant.
     out_dir
         Folder for the time series of each run, as for :func:`run_closed_loop`.
     estimator
         ``"batch"`` or ``"ukf"``, the closed-loop variants' estimator.
     plant
-        ``"emulator"`` (built in) or ``"foxes"``.
+        A key of :data:`robustwf.plant.registry.PLANTS` or an entry.
     show_progress
         Show each run's progress on standard error.
     plant_options
-        Settings of the plant beyond ``emulator``, as for :func:`run_closed_loop`.
+        The plant's own settings, as for :func:`run_closed_loop`.
 
     Returns
     -------

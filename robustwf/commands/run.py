@@ -41,11 +41,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="batch",
         help="estimator of the closed-loop controllers",
     )
+    from robustwf.plant.registry import PLANTS
+
     p.add_argument(
         "--plant",
-        choices=["emulator", "foxes"],
+        choices=sorted(PLANTS),
         default="emulator",
-        help="the plant (default: the built-in emulator)",
+        help="the plant (default: the built-in emulator): "
+        + "; ".join(f"{name}: {entry.summary}" for name, entry in sorted(PLANTS.items())),
     )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -86,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     from robustwf.control import VARIANTS
     from robustwf.conventions import paper_wind_direction
     from robustwf.errors import InputError
-    from robustwf.plant.emulator import emulator_settings_from_case
+    from robustwf.plant.emulator import EmulatorPhysics
+    from robustwf.plant.registry import plant_settings_from_case
 
     names = tuple(n.strip() for n in args.controllers.split(",") if n.strip())
     unknown = set(names) - set(VARIANTS)
@@ -95,17 +99,27 @@ def run(args: argparse.Namespace) -> int:
             "--controllers", f"a comma-separated subset of {VARIANTS}", args.controllers
         )
     case = load_case(args.case)
-    emulator = emulator_settings_from_case(case.sections, duration_s=args.duration, seed=args.seed)
+    emulator, physics = plant_settings_from_case(
+        case.sections, args.plant, duration_s=args.duration, seed=args.seed
+    )
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     runs = run_benchmark(
-        case, names, emulator, out, args.estimator, args.plant, show_progress=not args.json
+        case,
+        names,
+        emulator,
+        out,
+        args.estimator,
+        args.plant,
+        show_progress=not args.json,
+        plant_options=physics,
     )
     wall = time.perf_counter() - start
     figures = {}
     if not args.no_figures:
-        figures = _figures(case, runs, names, emulator, out, flow_field=args.plant == "emulator")
+        flow_physics = physics if isinstance(physics, EmulatorPhysics) else None
+        figures = _figures(case, runs, names, emulator, out, flow_physics)
     means = {n: runs[n].window_means_W() for n in names}
     if args.json:
         payload = {
@@ -165,9 +179,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _figures(case, runs, names, emulator, out: Path, flow_field: bool = True) -> dict[str, str]:
-    """Time-series figures, and (``flow_field``: the emulator's own wake model) the hub-height
-    flow of 900-1200 s."""
+def _figures(case, runs, names, emulator, out: Path, physics=None) -> dict[str, str]:
+    """Time-series figures, and (with the emulator's ``physics``: its own wake model) the
+    hub-height flow of 900-1200 s."""
     from robustwf.flowfield import hub_plane
     from robustwf.plotting import plot_closed_loop, plot_farm_power, plot_flow_field
     from robustwf.solver import Controls, Inflow
@@ -182,7 +196,7 @@ def _figures(case, runs, names, emulator, out: Path, flow_field: bool = True) ->
         )
     show = names[-1]
     ds = runs[show].plant.sel(time=slice(900.0, 1200.0))
-    if flow_field and ds.sizes.get("time", 0) > 0:
+    if physics is not None and ds.sizes.get("time", 0) > 0:
         inflow = Inflow(
             wind_speed=float(ds["wind_speed"].mean()),
             wind_direction=float(ds["wind_direction"].mean()),
@@ -193,7 +207,7 @@ def _figures(case, runs, names, emulator, out: Path, flow_field: bool = True) ->
             case.farm,
             inflow,
             Controls(yaw=ds["yaw_deg"].mean("time").values),
-            model=_plant_model(emulator),
+            model=_plant_model(physics),
         )
         figures["flow_field"] = str(
             plot_flow_field(
@@ -206,7 +220,7 @@ def _figures(case, runs, names, emulator, out: Path, flow_field: bool = True) ->
     return figures
 
 
-def _plant_model(emulator):
+def _plant_model(physics):
     from robustwf.wake.models import get_model
 
-    return get_model(emulator.model, emulator.params)
+    return get_model(physics.model, physics.params)

@@ -63,10 +63,8 @@ foxes is an optional dependency: ``pip install robustwf[foxes]``.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -79,15 +77,7 @@ import xarray as xr
 from robustwf.conventions import yaw_from_heading
 from robustwf.errors import ConfigError, InputError
 from robustwf.farm import Farm
-from robustwf.io import write_netcdf
-from robustwf.plant.emulator import (
-    EmulatorSettings,
-    InflowRealisation,
-    plant_time_series,
-    turbine_outputs,
-    yaw_actuator,
-)
-from robustwf.solver import rotate_to_wind_frame
+from robustwf.plant.base import PlantBase, RunSettings, plant_time_series
 from robustwf.turbine import Turbine
 
 __all__ = [
@@ -167,8 +157,8 @@ TURBULENCE_MODELS: dict[str, Callable[[SimpleNamespace, Any], Any]] = {
 
 @dataclass(frozen=True)
 class FoxesSettings:
-    """Settings of the foxes plant that :class:`~robustwf.plant.emulator.EmulatorSettings`
-    does not cover (units in brackets).
+    """Settings of the foxes plant beyond the :class:`~robustwf.plant.base.RunSettings` every
+    plant shares (units in brackets).
 
     Parameters
     ----------
@@ -403,9 +393,9 @@ def _turbine_type(api: SimpleNamespace, turbine: Turbine, name: str) -> Any:
     )
 
 
-class FoxesPlant:
-    """The foxes wind farm, stepped one link time step at a time (the interface of
-    :class:`~robustwf.plant.emulator.PlantEmulator`).
+class FoxesPlant(PlantBase):
+    """The foxes wind farm, stepped one link time step at a time (a
+    :class:`~robustwf.plant.base.Plant`).
 
     Use it as a context manager (it holds foxes' calculation engine and the open sequential
     iterator); entering runs the spin-up states.
@@ -415,9 +405,8 @@ class FoxesPlant:
     farm
         Layout and turbine (the plant uses the controller's geometry and turbine tables).
     settings
-        Link step, inflow, noise, yaw rate and seed (:class:`EmulatorSettings`; its ``model``,
-        ``params``, ``rotor_points``, ``rotor_radius_ratio`` and ``convection_factor`` describe
-        the emulator's own wake physics and are not used here).
+        Link step, inflow, noise, yaw rate and seed (:class:`~robustwf.plant.base.RunSettings`;
+        of an :class:`~robustwf.plant.emulator.EmulatorSettings` only these fields count).
     foxes_settings
         :class:`FoxesSettings`.
 
@@ -429,26 +418,23 @@ class FoxesPlant:
         ``step_s`` is not a whole multiple of ``dt_s``.
     """
 
+    name = "foxes"
+
     def __init__(
         self,
         farm: Farm,
-        settings: EmulatorSettings | None = None,
+        settings: RunSettings | None = None,
         foxes_settings: FoxesSettings | None = None,
     ):
-        self.farm = farm
-        self.settings = settings or EmulatorSettings()
+        super().__init__(farm, settings or RunSettings())
         self.foxes_settings = foxes_settings or FoxesSettings()
+        if not isinstance(self.foxes_settings, FoxesSettings):
+            raise InputError("foxes_settings", "a FoxesSettings or None", foxes_settings)
         s, fs = self.settings, self.foxes_settings
         self._m = fs.steps_per_state(s.dt_s)
         self._api = _api()
         n_t = farm.n_turbines
-        xw_t = rotate_to_wind_frame(farm.x, farm.y, np.array([s.wind_direction]))[0][0]
-        self.advection_steps_t = np.rint((xw_t - xw_t.min()) / s.wind_speed / s.dt_s).astype(int)
-        self._n_extra = int(self.advection_steps_t.max())
-        self.inflow = InflowRealisation.generate(s, n_t, n_extra=self._n_extra)
-        self.heading_t = np.full(n_t, s.wind_direction)
-        self.heading_target_t = self.heading_t.copy()
-        self.pitch_t = np.zeros(n_t)
+        xw_t = self.wind_frame_x_t
         self._heading_foxes_t = self.heading_t.copy()
         self._n_spin = round(fs.spinup_s / fs.step_s)
         self._n_run = (s.n_steps - 1) // self._m + 1
@@ -459,14 +445,7 @@ class FoxesPlant:
         self._iter: Any = None
         self._state: dict[str, np.ndarray] | None = None
         self._u_state_t = np.full(n_t, s.wind_speed)
-        self._k = 0
-        self._rng = np.random.default_rng(s.seed + 7919)
         self.foxes_states_computed = 0
-
-    @property
-    def n_turbines(self) -> int:
-        """Number of turbines T."""
-        return self.farm.n_turbines
 
     def _build_algorithm(self) -> Any:
         import pandas as pd
@@ -572,30 +551,18 @@ class FoxesPlant:
         ``yawm`` [deg, foxes' sign: heading minus wind direction]."""
         return None if self._state is None else dict(self._state)
 
-    def apply(self, heading_deg: np.ndarray, pitch_deg: np.ndarray) -> None:
-        """Set new targets; the nacelles turn towards them at the yaw rate.
-
-        Parameters
-        ----------
-        heading_deg
-            Target nacelle headings [deg, compass], (T,).
-        pitch_deg
-            Blade pitch [deg], (T,).
-        """
-        self.heading_target_t = np.asarray(heading_deg, dtype=float).copy()
-        self.pitch_t = np.asarray(pitch_deg, dtype=float).copy()
-
-    def _ambient_t(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        idx_t = k + self._n_extra - self.advection_steps_t
-        return self.inflow.wind_speed[idx_t], self.inflow.wind_direction[idx_t]
+    def time_series_attrs(self) -> dict[str, Any]:
+        """``plant = "foxes"``, the foxes version and the settings as ``foxes_<field>``."""
+        attrs = {**super().time_series_attrs(), "foxes_version": _foxes_version()}
+        for key, value in asdict(self.foxes_settings).items():
+            attrs[f"foxes_{key}"] = "none" if value is None else value
+        return attrs
 
     def step(self) -> dict[str, np.ndarray]:
         """Advance one link time step and return what the turbines measure and the truth
         (the keys of :meth:`PlantEmulator.step`)."""
-        s = self.settings
         k = self._k
-        self.heading_t = yaw_actuator(self.heading_t, self.heading_target_t,
-                                      s.yaw_rate_deg_s * s.dt_s)
+        self._turn_nacelles()
         if k % self._m == 0:
             self._advance()
             self._u_state_t = self._ambient_t(k)[0]
@@ -609,9 +576,7 @@ class FoxesPlant:
             * self.inflow.speed_factor_t
             * (1.0 + self.inflow.rotor_factor_kt[k + self._n_extra])
         )
-        self._k += 1
-        return turbine_outputs(self.farm.turbine, s, self._rng, self.inflow, k + self._n_extra,
-                               u_rot, yaw_t, self.pitch_t, state["ct"], self.heading_t)
+        return self._outputs(k, u_rot, yaw_t, state["ct"])
 
 
 def _foxes_version() -> str:
@@ -625,7 +590,7 @@ def _foxes_version() -> str:
 
 def plant_dataset(
     rows: list[dict[str, np.ndarray]],
-    settings: EmulatorSettings,
+    settings: RunSettings,
     foxes_settings: FoxesSettings,
     complete: bool,
 ) -> xr.Dataset:
@@ -636,32 +601,31 @@ def plant_dataset(
     Parameters
     ----------
     rows
-        What :func:`robustwf.plant.emulator.turbine_outputs` returned for each step.
+        What :func:`robustwf.plant.base.turbine_outputs` returned for each step.
     settings
-        The emulator settings the plant shares.
+        The run settings the plant shares.
     foxes_settings
         The foxes plant's own settings.
     complete
         Whether the run ended normally.
     """
-    ds = plant_time_series(rows, settings, complete)
-    ds.attrs["plant"] = "foxes"
-    ds.attrs["foxes_version"] = _foxes_version()
+    attrs = {"plant": "foxes", "foxes_version": _foxes_version()}
     for key, value in asdict(foxes_settings).items():
-        ds.attrs[f"foxes_{key}"] = "none" if value is None else value
-    return ds
+        attrs[f"foxes_{key}"] = "none" if value is None else value
+    return plant_time_series(rows, settings, complete, attrs=attrs)
 
 
 def run_foxes_plant(
     address: str,
     farm: Farm,
-    settings: EmulatorSettings | None = None,
+    settings: RunSettings | None = None,
     out: str | Path | None = None,
     timeout_s: float = 120.0,
     progress: Callable[[float], None] | None = None,
     foxes_settings: FoxesSettings | None = None,
 ) -> xr.Dataset:
-    """Run the foxes plant against the controller server at ``address`` for the whole duration.
+    """Run the foxes plant against the controller server at ``address`` for the whole duration
+    (:func:`robustwf.plant.driver.run_plant` with the ``foxes`` plant).
 
     The same entry point as :func:`~robustwf.plant.emulator.run_emulator`: a SOWFA stand-in
     (REQ client, 2019 field layout) sends one request per step of ``settings.dt_s``; the
@@ -673,7 +637,8 @@ def run_foxes_plant(
     address
         The server's endpoint (``tcp://127.0.0.1:PORT``).
     farm, settings
-        The plant (:class:`EmulatorSettings`: duration, dt, inflow, noise, yaw rate, seed).
+        The plant (:class:`~robustwf.plant.base.RunSettings`: duration, dt, inflow, noise, yaw
+        rate, seed).
     out
         NetCDF file for the plant's time series (written atomically at the end; ``complete``
         attribute 1), or ``None``.
@@ -694,30 +659,7 @@ def run_foxes_plant(
     ConfigError
         foxes is not installed (``pip install robustwf[foxes]``).
     """
-    from robustwf.link.sowfa_standin import SowfaStandIn
+    from robustwf.plant.driver import run_plant
 
-    settings = settings or EmulatorSettings()
-    foxes_settings = foxes_settings or FoxesSettings()
-    foxes_settings.steps_per_state(settings.dt_s)
-    rows: list[dict[str, np.ndarray]] = []
-    n = settings.n_steps
-    every = max(n // 20, 1)
-    with (
-        contextlib.redirect_stdout(sys.stderr),
-        FoxesPlant(farm, settings, foxes_settings) as plant,
-        SowfaStandIn(
-            address, farm.n_turbines, "2019", timeout_s=timeout_s, seed=settings.seed
-        ) as sowfa,
-    ):
-        for k in range(n):
-            m = plant.step()
-            rows.append(m)
-            values = np.column_stack([m["power_W"], m["torque_per_rho"], m["thrust_per_rho"]])
-            reply = sowfa.exchange(settings.start_time_s + float(m["time_s"]), values)
-            plant.apply(reply[:, 0], reply[:, 1])
-            if progress is not None and (k + 1) % every == 0:
-                progress((k + 1) / n)
-    ds = plant_dataset(rows, settings, foxes_settings, complete=True)
-    if out is not None:
-        write_netcdf(ds, out)
-    return ds
+    return run_plant(address, farm, "foxes", settings, foxes_settings, out=out,
+                     timeout_s=timeout_s, progress=progress)

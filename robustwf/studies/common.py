@@ -163,8 +163,10 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
     windows
         Averaging windows ``(start, end)`` [s] of the true farm power.
     emulator
-        Overrides of the case's plant settings (:class:`~robustwf.plant.emulator.EmulatorSettings`
-        fields, e.g. ``duration_s``, ``direction_std``).
+        Overrides of the case's plant settings (fields of
+        :class:`~robustwf.plant.base.RunSettings` or
+        :class:`~robustwf.plant.emulator.EmulatorPhysics`, e.g. ``duration_s``,
+        ``direction_std``).
     controller
         Overrides of the controller settings (:class:`~robustwf.control.ControllerSettings`
         fields, e.g. ``sigma_deg``, ``first_update_s``).
@@ -189,15 +191,15 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
     from robustwf.closed_loop import run_closed_loop, window_means
     from robustwf.control import ControllerSettings
     from robustwf.estimation.base import controller_settings
-    from robustwf.plant.emulator import emulator_settings_from_case
+    from robustwf.plant.registry import plant_settings_from_case
 
     c = cached_case(case) if isinstance(case, str) else case
-    emulator_settings = emulator_settings_from_case(c.sections, **{**(emulator or {}),
-                                                                  "seed": int(seed)})
+    run_settings, physics = plant_settings_from_case(
+        c.sections, "emulator", **{**(emulator or {}), "seed": int(seed)})
     settings = ControllerSettings.from_case(c, variant=variant,
                                             **{**(controller or {}), "seed": int(seed)})
-    run = run_closed_loop(c, variant, emulator_settings, settings, out_dir=None,
-                          timeout_s=timeout_s)
+    run = run_closed_loop(c, variant, run_settings, settings, out_dir=None,
+                          timeout_s=timeout_s, plant_options=physics)
     n_u = len(run.updates) if n_expected_updates is None else int(n_expected_updates)
     if len(run.updates) > n_u:
         raise InputError("n_expected_updates", f"at least the {len(run.updates)} updates of "

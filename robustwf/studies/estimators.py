@@ -176,11 +176,12 @@ def _emulator_powers(case: Any, seed: int, n_k: int, dt_s: float, wind_speed: fl
     ``step_time_s`` [s] on, and the farm-wide truth at the farm's upstream edge (K,)."""
     import dataclasses
 
-    from robustwf.plant.emulator import EmulatorSettings, PlantEmulator
+    from robustwf.plant.base import RunSettings
+    from robustwf.plant.emulator import PlantEmulator
 
-    settings = EmulatorSettings(duration_s=float(n_k * dt_s), dt_s=dt_s,
-                                wind_speed=wind_speed, wind_direction=wind_direction,
-                                turbulence_intensity=turbulence_intensity, seed=seed)
+    settings = RunSettings(duration_s=float(n_k * dt_s), dt_s=dt_s, wind_speed=wind_speed,
+                           wind_direction=wind_direction,
+                           turbulence_intensity=turbulence_intensity, seed=seed)
     plant = PlantEmulator(case.farm, settings)
     inflow = plant.inflow
     step = inflow.time_s >= step_time_s - 1e-9
