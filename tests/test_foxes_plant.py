@@ -18,6 +18,7 @@ from robustwf.closed_loop import run_closed_loop
 from robustwf.errors import ConfigError, InputError
 from robustwf.farm import Farm
 from robustwf.plant import foxes_plant
+from robustwf.plant.base import RunSettings
 from robustwf.plant.emulator import EmulatorSettings, PlantEmulator
 from robustwf.plant.foxes_plant import FoxesPlant, FoxesSettings
 from robustwf.turbine import nrel5mw
@@ -189,6 +190,16 @@ def test_inflow_and_noise_are_the_emulators_for_the_same_seed(foxes_installed, r
             np.testing.assert_allclose(
                 a["power_W"] / a["true_power_W"], b["power_W"] / b["true_power_W"], rtol=1e-12
             )
+
+
+def test_a_run_shorter_than_one_foxes_state_starts(foxes_installed, row3):
+    # one state in foxes' table gave foxes no time step ("Expecting state index of type
+    # np.datetime64"); the table now holds at least two
+    settings = RunSettings(duration_s=5.0, seed=3)
+    with FoxesPlant(row3, settings, FoxesSettings(spinup_s=0.0)) as plant:
+        rows = [plant.step() for _ in range(settings.n_steps)]
+    assert plant.foxes_states_computed == 1
+    assert np.all(np.array([r["true_power_W"] for r in rows]) > 0)
 
 
 def test_foxes_prints_nothing_to_stdout(foxes_installed, row3, capfd):

@@ -84,3 +84,30 @@ def test_bad_settings_name_the_field():
     with pytest.raises(InputError) as err:
         EmulatorSettings(dt_s=-1.0)
     assert err.value.field == "emulator.dt_s"
+
+
+def test_emulator_settings_split_into_run_settings_and_physics_and_join_back():
+    from robustwf.plant.base import RunSettings
+    from robustwf.plant.emulator import EmulatorPhysics
+
+    s = EmulatorSettings(duration_s=30.0, seed=4, model="bastankhah2016", convection_factor=0.8)
+    run, physics = s.split()
+    assert type(run) is RunSettings and run.seed == 4 and run.duration_s == 30.0
+    assert physics == EmulatorPhysics(convection_factor=0.8, model="bastankhah2016")
+    assert EmulatorSettings.join(run, physics) == s
+    with pytest.raises(InputError) as err:
+        EmulatorSettings(convection_factor=0.0)
+    assert err.value.field == "emulator.convection_factor"
+
+
+def test_flat_settings_and_run_settings_with_physics_give_the_same_plant():
+    s = EmulatorSettings(duration_s=20.0, seed=8, rotor_points=3, convection_factor=0.9)
+    run, physics = s.split()
+    a, b = PlantEmulator(_row(), s), PlantEmulator(_row(), run, physics)
+    c = PlantEmulator(_row(), run)  # default physics: 5 x 5 rotor points
+    for _ in range(5):
+        ma, mb, mc = a.step(), b.step(), c.step()
+    np.testing.assert_array_equal(ma["true_power_W"], mb["true_power_W"])
+    assert not np.array_equal(ma["true_power_W"], mc["true_power_W"])
+    assert a.time_series_attrs() == b.time_series_attrs()
+    assert a.time_series_attrs()["emulator_rotor_points"] == 3

@@ -454,7 +454,10 @@ class FoxesPlant(PlantBase):
         FV = api.FV
         foxes = api.foxes
         turbine = self.farm.turbine
-        t_s = (np.arange(self._n_spin + self._n_run) - self._n_spin) * fs.step_s
+        # foxes' dynamic wake frame reads its time step from the state index, so the table
+        # holds at least two states (a state beyond the run is never computed)
+        n_states = max(self._n_spin + self._n_run, 2)
+        t_s = (np.arange(n_states) - self._n_spin) * fs.step_s
         index = pd.DatetimeIndex(_EPOCH + (t_s * 1000).astype("timedelta64[ms]"), name="time")
         ws0 = np.interp(t_s, self.inflow.time_s, self.inflow.wind_speed)
         wd0 = np.interp(t_s, self.inflow.time_s, self.inflow.wind_direction)
