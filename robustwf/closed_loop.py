@@ -5,11 +5,18 @@
 :func:`robustwf.plant.driver.run_plant`; :func:`run_benchmark` runs the paper's four (greedy,
 open-loop, closed-loop deterministic, closed-loop robust) on the same seeded inflow and gathers
 the paper's comparison table.
+
+The plant runs in a fresh interpreter (``python -m robustwf.plant``, started with
+:mod:`subprocess`), so a closed loop also runs inside a daemonic process such as a
+``dask worker``, where :mod:`multiprocessing` may not start children.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
+import contextlib
+import os
+import pickle
+import subprocess
 import sys
 import threading
 import time
@@ -56,12 +63,44 @@ PAPER_TABLE_MW = {
 }
 
 
-def _plant_process(entry: PlantEntry, address: str, farm: Any, settings: RunSettings, own: Any,
-                   out: str) -> None:
-    """The plant process: the driver runs the plant against the server at ``address``."""
-    from robustwf.plant.driver import run_plant
+def _start_plant(args_path: Path, log_path: Path, **kwargs: Any) -> subprocess.Popen:
+    """Start ``python -m robustwf.plant`` on the keywords of
+    :func:`robustwf.plant.driver.run_plant`, pickled to ``args_path``.
 
-    run_plant(address, farm, entry, settings, own, out=out)
+    A fresh interpreter (not :mod:`multiprocessing`), so that a closed loop also runs inside a
+    daemonic process such as a dask worker; it imports this robustwf (its folder leads
+    ``PYTHONPATH``) and writes its console output to ``log_path``.
+    """
+    import robustwf
+
+    args_path.write_bytes(pickle.dumps(kwargs))
+    env = dict(os.environ)
+    root = str(Path(robustwf.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    with open(log_path, "wb") as log:
+        return subprocess.Popen([sys.executable, "-m", "robustwf.plant", str(args_path)],
+                                env=env, stdin=subprocess.DEVNULL, stdout=log,
+                                stderr=subprocess.STDOUT)
+
+
+def _stop(proc: subprocess.Popen | None) -> None:
+    """Terminate the plant process if it still runs (killed after 10 s)."""
+    if proc is not None and proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _log_tail(log_path: Path, n_lines: int = 8) -> str:
+    """The last lines of the plant's console output ("" if none)."""
+    try:
+        text = log_path.read_text(errors="replace")
+    except OSError:
+        return ""
+    return "\n".join(text.strip().splitlines()[-n_lines:])
 
 
 @dataclass(frozen=True)
@@ -197,25 +236,37 @@ def run_closed_loop(
     thread = threading.Thread(target=server.serve_forever, name=f"link-{variant}", daemon=True)
     start = time.perf_counter()
     thread.start()
-    ctx = mp.get_context("spawn")
-    proc = ctx.Process(
-        target=_plant_process,
-        args=(entry, server.endpoint, case.farm, run_settings, own, str(plant_path)),
-        daemon=True,
-    )
-    proc.start()
+    args_path = folder / f".{variant}_plant_args.pkl"
+    log_path = folder / f".{variant}_plant.log"
+    proc = None
     try:
+        proc = _start_plant(args_path, log_path, plant=entry, address=server.endpoint,
+                            farm=case.farm, settings=run_settings, plant_settings=own,
+                            out=str(plant_path))
         n_total = run_settings.n_steps
-        while proc.is_alive():
-            proc.join(0.5)
+        while proc.poll() is None:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(0.5)
             if progress is not None:
                 progress(variant, min(server.statistics().n_requests / n_total, 1.0))
-            if time.perf_counter() - start > timeout_s:
-                proc.terminate()
+            if proc.poll() is None and time.perf_counter() - start > timeout_s:
                 raise LinkError(f"{variant}: the plant did not finish within {timeout_s:g} s")
-        if proc.exitcode != 0:
-            raise LinkError(f"{variant}: the plant process exited with code {proc.exitcode}")
+        if proc.returncode != 0:
+            tail = _log_tail(log_path)
+            raise LinkError(f"{variant}: the plant process exited with code {proc.returncode}"
+                            + (f"; its last output:\n{tail}" if tail else ""))
+        tail = _log_tail(log_path, 1000)
+        if tail:
+            sys.stderr.write(tail + "\n")
+    except BaseException:
+        _stop(proc)
+        if tmp is not None:
+            tmp.cleanup()
+        raise
     finally:
+        _stop(proc)
+        args_path.unlink(missing_ok=True)
+        log_path.unlink(missing_ok=True)
         server.stop()
         thread.join(30.0)
     stats = server.statistics()

@@ -145,3 +145,43 @@ def test_bad_controller_section_is_a_clear_error(key, value, field):
     with pytest.raises(ConfigError) as err:
         ControllerSettings.from_case(load_case(spec))
     assert err.value.field == field
+
+
+def test_a_failing_plant_process_is_a_link_error_with_its_last_output(tmp_path):
+    from robustwf.errors import LinkError
+    from robustwf.plant.registry import PlantEntry
+
+    broken = PlantEntry("broken", "robustwf.plant.emulator:NoSuchPlant",
+                        "robustwf.plant.emulator:EmulatorPhysics")
+    case = load_case(SMALL_CASE)
+    with pytest.raises(LinkError) as err:
+        run_closed_loop(case, "greedy", EmulatorSettings(duration_s=5.0), out_dir=tmp_path,
+                        plant=broken)
+    assert "exited with code 1" in str(err.value)
+    assert "NoSuchPlant" in str(err.value)  # the plant's own traceback, not just an exit code
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+
+
+def test_the_plant_process_starts_from_a_daemonic_process(tmp_path):
+    """As inside a `dask worker`: multiprocessing may not start children there."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_closed_loop_in_child, args=(str(tmp_path), queue), daemon=True)
+    proc.start()
+    result = queue.get(timeout=300)
+    proc.join(60)
+    assert result == ("ok", 20), result
+
+
+def _closed_loop_in_child(folder, queue):
+    import multiprocessing as mp
+
+    try:
+        assert mp.current_process().daemon
+        run = run_closed_loop(load_case(SMALL_CASE), "greedy",
+                              EmulatorSettings(duration_s=10.0, seed=2), out_dir=folder)
+        queue.put(("ok", run.n_exchanges))
+    except Exception as err:  # reported to the parent, which asserts on it
+        queue.put(("failed", f"{type(err).__name__}: {err}"))

@@ -310,3 +310,115 @@ def test_named_study_tiny_end_to_end(name, tmp_path):
         gain = named.analysis["gain_pct"]
         assert gain.dims == ("controller", "direction_std_deg", "seed")
         assert np.isfinite(gain).all() and (np.abs(gain) < 20).all()
+
+
+# ------------------------------------------------ closed loop inside `dask worker` processes
+def _tiny_closed_loop_study() -> Study:
+    from robustwf.studies.sigma_sweep import UNITS, UPDATE_OUTPUTS
+
+    duration, dt = 120.0, 0.5
+    return Study(
+        name="loop-on-workers",
+        run_case="robustwf.studies.benchmark:run_case",
+        dims={"controller": ["greedy", "robust"], "seed": [0]},
+        settings={"case": "acc2019", "emulator": {"duration_s": duration, "dt_s": dt},
+                  "schedule": {"first_update_s": 60.0, "control_period_s": 600.0},
+                  "windows": [[0.0, 60.0], [60.0, 120.0]], "n_updates": 1},
+        output_dims={"window_power_W": ("window",), "yaw_deg": ("update", "turbine"),
+                     "farm_power_W": ("time",), **{k: ("update",) for k in UPDATE_OUTPUTS}},
+        output_coords={"window": ["0-60", "60-120"], "update": [0], "turbine": list(range(9)),
+                       "time": (np.arange(round(duration / dt)) * dt).tolist()},
+        units={**UNITS, "farm_power_W": "W"}, size="test")
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture()
+def dask_cluster(tmp_path):
+    """A real `dask scheduler` and two `dask worker` processes (nanny, daemonic worker
+    processes, one thread each) on 127.0.0.1, importing this checkout of robustwf."""
+    import subprocess
+    import sys
+
+    dask_cli = Path(sys.executable).with_name("dask")
+    if not dask_cli.is_file():
+        pytest.skip("the `dask` command is not installed next to this Python")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    log = open(tmp_path / "dask.log", "wb")
+    procs = [subprocess.Popen([str(dask_cli), "scheduler", "--host", "127.0.0.1", "--port",
+                               address.rsplit(":", 1)[1], "--no-dashboard"],
+                              env=env, stdout=log, stderr=subprocess.STDOUT)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [str(dask_cli), "worker", address, "--nworkers", "1", "--nthreads", "1",
+                 "--host", "127.0.0.1", "--no-dashboard", "--local-directory",
+                 str(tmp_path / "workers")], env=env, stdout=log, stderr=subprocess.STDOUT))
+        with distributed.Client(address, timeout=60) as c:
+            c.wait_for_workers(2, timeout=120)
+            # the worker processes are daemonic: multiprocessing may not start children there
+            # (a builtin the workers can unpickle: this test module is not importable there)
+            daemon = c.run(eval, "__import__('multiprocessing').current_process().daemon")
+            assert list(daemon.values()) == [True, True]
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        log.close()
+
+
+def test_closed_loop_cases_run_inside_dask_workers_as_on_a_local_cluster(dask_cluster, tmp_path):
+    study = _tiny_closed_loop_study()
+    remote = run_study(study, tmp_path / "remote", scheduler=dask_cluster, progress=False)
+    assert remote.n_failed == 0, remote.dataset["error"].values
+    local = run_study(study, tmp_path / "local", scheduler=None, n_workers=1, progress=False)
+    assert local.n_failed == 0, local.dataset["error"].values
+    for name in ("window_power_W", "farm_power_W", "yaw_deg", "est_wind_direction_deg",
+                 "est_wind_speed_m_s", "expected_power_W"):
+        np.testing.assert_array_equal(remote.dataset[name].values, local.dataset[name].values,
+                                      err_msg=name)
+    robust = remote.dataset["yaw_deg"].sel(controller="robust", seed=0, update=0)
+    assert np.any(np.abs(robust.values) > 1.0)  # the robust update yawed turbines
+    assert (remote.dataset["window_power_W"] > 5e6).all()
+
+
+def test_a_study_whose_every_case_fails_is_summarised_not_analysed(client, tmp_path,
+                                                                   monkeypatch):
+    import robustwf.studies.benchmark as benchmark
+    from robustwf.errors import LinkError
+
+    def failing_closed_loop(*args, **kwargs):
+        raise LinkError("greedy: the plant process exited with code 1")
+
+    monkeypatch.setattr(benchmark, "closed_loop_case", failing_closed_loop)
+    named = run_named("benchmark", "tiny", tmp_path, scheduler=client, progress=False)
+    assert named.result.n_failed == named.result.n_cases == 4
+    assert "No case finished (4 of 4 failed)" in named.summary
+    assert "## Failed cases (4)" in named.summary
+    assert "`controller=greedy, seed=0`: LinkError: greedy: the plant process" in named.summary
+    assert named.analysis.attrs["n_finished"] == 0 and not named.figures
+    assert "## Failed cases (4)" in named.paths["summary"].read_text()
+
+
+def test_failed_cases_lists_each_failure_with_its_coordinates(client, tmp_path):
+    from robustwf.studies import failed_cases
+
+    r = run_study(smoke_study(), tmp_path, scheduler=client, progress=False)
+    text = failed_cases(r.dataset)
+    assert text.count("\n- `") == 3  # the three cases of wind speed -1 m/s
+    assert "wind_speed=-1.0" in text and "wind_speed=8.0" not in text
+    assert failed_cases(r.dataset.isel(wind_speed=[0])) == ""

@@ -64,6 +64,7 @@ __all__ = [
     "StudyResult",
     "case_key",
     "execute_case",
+    "failed_cases",
     "gather",
     "get_study",
     "open_study",
@@ -136,6 +137,36 @@ class NamedStudyResult:
     paths: dict[str, Path]
 
 
+def failed_cases(ds: xr.Dataset, limit: int = 20) -> str:
+    """Markdown list of the failed cases of a gathered study and their errors ("" if none).
+
+    Parameters
+    ----------
+    ds
+        The gathered study (its ``error`` variable over the study's dimensions).
+    limit
+        Most cases listed; the rest are counted.
+    """
+    import numpy as np
+
+    error = ds["error"]
+    dims = error.dims
+    lines = []
+    for index, message in np.ndenumerate(error.values):
+        message = str(message)
+        if message in ("", "missing"):
+            continue
+        where = ", ".join(f"{d}={ds[d].values[i]}" for d, i in zip(dims, index, strict=True))
+        parts = message.strip().splitlines() or ["unknown error"]
+        text = parts[0] if len(parts) == 1 else f"{parts[0]} ... {parts[-1]}"
+        lines.append(f"- `{where}`: {text}")
+    if not lines:
+        return ""
+    more = len(lines) - limit
+    shown = lines[:limit] + ([f"- ... and {more} more"] if more > 0 else [])
+    return f"\n\n## Failed cases ({len(lines)})\n\n" + "\n".join(shown)
+
+
 def run_named(name: str, size: str = "tiny", out: str | Path | None = None,
               scheduler: Any = None, progress: bool | Callable[[StudyProgress], None] = True,
               make_figures: bool = True, **runner: Any) -> NamedStudyResult:
@@ -167,15 +198,21 @@ def run_named(name: str, size: str = "tiny", out: str | Path | None = None,
     out = Path(out) if out is not None else Path("studies_out") / f"{name}-{size}"
     start = time.perf_counter()
     result = run_study(study, out, scheduler=scheduler, progress=progress, **runner)
-    analysis = module.analyse(result.dataset)
+    n_finished = int((result.dataset["error"] == "").sum())
+    if n_finished:
+        analysis = module.analyse(result.dataset)
+        figures = list(module.figures(result.dataset, analysis, out)) if make_figures else []
+        text = module.summary(result.dataset, analysis)
+    else:  # nothing to analyse: no output of the study exists
+        analysis, figures = xr.Dataset(), []
+        text = f"No case finished ({result.n_failed} of {result.n_cases} failed): no analysis."
     analysis.attrs.update({"study": result.dataset.attrs["study"], "study_name": name,
-                           "size": size})
+                           "size": size, "n_finished": n_finished})
     analysis_path = out / f"{study.name}_analysis.nc"
     from robustwf.io import write_netcdf
 
     write_netcdf(analysis, analysis_path)
-    figures = list(module.figures(result.dataset, analysis, out)) if make_figures else []
-    text = module.summary(result.dataset, analysis)
+    text += failed_cases(result.dataset)
     header = (f"# Study `{name}` ({size})\n\n{study.description}\n\n"
               f"{result.n_cases} cases: {result.n_run} run now, {result.n_cached} stored "
               f"before, {result.n_failed} failed; wall time {time.perf_counter() - start:.0f} "

@@ -557,17 +557,15 @@ def _client(scheduler: Any, n_workers: int | None, threads_per_worker: int,
         yield scheduler
         return
     if scheduler is None:
-        import dask
-
         n = n_workers if n_workers is not None else max(os.cpu_count() or 1, 1)
         if int(n) < 1 or int(threads_per_worker) < 1:
             raise InputError("n_workers/threads_per_worker", "positive integers",
                              (n_workers, threads_per_worker))
-        # The closed loop starts its plant in a child process; daemonic workers cannot.
-        with dask.config.set({"distributed.worker.daemon": False}):
-            cluster = distributed.LocalCluster(n_workers=int(n),
-                                               threads_per_worker=int(threads_per_worker),
-                                               processes=processes, dashboard_address=":0")
+        # daemonic worker processes, as `dask worker` starts them: the closed loop starts its
+        # plant with subprocess, which they allow
+        cluster = distributed.LocalCluster(n_workers=int(n),
+                                           threads_per_worker=int(threads_per_worker),
+                                           processes=processes, dashboard_address=":0")
         try:
             with distributed.Client(cluster) as client:
                 yield client
