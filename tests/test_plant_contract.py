@@ -11,8 +11,9 @@ from robustwf.cli import build_parser
 from robustwf.closed_loop import run_closed_loop
 from robustwf.errors import ConfigError, InputError
 from robustwf.farm import Farm
-from robustwf.plant.base import OUTPUT_KEYS, Plant, RunSettings
+from robustwf.plant.base import Plant, RunSettings
 from robustwf.plant.driver import drive, run_plant
+from robustwf.plant.outputs import OUTPUT_KEYS
 from robustwf.plant.registry import PLANTS, get_plant, plant_settings_from_case
 from robustwf.turbine import nrel5mw
 

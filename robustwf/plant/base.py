@@ -1,5 +1,6 @@
-"""What every plant behind the SOWFA link shares: the :class:`Plant` protocol, the run settings,
-the seeded inflow realisation, the yaw actuator and the outputs.
+"""What every plant behind the SOWFA link shares: the :class:`Plant` protocol, the run settings
+and the state every plant keeps (:class:`PlantBase`; the inflow is in
+:mod:`robustwf.plant.inflow`, the outputs and the yaw actuator in :mod:`robustwf.plant.outputs`).
 
 A plant is stepped by :func:`robustwf.plant.driver.run_plant` (the one driver): each link step it
 calls :meth:`Plant.step`, sends the measurements to the controller and hands the reply's
@@ -14,55 +15,21 @@ coefficients. Plants are listed in :mod:`robustwf.plant.registry`.
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any, Protocol, Self, runtime_checkable
 
 import numpy as np
-import xarray as xr
 
-from robustwf.conventions import angle_difference
 from robustwf.errors import InputError
 from robustwf.farm import Farm
+from robustwf.plant.inflow import InflowRealisation
+from robustwf.plant.outputs import turbine_outputs, yaw_actuator
 from robustwf.solver import rotate_to_wind_frame
-from robustwf.turbine import power as turbine_power
 
-__all__ = [
-    "OUTPUT_KEYS",
-    "InflowRealisation",
-    "Plant",
-    "PlantBase",
-    "RunSettings",
-    "plant_time_series",
-    "rotor_loads",
-    "run_attrs",
-    "turbine_outputs",
-    "yaw_actuator",
-]
-
-#: NREL 5-MW rotor: optimal tip-speed ratio [-], rated rotor speed [rad/s], generator efficiency.
-_TSR = 7.55
-_RATED_OMEGA = 12.1 * 2.0 * math.pi / 60.0
-_GEN_EFF = 0.944
-
-#: the keys of what :meth:`Plant.step` returns (see :func:`turbine_outputs`)
-OUTPUT_KEYS = (
-    "time_s",
-    "power_W",
-    "true_power_W",
-    "torque_per_rho",
-    "thrust_per_rho",
-    "yaw_deg",
-    "heading_deg",
-    "pitch_deg",
-    "wind_speed",
-    "wind_direction",
-    "rotor_speed",
-)
+__all__ = ["Plant", "PlantBase", "RunSettings"]
 
 #: offset of the measurement-noise generator's seed from the run's seed
 _NOISE_SEED_OFFSET = 7919
-
 
 @dataclass(frozen=True)
 class RunSettings:
@@ -181,7 +148,8 @@ class Plant(Protocol):
         """
 
     def step(self) -> dict[str, np.ndarray]:
-        """Advance one time step and return the outputs (the keys of :data:`OUTPUT_KEYS`)."""
+        """Advance one time step and return the outputs (the keys of
+        :data:`~robustwf.plant.outputs.OUTPUT_KEYS`)."""
 
     def time_series_attrs(self) -> dict[str, Any]:
         """Attributes of the plant's own settings for its time series (``plant`` and more)."""
@@ -196,9 +164,10 @@ class Plant(Protocol):
 class PlantBase:
     """State and behaviour every plant shares; a plant subclasses it and implements ``step``.
 
-    It draws the seeded :class:`InflowRealisation` (advected through the farm at the mean speed),
-    keeps the nacelle headings, targets and pitch, the measurement-noise generator and the step
-    counter, and is a context manager that does nothing.
+    It draws the seeded :class:`~robustwf.plant.inflow.InflowRealisation` (advected through the
+    farm at the mean speed), keeps the nacelle headings, targets and pitch, the
+    measurement-noise generator and the step counter, and is a context manager that does
+    nothing.
 
     Parameters
     ----------
@@ -271,263 +240,9 @@ class PlantBase:
 
     def _outputs(self, k: int, u_rot: np.ndarray, yaw_t: np.ndarray, ct_t: np.ndarray
                  ) -> dict[str, np.ndarray]:
-        """The outputs of step ``k`` (:func:`turbine_outputs`); advances the step counter."""
+        """The outputs of step ``k`` (:func:`~robustwf.plant.outputs.turbine_outputs`);
+        advances the step counter."""
         self._k = k + 1
         return turbine_outputs(self.farm.turbine, self.settings, self._rng, self.inflow,
                                k + self._n_extra, u_rot, yaw_t, self.pitch_t, ct_t,
                                self.heading_t)
-
-
-def run_attrs(settings: RunSettings) -> dict[str, Any]:
-    """The run settings as time-series attributes ``emulator_<field>`` (the names the plant
-    files have always used).
-
-    Parameters
-    ----------
-    settings
-        The run settings.
-    """
-    return {f"emulator_{k}": v for k, v in asdict(settings).items()}
-
-
-def _ou(
-    rng: np.random.Generator, n: int, dt: float, std: float, tau: float, shape: tuple[int, ...] = ()
-) -> np.ndarray:
-    """Stationary Ornstein-Uhlenbeck samples, shape (n, *shape), zero mean, std ``std``."""
-    phi = math.exp(-dt / tau)
-    out = np.empty((n, *shape))
-    x = rng.standard_normal(shape) * std
-    kick = std * math.sqrt(1.0 - phi * phi)
-    for k in range(n):
-        out[k] = x
-        x = phi * x + kick * rng.standard_normal(shape)
-    return out
-
-
-
-@dataclass(frozen=True)
-class InflowRealisation:
-    """One seeded inflow: farm-wide speed and direction per step, rotor turbulence and the
-    fixed heterogeneity.
-
-    Parameters
-    ----------
-    time_s
-        Time of each step [s], (K,); steps before t = 0 cover the advection lag.
-    wind_speed, wind_direction
-        Farm-wide speed [m/s] and direction [deg] at the farm's upstream edge, (K,).
-    rotor_factor_kt
-        Rotor turbulence: relative speed fluctuation of each rotor [-], (K, T).
-    speed_factor_t
-        Fixed speed factor of each turbine [-], (T,).
-    direction_offset_t
-        Fixed direction offset of each turbine [deg], (T,).
-    """
-
-    time_s: np.ndarray
-    wind_speed: np.ndarray
-    wind_direction: np.ndarray
-    rotor_factor_kt: np.ndarray
-    speed_factor_t: np.ndarray
-    direction_offset_t: np.ndarray
-
-    @classmethod
-    def generate(
-        cls, settings: RunSettings, n_turbines: int, n_extra: int = 0
-    ) -> InflowRealisation:
-        """Draw the realisation from the settings' seed.
-
-        Speed, direction, rotor turbulence and the per-turbine offsets each come from their own
-        stream of the seed (``SeedSequence(seed).spawn``), so the realisation of a run is the
-        start of that of a longer run with the same seed.
-
-        Parameters
-        ----------
-        settings
-            Duration, time step, inflow statistics and seed.
-        n_turbines
-            Number of turbines T.
-        n_extra
-            Steps before t = 0, for the advection lag.
-        """
-        # one stream per quantity, so that a shorter run is the start of a longer one
-        speed_rng, direction_rng, rotor_rng, layout_rng = (
-            np.random.default_rng(child) for child in np.random.SeedSequence(settings.seed).spawn(4)
-        )
-        s = settings
-        n = s.n_steps + n_extra + 1
-        speed = s.wind_speed + _ou(speed_rng, n, s.dt_s, s.speed_std, s.speed_tau_s)
-        direction = s.wind_direction + _ou(
-            direction_rng, n, s.dt_s, s.direction_std, s.direction_tau_s
-        )
-        rotor = _ou(
-            rotor_rng,
-            n,
-            s.dt_s,
-            s.rotor_turbulence * s.turbulence_intensity,
-            s.rotor_turbulence_tau_s,
-            (n_turbines,),
-        )
-        return cls(
-            time_s=(np.arange(n) - n_extra) * s.dt_s,
-            wind_speed=np.maximum(speed, 0.5),
-            wind_direction=direction,
-            rotor_factor_kt=rotor,
-            speed_factor_t=1.0 + s.speed_heterogeneity * layout_rng.standard_normal(n_turbines),
-            direction_offset_t=s.direction_heterogeneity * layout_rng.standard_normal(n_turbines),
-        )
-
-
-
-def turbine_outputs(
-    turbine,
-    settings: RunSettings,
-    rng: np.random.Generator,
-    inflow: InflowRealisation,
-    index: int,
-    u_rot: np.ndarray,
-    yaw_t: np.ndarray,
-    pitch_t: np.ndarray,
-    ct_t: np.ndarray,
-    heading_t: np.ndarray,
-) -> dict[str, np.ndarray]:
-    """What a plant reports for one step (see :meth:`Plant.step`).
-
-    Power from the rotor-effective speeds with measurement noise, loads as SOWFA reports them,
-    and the truth. Shared by every plant behind the link.
-
-    Parameters
-    ----------
-    turbine
-        The turbine type.
-    settings
-        Power noise and air density.
-    rng
-        Random generator of the measurement noise.
-    inflow
-        The inflow realisation.
-    index
-        The step of ``inflow``.
-    u_rot
-        Rotor-effective wind speeds [m/s], (T,).
-    yaw_t, pitch_t
-        Yaw misalignment and pitch [deg], (T,).
-    ct_t
-        Thrust coefficients [-], (T,).
-    heading_t
-        Nacelle headings [deg, compass], (T,).
-    """
-    u_rot = np.maximum(u_rot, 0.0)
-    p_true = turbine_power(
-        turbine, u_rot, np.clip(yaw_t, -89.0, 89.0), pitch_t, settings.air_density
-    )
-    p_meas = p_true * (1.0 + settings.power_noise * rng.standard_normal(u_rot.size))
-    torque, thrust = rotor_loads(turbine, u_rot, p_true, ct_t, settings.air_density)
-    return {
-        "time_s": np.float64(inflow.time_s[index]),
-        "power_W": p_meas,
-        "true_power_W": p_true,
-        "torque_per_rho": torque,
-        "thrust_per_rho": thrust,
-        "yaw_deg": yaw_t,
-        "heading_deg": np.array(heading_t, dtype=float),
-        "pitch_deg": np.array(pitch_t, dtype=float),
-        "wind_speed": np.float64(inflow.wind_speed[index]),
-        "wind_direction": np.float64(inflow.wind_direction[index]),
-        "rotor_speed": u_rot,
-    }
-
-
-def yaw_actuator(heading_t: np.ndarray, target_t: np.ndarray, max_step_deg: float
-                 ) -> np.ndarray:
-    """Nacelle headings after one step towards their targets, turning the short way round by
-    at most ``max_step_deg`` (yaw rate times time step).
-
-    Parameters
-    ----------
-    heading_t, target_t
-        Current and target headings [deg, compass], (T,).
-    max_step_deg
-        Largest change of one step [deg].
-    """
-    move = angle_difference(target_t, heading_t)
-    return heading_t + np.clip(move, -max_step_deg, max_step_deg)
-
-
-def rotor_loads(
-    turbine, u_rot: np.ndarray, power_W: np.ndarray, ct: np.ndarray, air_density: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Rotor torque and thrust divided by air density, as SOWFA reports them.
-
-    The rotor turns at the NREL 5-MW's optimal tip-speed ratio up to its rated speed
-    (``omega = min(7.55 u / R, 12.1 rpm)``); torque ``Q = P / (eta_gen omega)`` [N m] and thrust
-    ``T = rho A Ct u^2 / 2`` [N], both returned divided by ``air_density``
-    ([m^5/s^2] and [m^4/s^2]).
-
-    Parameters
-    ----------
-    turbine
-        The turbine type.
-    u_rot
-        Rotor-effective wind speeds [m/s].
-    power_W
-        Generator powers [W].
-    ct
-        Thrust coefficients [-].
-    air_density
-        Air density [kg/m^3].
-    """
-    omega = np.minimum(_TSR * u_rot / (turbine.rotor_diameter / 2.0), _RATED_OMEGA)
-    torque = np.where(omega > 0, power_W / (_GEN_EFF * np.maximum(omega, 1e-6)), 0.0)
-    return torque / air_density, 0.5 * turbine.rotor_area * ct * u_rot**2
-
-
-def plant_time_series(
-    rows: list[dict[str, np.ndarray]],
-    settings: RunSettings,
-    complete: bool,
-    attrs: dict[str, Any] | None = None,
-) -> xr.Dataset:
-    """The plant time series (time, turbine) with units, from the steps' outputs.
-
-    Parameters
-    ----------
-    rows
-        What :func:`turbine_outputs` returned for each step.
-    settings
-        The run settings, stored as ``emulator_*`` attributes (:func:`run_attrs`; all fields of
-        a subclass such as :class:`~robustwf.plant.emulator.EmulatorSettings`).
-    complete
-        Whether the run ended normally, stored as the ``complete`` attribute.
-    attrs
-        Further attributes (the plant's :meth:`Plant.time_series_attrs`).
-    """
-
-    def stack(key: str) -> np.ndarray:
-        return np.array([r[key] for r in rows])
-
-    t = stack("time_s")
-    tt = ("time", "turbine")
-    units = {
-        "power_W": ("W", "measured generator power"),
-        "true_power_W": ("W", "generator power without measurement noise"),
-        "torque_per_rho": ("m5 s-2", "rotor torque divided by air density"),
-        "thrust_per_rho": ("m4 s-2", "rotor thrust divided by air density"),
-        "yaw_deg": ("deg", "yaw misalignment (FLORIS sign)"),
-        "heading_deg": ("deg", "nacelle heading (compass)"),
-        "pitch_deg": ("deg", "collective blade pitch"),
-        "rotor_speed": ("m/s", "rotor-effective wind speed"),
-    }
-    data = {k: (tt, stack(k), {"units": u, "long_name": n}) for k, (u, n) in units.items()}
-    data["wind_speed"] = (
-        ("time",),
-        stack("wind_speed"),
-        {"units": "m/s", "long_name": "farm-wide wind speed"},
-    )
-    data["wind_direction"] = (
-        ("time",),
-        stack("wind_direction"),
-        {"units": "deg", "long_name": "farm-wide wind direction"},
-    )
-    all_attrs = {**run_attrs(settings), **(attrs or {}), "complete": int(complete)}
-    return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"})}, attrs=all_attrs)

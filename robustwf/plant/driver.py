@@ -23,7 +23,8 @@ import xarray as xr
 from robustwf.errors import InputError
 from robustwf.farm import Farm
 from robustwf.io import write_netcdf
-from robustwf.plant.base import Plant, RunSettings, plant_time_series
+from robustwf.plant.base import Plant, RunSettings
+from robustwf.plant.outputs import plant_time_series
 from robustwf.plant.registry import PlantEntry, get_plant
 
 __all__ = ["WireClient", "drive", "run_plant", "sowfa_client", "split_settings"]
@@ -155,7 +156,7 @@ def run_plant(
     -------
     xarray.Dataset
         The time series (dims time, turbine): the variables of
-        :func:`~robustwf.plant.base.plant_time_series`, the run settings as ``emulator_*``
+        :func:`~robustwf.plant.outputs.plant_time_series`, the run settings as ``emulator_*``
         attributes and the plant's own (:meth:`Plant.time_series_attrs`).
     """
     entry = get_plant(plant)

@@ -41,15 +41,9 @@ import xarray as xr
 from robustwf.conventions import yaw_from_heading
 from robustwf.errors import ConfigError, InputError
 from robustwf.farm import Farm
-from robustwf.plant.base import (
-    InflowRealisation,
-    PlantBase,
-    RunSettings,
-    plant_time_series,
-    rotor_loads,
-    turbine_outputs,
-    yaw_actuator,
-)
+from robustwf.plant.base import PlantBase, RunSettings
+from robustwf.plant.inflow import InflowRealisation
+from robustwf.plant.outputs import plant_time_series, rotor_loads, turbine_outputs, yaw_actuator
 from robustwf.solver import Controls, Inflow, RotorGrid, evaluate
 from robustwf.wake.models import get_model
 

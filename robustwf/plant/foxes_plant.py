@@ -77,7 +77,8 @@ import xarray as xr
 from robustwf.conventions import yaw_from_heading
 from robustwf.errors import ConfigError, InputError
 from robustwf.farm import Farm
-from robustwf.plant.base import PlantBase, RunSettings, plant_time_series
+from robustwf.plant.base import PlantBase, RunSettings
+from robustwf.plant.outputs import plant_time_series
 from robustwf.turbine import Turbine
 
 __all__ = [
@@ -604,7 +605,7 @@ def plant_dataset(
     Parameters
     ----------
     rows
-        What :func:`robustwf.plant.base.turbine_outputs` returned for each step.
+        What :func:`robustwf.plant.outputs.turbine_outputs` returned for each step.
     settings
         The run settings the plant shares.
     foxes_settings
