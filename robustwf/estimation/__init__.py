@@ -27,13 +27,13 @@ Typical use by a controller::
 
 from __future__ import annotations
 
-import inspect
 from typing import TYPE_CHECKING, Any
 
-from robustwf.errors import InputError
+from robustwf.errors import ConfigError, InputError
 from robustwf.estimation.base import AmbientEstimator, Measurement, PowerModel, estimator_overrides
 from robustwf.estimation.batch import BatchEstimator
 from robustwf.estimation.result import STATE_NAMES, STATE_UNITS, Estimate, HistoryRecorder
+from robustwf.estimation.robust_ukf import RobustUKF, UpdateInfo
 from robustwf.estimation.series import (
     check_series,
     feed_series,
@@ -41,7 +41,8 @@ from robustwf.estimation.series import (
     read_series,
     synthetic_series,
 )
-from robustwf.estimation.ukf import RobustUKF, UKFEstimator, UpdateInfo
+from robustwf.estimation.settings import BatchSettings, UKFSettings, WindDirectionSettings
+from robustwf.estimation.ukf import UKFEstimator
 from robustwf.estimation.wind_direction import (
     FusionResult,
     WindDirectionEstimator,
@@ -60,6 +61,7 @@ __all__ = [
     "STATE_UNITS",
     "AmbientEstimator",
     "BatchEstimator",
+    "BatchSettings",
     "Estimate",
     "FusionResult",
     "HistoryRecorder",
@@ -67,9 +69,11 @@ __all__ = [
     "PowerModel",
     "RobustUKF",
     "UKFEstimator",
+    "UKFSettings",
     "UpdateInfo",
     "WindDirectionEstimator",
     "WindDirectionFuser",
+    "WindDirectionSettings",
     "check_series",
     "circular_mean",
     "circular_median",
@@ -92,8 +96,10 @@ ESTIMATORS: dict[str, type] = {
 def make_estimator(name: str, case: Case, **settings: Any) -> AmbientEstimator:
     """Build a registered estimator for ``case``.
 
-    Settings come from the case's optional ``estimator`` section (``estimator: {ukf: {...}}``)
-    and are overridden by ``settings``.
+    Settings come from the case's optional ``estimator`` section (``estimator: {ukf: {...}}``,
+    checked as :class:`~robustwf.errors.ConfigError` naming the case key) and are overridden by
+    ``settings``; both become the estimator's settings object (``settings_class``), so an
+    unknown name is rejected, naming it.
 
     Parameters
     ----------
@@ -102,15 +108,17 @@ def make_estimator(name: str, case: Case, **settings: Any) -> AmbientEstimator:
     case
         The case.
     **settings
-        Keyword settings of the estimator's class.
+        Settings of the estimator's settings class (:class:`UKFSettings`,
+        :class:`BatchSettings`, :class:`WindDirectionSettings`).
+
+    Returns
+    -------
+    AmbientEstimator
+        The estimator, at its prior.
     """
     if name not in ESTIMATORS:
         raise InputError("estimator", f"one of {sorted(ESTIMATORS)}", name)
-    merged = {**estimator_overrides(case, name), **settings}
     cls = ESTIMATORS[name]
-    accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "case"}
-    unknown = set(merged) - accepted
-    if unknown:
-        raise InputError(f"estimator.{name}", f"settings among {sorted(accepted)}",
-                         sorted(unknown))
-    return cls(case, **merged)
+    from_case = cls.settings_class.from_mapping(estimator_overrides(case, name),
+                                                f"case.estimator.{name}", ConfigError)
+    return cls(case, from_case.replace(f"estimator.{name}", **settings))

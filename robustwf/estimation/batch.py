@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
+from robustwf.conventions import wrap_360
 from robustwf.errors import InputError
 from robustwf.estimation.base import (
     Measurement,
@@ -37,7 +38,8 @@ from robustwf.estimation.base import (
     check_window,
     controller_settings,
 )
-from robustwf.estimation.result import Estimate, HistoryRecorder, wrap_direction
+from robustwf.estimation.result import Estimate, HistoryRecorder
+from robustwf.estimation.settings import BatchSettings, batch_bounds, per_turbine
 from robustwf.estimation.wind_direction import circular_mean, fuse_wind_directions
 
 if TYPE_CHECKING:
@@ -57,113 +59,47 @@ class BatchEstimator:
         Farm, model, nominal inflow (initial guess and direction prior) and the ``controller``
         settings: ``estimation_window`` [s], ``estimator_weights``, ``wind_speed_bounds``
         [m/s], ``ti_bounds`` [-], ``wind_direction_sigma_turbine`` [deg].
-    window_s, window_samples
-        The window: a duration [s] (default the case's, 300 s) or a sample count (the
-        published code: 300). At most one.
-    weights
-        Per-turbine weights w_i [-], (T,) (default the case's).
-    wind_speed_bounds, ti_bounds
-        Search bounds [m/s], [-] (default the case's).
-    power_std_W
-        Standard deviation of one power sample of a weight-1 turbine [W]: the covariance is then
-        absolute (``var_i = power_std_W**2 / (w_i n_i)``). Default ``None``: scaled by the
-        residual variance (1e5 W assumed when there are no more turbines than parameters).
-    direction_std_deg
-        Per-turbine direction standard deviation [deg] (default the case's, 6).
-    direction_gate_sigma
-        Sensor rejection gate of the direction fusion (``None`` keeps every sensor).
-    direction_errors_white
-        ``False`` (the paper): a turbine's window-mean direction keeps its ``sigma_i`` (the
-        blade-load estimator's errors are correlated over a window), so the fused direction has
-        ``sigma_i / sqrt(N_t)``. ``True``: errors independent from sample to sample, so a
-        turbine's window mean of ``n_i`` samples has ``sigma_i / sqrt(n_i)``.
-    prior_direction_deg, prior_direction_std_deg
-        Direction used when none is measured [deg] (default: the case's nominal, 6 deg).
-    refit_interval_s
-        :meth:`update` refits when this long [s] has passed since the last fit (0: every
-        update; the paper re-estimated every 600 s; ``math.inf``: only the first update fits).
-        :meth:`estimate` always refits when samples arrived since the last fit, so a controller
-        that needs the estimate once per control period can feed every step cheaply with a
-        large interval and call :meth:`estimate` when it needs one.
-    relative_step
-        Finite-difference step relative to the bound range [-].
-    max_nfev
-        Function-evaluation budget of the least-squares solver.
-    propagate_direction_uncertainty
-        Add the direction's variance, through the fit's sensitivity ``d[I, U]/dphi``, to the
-        covariance of ``[U, I]`` (and the cross terms with ``phi``). The fit is conditional on
-        the fused direction, and downstream powers depend strongly on it; without this the
-        reported ``[U, I]`` spread is that of the power noise alone.
-    direction_step_deg
-        Central finite-difference step for ``d[I, U]/dphi`` [deg].
-    yaw_frame
-        ``"wind"`` or ``"heading"`` (see :class:`~robustwf.estimation.base.PowerModel`).
+    settings
+        The estimator's settings (default :class:`~robustwf.estimation.settings.BatchSettings`
+        ``()``); the fields documented there.
+    **overrides
+        Individual settings by name (``refit_interval_s=10.0``), applied on top of
+        ``settings``; an unknown name raises :class:`~robustwf.errors.InputError`.
+
+    Attributes
+    ----------
+    settings : BatchSettings
+        The validated settings.
+    window_s, window_samples : float or None, int or None
+        The window resolved for the case (a duration [s] or a sample count).
+    weights : numpy.ndarray
+        (T,) weights [-].
+    wind_speed_bounds, ti_bounds : tuple
+        Search bounds [m/s], [-].
     """
 
     name = "batch"
+    settings_class = BatchSettings
 
-    def __init__(self, case: Case, *, window_s: float | None = None,
-                 window_samples: int | None = None, weights: ArrayLike | None = None,
-                 wind_speed_bounds: tuple[float, float] | None = None,
-                 ti_bounds: tuple[float, float] | None = None,
-                 power_std_W: float | None = None, direction_std_deg: ArrayLike | None = None,
-                 direction_gate_sigma: float | None = 3.5, direction_errors_white: bool = False,
-                 prior_direction_deg: float | None = None, prior_direction_std_deg: float = 6.0,
-                 refit_interval_s: float = 0.0, relative_step: float = 1e-4,
-                 max_nfev: int = 100, propagate_direction_uncertainty: bool = True,
-                 direction_step_deg: float = 0.1, yaw_frame: str = "wind"):
-        settings = controller_settings(case)
-        n_t = case.n_turbines
+    def __init__(self, case: Case, settings: BatchSettings | None = None, **overrides: Any):
+        self.settings = s = BatchSettings.resolve(settings, overrides, f"estimator.{self.name}")
+        defaults = controller_settings(case)
         self.case = case
-        default_window = None if window_samples is not None else settings["window_s"]
-        self.window_s, self.window_samples = check_window(window_s, window_samples,
+        default_window = None if s.window_samples is not None else defaults["window_s"]
+        self.window_s, self.window_samples = check_window(s.window_s, s.window_samples,
                                                           default_window)
-        w = settings["weights"] if weights is None else np.array(weights, dtype=float)
-        if w.shape != (n_t,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
-            raise InputError("weights", f"{n_t} positive weights", weights)
-        self.weights = w
-        self.wind_speed_bounds = self._bounds("wind_speed_bounds", wind_speed_bounds
-                                              or settings["wind_speed_bounds"], 0.0)
-        self.ti_bounds = self._bounds("ti_bounds", ti_bounds or settings["ti_bounds"], 0.0, 1.0)
-        if power_std_W is not None and not (np.isfinite(power_std_W) and power_std_W > 0):
-            raise InputError("power_std_W", "a positive standard deviation [W] or None",
-                             power_std_W)
-        self.power_std_W = power_std_W
-        self.direction_std_deg = (settings["direction_std_deg"] if direction_std_deg is None
-                                  else direction_std_deg)
-        self.direction_gate_sigma = direction_gate_sigma
-        self.direction_errors_white = bool(direction_errors_white)
-        self.prior_direction_deg = (case.wind_direction if prior_direction_deg is None
-                                    else float(prior_direction_deg))
-        if not (np.isfinite(prior_direction_std_deg) and prior_direction_std_deg > 0):
-            raise InputError("prior_direction_std_deg", "a positive standard deviation [deg]",
-                             prior_direction_std_deg)
-        self.prior_direction_std_deg = float(prior_direction_std_deg)
-        if not (refit_interval_s >= 0):
-            raise InputError("refit_interval_s", "a non-negative duration [s]", refit_interval_s)
-        self.refit_interval_s = float(refit_interval_s)
-        if not (np.isfinite(relative_step) and 0 < relative_step < 0.1):
-            raise InputError("relative_step", "a step in (0, 0.1)", relative_step)
-        self.relative_step = float(relative_step)
-        if int(max_nfev) < 1:
-            raise InputError("max_nfev", "a positive integer", max_nfev)
-        self.max_nfev = int(max_nfev)
-        self.propagate_direction_uncertainty = bool(propagate_direction_uncertainty)
-        if not (np.isfinite(direction_step_deg) and 0 < direction_step_deg <= 5):
-            raise InputError("direction_step_deg", "a step in (0, 5] deg", direction_step_deg)
-        self.direction_step_deg = float(direction_step_deg)
-        self.power_model = PowerModel(case, yaw_frame)
+        self.weights = (defaults["weights"] if s.weights is None
+                        else per_turbine("weights", s.weights, case.n_turbines,
+                                         allow_scalar=False))
+        self.wind_speed_bounds = batch_bounds("wind_speed_bounds", s.wind_speed_bounds
+                                              or defaults["wind_speed_bounds"])
+        self.ti_bounds = batch_bounds("ti_bounds", s.ti_bounds or defaults["ti_bounds"])
+        self.direction_std_deg = (defaults["direction_std_deg"] if s.direction_std_deg is None
+                                  else s.direction_std_deg)
+        self.prior_direction_deg = (case.wind_direction if s.prior_direction_deg is None
+                                    else s.prior_direction_deg)
+        self.power_model = PowerModel(case, s.yaw_frame)
         self.reset()
-
-    @staticmethod
-    def _bounds(name: str, value: Any, low: float, high: float = np.inf) -> tuple[float, float]:
-        try:
-            lo, hi = (float(v) for v in value)
-        except (TypeError, ValueError) as err:
-            raise InputError(name, "a pair (low, high)", value) from err
-        if not (np.isfinite(lo) and np.isfinite(hi) and low <= lo < hi <= high):
-            raise InputError(name, f"bounds with {low} <= low < high <= {high}", value)
-        return lo, hi
 
     def reset(self) -> None:
         """Forget every measurement and the history."""
@@ -175,7 +111,7 @@ class BatchEstimator:
         u, _, ti = self.case.inflow.arrays()
         self._guess = np.array([np.clip(ti[0], *self.ti_bounds),
                                 np.clip(u[0], *self.wind_speed_bounds)])
-        cov = np.diag([0.0, 0.0, self.prior_direction_std_deg**2])
+        cov = np.diag([0.0, 0.0, self.settings.prior_direction_std_deg**2])
         self._last = Estimate(self._guess[1], self._guess[0], self.prior_direction_deg, cov,
                               {"iterations": 0, "fitted": False}, 0.0, None, self.name)
 
@@ -222,8 +158,9 @@ class BatchEstimator:
         self.time_s_ = m.time_s
         self.window.append(m)
         self._stale = True
+        interval = self.settings.refit_interval_s
         due = (self._last_fit_time is None
-               or m.time_s - self._last_fit_time >= self.refit_interval_s * (1 - 1e-12))
+               or m.time_s - self._last_fit_time >= interval * (1 - 1e-12))
         if due and np.any(np.isfinite(m.powers_W)):
             self.fit()
         self._recorder.append(self._last, m.time_s)
@@ -260,10 +197,10 @@ class BatchEstimator:
         n_k = unique.shape[0]
 
         direction, direction_std, direction_info = self._direction(samples)
-        if self.power_std_W is None:
+        if self.settings.power_std_W is None:
             scale = np.full(n_t, 1.0e6)
         else:
-            scale = self.power_std_W / np.sqrt(np.maximum(n_valid, 1))
+            scale = self.settings.power_std_W / np.sqrt(np.maximum(n_valid, 1))
         sqrt_w = np.sqrt(self.weights) / scale
         model = self.power_model
         before = model.n_evaluations
@@ -281,7 +218,7 @@ class BatchEstimator:
 
         lower = np.array([self.ti_bounds[0], self.wind_speed_bounds[0]])
         upper = np.array([self.ti_bounds[1], self.wind_speed_bounds[1]])
-        steps = self.relative_step * (upper - lower)
+        steps = self.settings.relative_step * (upper - lower)
 
         def residuals(p: np.ndarray) -> np.ndarray:
             return (sqrt_w * (mean_power - predict(p[None, :])[0]))[used]
@@ -295,11 +232,11 @@ class BatchEstimator:
 
         x0 = np.clip(self._guess, lower, upper)
         sol = least_squares(residuals, x0, jac=jacobian, bounds=(lower, upper),
-                            x_scale=upper - lower, method="trf", max_nfev=self.max_nfev)
+                            x_scale=upper - lower, method="trf", max_nfev=self.settings.max_nfev)
         m_used = int(np.count_nonzero(used))
         jac, jac_phi = self._jacobians(sol.x, steps, upper, direction, predict, sqrt_w, used)
         dof = m_used - 2
-        if self.power_std_W is not None:
+        if self.settings.power_std_W is not None:
             s2, sigma_source = 1.0, "power_std_W"
         elif dof > 0:
             s2, sigma_source = 2.0 * sol.cost / dof, "residuals"
@@ -309,7 +246,7 @@ class BatchEstimator:
         cov_iu = s2 * normal_inv
         # sensitivity of the fit to the direction it was made at: d[I, U]/dphi [1/deg, m/s/deg]
         sensitivity = np.zeros(2)
-        if self.propagate_direction_uncertainty:
+        if self.settings.propagate_direction_uncertainty:
             sensitivity = -normal_inv @ jac.T @ jac_phi
             sensitivity[np.asarray(sol.active_mask) != 0] = 0.0
         cov_iu = cov_iu + np.outer(sensitivity, sensitivity) * direction_std**2
@@ -328,7 +265,7 @@ class BatchEstimator:
             "cost": float(sol.cost), "active_mask": np.asarray(sol.active_mask, dtype=float),
             "residuals_W": residual_full, "n_used": m_used, "n_rejected": 0,
             "n_samples": len(samples), "n_setpoints": n_k, "sigma_source": sigma_source,
-            "nis": float(2.0 * sol.cost) if self.power_std_W is not None else np.nan,
+            "nis": float(2.0 * sol.cost) if self.settings.power_std_W is not None else np.nan,
             "n_evaluations": model.n_evaluations - before, "fitted": True, **direction_info,
         }
         self._last = Estimate(sol.x[1], sol.x[0], direction, cov, diagnostics,
@@ -343,7 +280,7 @@ class BatchEstimator:
         """Residual Jacobians at ``p`` = [I, U]: with respect to [I, U] (one-sided steps inside
         the bounds) and to the direction (central, +-``direction_step_deg``), one evaluate."""
         h = np.where(p + steps <= upper, 1.0, -1.0) * steps
-        dphi = self.direction_step_deg
+        dphi = self.settings.direction_step_deg
         rows = np.vstack([p, p + np.diag(h), p, p])
         phis = np.array([direction, direction, direction, direction + dphi, direction - dphi])
         pred = predict(rows, phis)
@@ -355,15 +292,15 @@ class BatchEstimator:
         directions = [s.wind_directions_deg for s in samples if s.wind_directions_deg is not None]
         if directions:
             stacked = np.array(directions)
-            per_turbine = circular_mean(stacked, axis=0)
-            if np.any(np.isfinite(per_turbine)):
+            turbine_means = circular_mean(stacked, axis=0)
+            if np.any(np.isfinite(turbine_means)):
                 std = np.broadcast_to(np.asarray(self.direction_std_deg, dtype=float),
-                                      per_turbine.shape)
-                if self.direction_errors_white:
+                                      turbine_means.shape)
+                if self.settings.direction_errors_white:
                     std = std / np.sqrt(np.maximum(np.count_nonzero(np.isfinite(stacked), axis=0),
                                                    1))
-                fused = fuse_wind_directions(per_turbine, std, self.direction_gate_sigma)
+                fused = fuse_wind_directions(turbine_means, std, self.settings.direction_gate_sigma)
                 return fused.wind_direction_deg, fused.std_deg, {
                     "direction_source": "fused", "direction_rejected": fused.rejected}
-        return float(wrap_direction(self.prior_direction_deg)), self.prior_direction_std_deg, {
+        return float(wrap_360(self.prior_direction_deg)), self.settings.prior_direction_std_deg, {
             "direction_source": "prior"}

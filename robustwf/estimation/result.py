@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike
 from robustwf.conventions import wrap_360
 from robustwf.errors import InputError
 
-__all__ = ["STATE_NAMES", "STATE_UNITS", "Estimate", "HistoryRecorder", "wrap_direction"]
+__all__ = ["STATE_NAMES", "STATE_UNITS", "Estimate", "HistoryRecorder"]
 
 #: order of the state vector and of the covariance's rows and columns
 STATE_NAMES: tuple[str, str, str] = ("wind_speed", "turbulence_intensity", "wind_direction")
@@ -34,21 +34,6 @@ HISTORY_DIAGNOSTICS: dict[str, tuple[str, str]] = {
     "n_rejected": ("1", "number of measurement components rejected (gated or faulty)"),
     "n_evaluations": ("1", "surrogate evaluate calls in this step"),
 }
-
-
-def wrap_direction(angle: ArrayLike) -> np.ndarray:
-    """:func:`robustwf.conventions.wrap_360`, with the rounding case mapped to 0.
-
-    ``wrap_360(-1e-14) == 360.0``; here it is 0, so that directions [deg] lie in [0, 360)
-    exactly.
-
-    Parameters
-    ----------
-    angle
-        Angles [deg].
-    """
-    wrapped = wrap_360(angle)
-    return np.where(wrapped >= 360.0, wrapped - 360.0, wrapped)
 
 
 def _frozen_array(value: ArrayLike) -> np.ndarray:
@@ -104,7 +89,7 @@ class Estimate:
                 raise InputError(name, "a finite number", value)
             object.__setattr__(self, name, value)
         object.__setattr__(
-            self, "wind_direction_deg", float(wrap_direction(self.wind_direction_deg))
+            self, "wind_direction_deg", float(wrap_360(self.wind_direction_deg))
         )
         cov = np.array(self.covariance, dtype=float)
         if cov.shape != (3, 3):

@@ -23,9 +23,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from robustwf.conventions import wrap_360
 from robustwf.errors import DataError, InputError
 from robustwf.estimation.base import PowerModel
-from robustwf.estimation.result import wrap_direction
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -232,7 +232,7 @@ def synthetic_series(case: Case, time_s: ArrayLike, wind_speed: ArrayLike,
         hit = rng.random((n_k, n_t)) < outlier_probability
         sign = rng.choice([-1.0, 1.0], size=(n_k, n_t))
         power = np.where(hit, true_power + sign * outlier_W, power)
-    directions = wrap_direction(truth[:, 2:3] + np.asarray(direction_offset_deg, dtype=float)
+    directions = wrap_360(truth[:, 2:3] + np.asarray(direction_offset_deg, dtype=float)
                           + rng.standard_normal((n_k, n_t)) * np.asarray(direction_std_deg,
                                                                          dtype=float))
     if dropout_probability > 0:

@@ -31,15 +31,16 @@ from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robustwf.conventions import angle_difference
+from robustwf.conventions import angle_difference, wrap_360
 from robustwf.errors import InputError
 from robustwf.estimation.base import Measurement, controller_settings
-from robustwf.estimation.result import Estimate, HistoryRecorder, wrap_direction
+from robustwf.estimation.result import Estimate, HistoryRecorder
+from robustwf.estimation.settings import WindDirectionSettings
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -83,7 +84,7 @@ def circular_mean(angles_deg: ArrayLike, weights: ArrayLike | None = None, axis:
     w = np.where(valid, w, 0.0)
     s = np.sum(w * np.sin(rad), axis=axis)
     c = np.sum(w * np.cos(rad), axis=axis)
-    mean = wrap_direction(np.rad2deg(np.arctan2(s, c)))
+    mean = wrap_360(np.rad2deg(np.arctan2(s, c)))
     return np.where(np.any(valid, axis=axis), mean, np.nan)
 
 
@@ -96,7 +97,7 @@ def _circular_median_rows(angles_dt: np.ndarray, weights_dt: np.ndarray) -> np.n
     cost = np.einsum("dji,di->dj", distance, w)
     cost = np.where(valid, cost, np.inf)
     best = np.take_along_axis(a, np.argmin(cost, axis=1)[:, None], axis=1)[:, 0]
-    return np.where(np.any(valid, axis=1), wrap_direction(best), np.nan)
+    return np.where(np.any(valid, axis=1), wrap_360(best), np.nan)
 
 
 def circular_median(angles_deg: ArrayLike, weights: ArrayLike | None = None) -> float:
@@ -218,7 +219,7 @@ def fuse_wind_directions(directions_deg: ArrayLike, std_deg: ArrayLike = 6.0,
     ws, wc = w * np.sin(rad), w * np.cos(rad)
 
     def inlier_mean(mask: np.ndarray) -> np.ndarray:
-        return wrap_direction(np.rad2deg(np.arctan2(np.sum(ws * mask, axis=1),
+        return wrap_360(np.rad2deg(np.arctan2(np.sum(ws * mask, axis=1),
                                                     np.sum(wc * mask, axis=1))))
 
     inliers = available.copy()
@@ -355,7 +356,7 @@ class WindDirectionEstimator:
     """Sequential wind-direction estimate: fused turbine estimates, random-walk Kalman filter.
 
     Only the direction is estimated; the estimate's wind speed and turbulence intensity are the
-    case's nominal values with the prior standard deviations given here (diagnostics list
+    case's nominal values with the prior standard deviations of the settings (diagnostics list
     ``estimated = ["wind_direction"]``).
 
     Parameters
@@ -363,63 +364,34 @@ class WindDirectionEstimator:
     case
         The case: number of turbines, nominal inflow, and ``controller`` settings
         (``wind_direction_sigma_turbine`` gives the default ``std_deg``).
-    std_deg
-        Per-turbine estimate standard deviation [deg], scalar or (T,) (default: the case's, 6).
-    random_walk_deg_per_sqrt_s
-        Random-walk intensity q [deg/sqrt(s)]: the prior variance grows by ``q**2 * dt``.
-    gate_sigma, fault_memory_samples, fault_gate_sigma
-        Sensor rejection (see :class:`WindDirectionFuser`).
-    innovation_gate_sigma
-        Reject a fused direction further than this many innovation standard deviations from the
-        prediction; after ``max_consecutive_rejections`` rejections in a row the filter restarts
-        at the fused direction (a real jump). ``None`` disables the gate.
-    max_consecutive_rejections
-        See ``innovation_gate_sigma``.
-    initial_direction_deg, initial_std_deg
-        Prior [deg]. Default: none, the filter starts at the first fused measurement with its
-        standard deviation (combined with ``initial_std_deg`` when only that is given); a given
-        direction without a standard deviation gets 10 deg.
-    wind_speed_std_m_s, turbulence_intensity_std
-        Prior standard deviations reported for the quantities not estimated [m/s], [-].
+    settings
+        The estimator's settings (default
+        :class:`~robustwf.estimation.settings.WindDirectionSettings` ``()``); the fields
+        documented there.
+    **overrides
+        Individual settings by name (``random_walk_deg_per_sqrt_s=0.2``), applied on top of
+        ``settings``; an unknown name raises :class:`~robustwf.errors.InputError`.
     """
 
     name = "wind-direction"
+    settings_class = WindDirectionSettings
 
-    def __init__(self, case: Case, *, std_deg: ArrayLike | None = None,
-                 random_walk_deg_per_sqrt_s: float = 0.1, gate_sigma: float | None = 3.5,
-                 fault_memory_samples: float | None = 30.0, fault_gate_sigma: float = 4.0,
-                 innovation_gate_sigma: float | None = 6.0, max_consecutive_rejections: int = 5,
-                 initial_direction_deg: float | None = None, initial_std_deg: float | None = None,
-                 wind_speed_std_m_s: float = 1.0, turbulence_intensity_std: float = 0.03):
-        settings = controller_settings(case)
+    def __init__(self, case: Case, settings: WindDirectionSettings | None = None,
+                 **overrides: Any):
+        self.settings = s = WindDirectionSettings.resolve(settings, overrides,
+                                                          f"estimator.{self.name}")
         self.case = case
-        self.std_deg = settings["direction_std_deg"] if std_deg is None else std_deg
-        for field_name, value in (("random_walk_deg_per_sqrt_s", random_walk_deg_per_sqrt_s),
-                                  ("wind_speed_std_m_s", wind_speed_std_m_s),
-                                  ("turbulence_intensity_std", turbulence_intensity_std)):
-            if not (np.isfinite(value) and value >= 0):
-                raise InputError(field_name, "a non-negative number", value)
-        if innovation_gate_sigma is not None and not (np.isfinite(innovation_gate_sigma)
-                                                      and innovation_gate_sigma > 0):
-            raise InputError("innovation_gate_sigma", "a positive number or None",
-                             innovation_gate_sigma)
-        if int(max_consecutive_rejections) < 1:
-            raise InputError("max_consecutive_rejections", "an integer >= 1",
-                             max_consecutive_rejections)
-        if initial_std_deg is not None and not (
-            np.isfinite(initial_std_deg) and initial_std_deg > 0
-        ):
-            raise InputError("initial_std_deg", "a positive standard deviation [deg]",
-                             initial_std_deg)
-        self.random_walk_deg_per_sqrt_s = float(random_walk_deg_per_sqrt_s)
-        self.innovation_gate_sigma = innovation_gate_sigma
-        self.max_consecutive_rejections = int(max_consecutive_rejections)
-        self.initial_direction_deg = initial_direction_deg
-        self.initial_std_deg = initial_std_deg
-        self.wind_speed_std_m_s = float(wind_speed_std_m_s)
-        self.turbulence_intensity_std = float(turbulence_intensity_std)
-        self.fuser = WindDirectionFuser(case.n_turbines, self.std_deg, gate_sigma,
-                                        fault_memory_samples, fault_gate_sigma)
+        self.std_deg = controller_settings(case)["direction_std_deg"] if s.std_deg is None \
+            else s.std_deg
+        self.random_walk_deg_per_sqrt_s = s.random_walk_deg_per_sqrt_s
+        self.innovation_gate_sigma = s.innovation_gate_sigma
+        self.max_consecutive_rejections = s.max_consecutive_rejections
+        self.initial_direction_deg = s.initial_direction_deg
+        self.initial_std_deg = s.initial_std_deg
+        self.wind_speed_std_m_s = s.wind_speed_std_m_s
+        self.turbulence_intensity_std = s.turbulence_intensity_std
+        self.fuser = WindDirectionFuser(case.n_turbines, self.std_deg, s.gate_sigma,
+                                        s.fault_memory_samples, s.fault_gate_sigma)
         self.reset()
 
     def reset(self) -> None:
@@ -432,7 +404,7 @@ class WindDirectionEstimator:
             self.direction_deg_: float | None = None
             self.variance_deg2_ = float("nan")
         else:
-            self.direction_deg_ = float(wrap_direction(self.initial_direction_deg))
+            self.direction_deg_ = float(wrap_360(self.initial_direction_deg))
             std = self.initial_std_deg if self.initial_std_deg is not None else 10.0
             self.variance_deg2_ = float(std) ** 2
         self._last = self._make_estimate(0.0, {"iterations": 0})
@@ -518,7 +490,7 @@ class WindDirectionEstimator:
                     self._rejections = 0
                     gain = self.variance_deg2_ / s
                     self.direction_deg_ = float(
-                        wrap_direction(self.direction_deg_ + gain * innovation)
+                        wrap_360(self.direction_deg_ + gain * innovation)
                     )
                     self.variance_deg2_ = (1.0 - gain) * self.variance_deg2_
         self._last = self._make_estimate(_time.perf_counter() - start, diagnostics)

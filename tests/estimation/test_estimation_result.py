@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
+from robustwf.conventions import wrap_360
 from robustwf.errors import InputError
 from robustwf.estimation import STATE_NAMES, Estimate, HistoryRecorder
-from robustwf.estimation.result import wrap_direction
 
 
 def _estimate(**changes):
@@ -45,7 +45,7 @@ def test_estimate_is_frozen_and_copies_arrays():
 def test_direction_is_wrapped_exactly():
     assert _estimate(wind_direction_deg=-90.0).wind_direction_deg == 270.0
     assert _estimate(wind_direction_deg=-1e-14).wind_direction_deg == 0.0
-    assert float(wrap_direction(-1e-14)) == 0.0 and float(wrap_direction(720.5)) == 0.5
+    assert float(wrap_360(-1e-14)) == 0.0 and float(wrap_360(720.5)) == 0.5
 
 
 @pytest.mark.parametrize("changes, field", [

@@ -9,7 +9,7 @@ from filterpy.kalman import KalmanFilter
 
 from robustwf.conventions import angle_difference, wrap_360
 from robustwf.errors import InputError
-from robustwf.estimation.ukf import RobustUKF, condition_covariance, robust_sqrt
+from robustwf.estimation.robust_ukf import RobustUKF, condition_covariance, robust_sqrt
 
 
 def _linear_problem(rng: np.random.Generator, n: int, m: int):
@@ -157,11 +157,11 @@ def test_ordered_sqrt_puts_the_first_component_on_its_regression_line():
     a = rng.standard_normal((3, 3))
     cov = a @ a.T + np.eye(3)
     ukf = RobustUKF(3, 1, hx_batch=lambda s: s[:, :1], sqrt_order=(2, 0, 1))
-    u = ukf._sqrt(cov)
+    u = ukf.sqrt(cov)
     np.testing.assert_allclose(u.T @ u, cov, rtol=1e-12)
     np.testing.assert_allclose(u[0], cov[2] / np.sqrt(cov[2, 2]), rtol=1e-12)
     np.testing.assert_allclose(u[1:, 2], 0.0, atol=1e-12)
-    sigmas = ukf.points_fn.sigma_points(np.zeros(3), cov)
+    sigmas = ukf.sigma_points(np.zeros(3), cov)
     spread = ukf.sigma_spread
     np.testing.assert_allclose(sigmas[1], spread * cov[2] / np.sqrt(cov[2, 2]), rtol=1e-12)
     with pytest.raises(InputError, match="sqrt_order"):
