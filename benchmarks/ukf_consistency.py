@@ -28,7 +28,7 @@ from scipy import stats
 
 from robustwf.cases import load_case
 from robustwf.conventions import angle_difference
-from robustwf.estimation import UKFEstimator, random_walk, synthetic_series
+from robustwf.estimation import UKFEstimator, UKFSettings, random_walk, synthetic_series
 
 RANDOM_WALK = np.array([0.02, 5e-4, 0.1])  # [m/s, -, deg] per sqrt(s)
 PRIOR = np.array([8.0, 0.07, 270.0])  # [m/s, -, deg]
@@ -45,6 +45,9 @@ def nees_runs(case, yaw, n_runs, n_steps, seed, direction_std_deg, **options):
     weights = np.asarray(case.sections["controller"]["estimator_weights"], dtype=float)
     nees = np.empty((n_runs, n_steps))
     parts = np.empty((n_runs, n_steps, 3))
+    settings = UKFSettings(power_std_W=POWER_STD_W, initial_state=PRIOR, initial_std=PRIOR_STD,
+                           random_walk_per_sqrt_s=RANDOM_WALK,
+                           direction_std_deg=direction_std_deg, **options)
     for run in range(n_runs):
         rng = np.random.default_rng(seed + run)
         start = PRIOR + PRIOR_STD * rng.standard_normal(3)
@@ -53,9 +56,7 @@ def nees_runs(case, yaw, n_runs, n_steps, seed, direction_std_deg, **options):
         ds = synthetic_series(case, np.arange(float(n_steps)), *truth.T, yaw, rng=rng,
                               power_std_W=POWER_STD_W / np.sqrt(weights),
                               direction_std_deg=direction_std_deg)
-        est = UKFEstimator(case, power_std_W=POWER_STD_W, initial_state=PRIOR,
-                           initial_std=PRIOR_STD, random_walk_per_sqrt_s=RANDOM_WALK,
-                           direction_std_deg=direction_std_deg, **options)
+        est = UKFEstimator(case, settings)
         power, directions = ds["power"].values, ds["wind_direction"].values
         for k in range(n_steps):
             e = est.update(float(k), power[k], yaw, wind_directions_deg=directions[k])

@@ -3,6 +3,7 @@ errors, histories as xarray with units, every setting documented."""
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import json
 
@@ -102,7 +103,12 @@ def test_every_setting_is_documented(name):
     cls = ESTIMATORS[name]
     doc = inspect.getdoc(cls) or ""
     for param in list(inspect.signature(cls.__init__).parameters)[1:]:
-        assert param in doc, f"{cls.__name__}: setting {param!r} is not documented"
+        assert param in doc, f"{cls.__name__}: argument {param!r} is not documented"
+    assert cls.settings_class.__name__ in doc
+    settings_doc = inspect.getdoc(cls.settings_class) or ""
+    for field in dataclasses.fields(cls.settings_class):
+        assert field.name in settings_doc, (
+            f"{cls.settings_class.__name__}: setting {field.name!r} is not documented")
     for method in ("update", "estimate", "history", "reset"):
         assert inspect.getdoc(getattr(cls, method)), f"{cls.__name__}.{method}"
 

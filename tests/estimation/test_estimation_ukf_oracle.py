@@ -181,3 +181,30 @@ def test_condition_covariance_symmetrises_floors_and_caps():
     np.testing.assert_array_equal(condition_covariance(ok, scale, ceiling=1.0), ok)
     nan = condition_covariance(np.full((2, 2), np.nan), scale, ceiling=1.0)
     assert np.all(np.isfinite(nan)) and np.all(np.linalg.eigvalsh(nan) > 0)
+
+
+def test_filter_composes_filterpy_and_validates_its_state():
+    from filterpy.kalman import UnscentedKalmanFilter
+
+    ukf = RobustUKF(2, 1)
+    assert not isinstance(ukf, UnscentedKalmanFilter)
+    for name, value in (("x", np.zeros(3)), ("P", np.eye(3)), ("Q", np.full((2, 2), np.nan)),
+                        ("R", np.eye(2))):
+        with pytest.raises(InputError) as info:
+            setattr(ukf, name, value)
+        assert info.value.field == name
+    ukf.x = [1.0, 2.0]
+    assert ukf.x.dtype == float
+    with pytest.raises(InputError) as info:
+        ukf.update(np.array([1.0]))
+    assert info.value.field == "hx_batch"
+    info = ukf.update(np.array([1.0]), hx_batch=lambda s: s[:, :1])
+    assert info.n_used == 1
+
+
+def test_sigma_points_of_an_angle_state_are_wrapped():
+    ukf = RobustUKF(2, 1, angle_states=(0,))
+    sigmas = ukf.sigma_points(np.array([359.0, 0.0]), np.diag([4.0, 1.0]))
+    assert np.all((sigmas[:, 0] >= 0.0) & (sigmas[:, 0] < 360.0))
+    np.testing.assert_allclose(angle_difference(sigmas[1:, 0], 359.0),
+                               [2 * np.sqrt(2.0), 0.0, -2 * np.sqrt(2.0), 0.0], atol=1e-12)
