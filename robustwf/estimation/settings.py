@@ -197,7 +197,7 @@ class _Settings:
                 raise
             raise error(f"{field}.{err.field}", err.expected, err.received) from err
 
-    def replace(self: _S, field: str = "settings", **changes: Any) -> _S:
+    def replace(self: _S, field: str = "settings", /, **changes: Any) -> _S:
         """A copy with ``changes`` applied and validated; unknown names are rejected.
 
         Parameters
