@@ -168,6 +168,35 @@ class UpdateInfo:
         return int(np.count_nonzero(self.used))
 
     @classmethod
+    def of(cls, m: int, used: np.ndarray, innovation: np.ndarray, covariance: np.ndarray,
+           gated: np.ndarray, gate_released: bool, nis: float) -> UpdateInfo:
+        """The record of an update that used the components ``used``.
+
+        Parameters
+        ----------
+        m
+            Measurement dimension.
+        used
+            Indices of the components used, (k,).
+        innovation
+            Their residuals, (k,) [measurement units].
+        covariance
+            Their innovation covariance, (k, k).
+        gated
+            (m,) bool mask of the components the gate rejected.
+        gate_released
+            Whether the gate was released (see the class).
+        nis
+            Normalised innovation squared [-].
+        """
+        full, std = np.full(m, np.nan), np.full(m, np.nan)
+        full[used], std[used] = innovation, np.sqrt(np.diag(covariance))
+        mask = np.zeros(m, dtype=bool)
+        mask[used] = True
+        return cls(full, std, mask, np.asarray(gated, dtype=bool), bool(gate_released),
+                   float(nis))
+
+    @classmethod
     def empty(cls, m: int) -> UpdateInfo:
         """The record of an update that used no component.
 
@@ -502,11 +531,8 @@ class RobustUKF:
         x = self.add_x(self.x, gain @ y)
         self._P = self._P - gain @ S @ gain.T
         self._finish(x)
-        info = UpdateInfo.empty(p)
-        info.innovation[idx], info.innovation_std[idx] = y, np.sqrt(np.diag(S))
-        info.used[idx] = True
-        return UpdateInfo(info.innovation, info.innovation_std, info.used, info.gated, False,
-                          float(y @ np.linalg.solve(S, y)))
+        return UpdateInfo.of(p, idx, y, S, np.zeros(p, dtype=bool), False,
+                             float(y @ np.linalg.solve(S, y)))
 
     def _gate(self, z: np.ndarray, sigmas: np.ndarray, sigmas_z: np.ndarray, R: np.ndarray,
               idx: np.ndarray, gate: float | None, gate_mask: np.ndarray):
@@ -615,9 +641,4 @@ class RobustUKF:
             self._P = self._P - gain @ S @ gain.T
         self._finish(self.add_x(self.x, gain @ y))
 
-        info = UpdateInfo.empty(m)
-        info.innovation[idx] = y
-        info.innovation_std[idx] = np.sqrt(np.diag(S))
-        info.used[idx] = True
-        return UpdateInfo(info.innovation, info.innovation_std, info.used, gated, released,
-                          float(y @ s_inv_y))
+        return UpdateInfo.of(m, idx, y, S, gated, released, float(y @ s_inv_y))
