@@ -1,7 +1,9 @@
 """The ``robustwf`` command line: one subcommand per stage of the synthesis cycle.
 
 Each subcommand lives in the module that holds its work and registers itself through a
-``register(subparsers)`` function listed in :data:`COMMANDS`.
+``register(subparsers)`` function; :data:`COMMANDS` names that module and the one-line help of
+every subcommand, so ``robustwf --help`` imports no command module and ``robustwf CMD ...``
+imports only CMD's.
 """
 
 from __future__ import annotations
@@ -13,16 +15,25 @@ import sys
 
 from robustwf.errors import RobustWFError
 
-#: module path of each subcommand; the module defines ``register(subparsers)`` which adds a
-#: parser whose ``func`` default takes the parsed arguments and returns an exit code.
-COMMANDS = {
-    "evaluate": "robustwf.commands.evaluate",
-    "serve": "robustwf.link.cli",
-    "run": "robustwf.commands.run",
-    "optimize": "robustwf.commands.optimize",
-    "estimate": "robustwf.commands.estimate",
-    "study": "robustwf.commands.study",
-    "calibrate": "robustwf.commands.calibrate",  # registers calibrate and validate
+#: name -> (module path, one-line help) of each subcommand, in the order ``--help`` lists them.
+#: The module defines ``register(subparsers)``, which adds a parser with the same help whose
+#: ``func`` default takes the parsed arguments and returns an exit code; one module may register
+#: several names (``robustwf.commands.calibrate``: calibrate and validate).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "evaluate": ("robustwf.commands.evaluate", "evaluate the surrogate for one operating point"),
+    "serve": ("robustwf.link.cli", "serve SOWFA's super-controller ZeroMQ link until the run ends"),
+    "run": ("robustwf.commands.run",
+            "run the closed-loop benchmark on a plant over the ZeroMQ link"),
+    "optimize": ("robustwf.commands.optimize",
+                 "optimise yaw set-points over uncertain wind directions"),
+    "estimate": ("robustwf.commands.estimate",
+                 "estimate wind speed, turbulence intensity and direction"),
+    "study": ("robustwf.commands.study",
+              "run a named study (a grid of closed-loop or estimator cases) on dask"),
+    "calibrate": ("robustwf.commands.calibrate",
+                  "fit wake parameters to high-fidelity flow slices"),
+    "validate": ("robustwf.commands.calibrate",
+                 "compare parameter sets with a high-fidelity farm flow"),
 }
 
 
@@ -30,17 +41,56 @@ COMMANDS = {
 #: "-25,25" for an option unless told otherwise, so "--bounds -25,25" would fail
 NEGATIVE_NUMBERS = re.compile(r"^-\d*\.?\d+([eE][-+]?\d+)?(,\s*-?\d*\.?\d+([eE][-+]?\d+)?)*$")
 
+#: ``build_parser(ALL)``: every subcommand registered by its module
+ALL = "*"
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``robustwf`` argument parser with every subcommand of :data:`COMMANDS` registered;
-    numbers and number lists that start with a minus sign (``--yaw -20,0,20``) are values."""
+
+def build_parser(command: str | None = ALL) -> argparse.ArgumentParser:
+    """The ``robustwf`` argument parser; numbers and number lists that start with a minus sign
+    (``--yaw -20,0,20``) are values.
+
+    Parameters
+    ----------
+    command
+        Which subcommands get their full parser from their module's ``register``:
+        :data:`ALL` (the default, for the documentation and tests) every one; a name of
+        :data:`COMMANDS` only those of its module; ``None`` (or an unknown name) none. The
+        others are placeholders with their one-line help, enough for ``robustwf --help`` and
+        for argparse's choice of subcommand.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; each fully registered subcommand sets ``func``.
+    """
     parser = argparse.ArgumentParser(prog="robustwf", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for module in COMMANDS.values():
-        importlib.import_module(module).register(sub)
-    for command in sub.choices.values():
-        command._negative_number_matcher = NEGATIVE_NUMBERS
+    if command == ALL:
+        wanted = {module for module, _ in COMMANDS.values()}
+    else:
+        wanted = {COMMANDS[command][0]} if command in COMMANDS else set()
+    registered: set[str] = set()
+    for name, (module, help_text) in COMMANDS.items():
+        if module in wanted and module not in registered:
+            importlib.import_module(module).register(sub)
+            registered.add(module)
+        if name not in sub.choices:
+            sub.add_parser(name, help=help_text)
+    for choice in sub.choices.values():
+        choice._negative_number_matcher = NEGATIVE_NUMBERS
     return parser
+
+
+def command_in(argv: list[str]) -> str | None:
+    """The subcommand named in ``argv``: its first argument that is not an option (the top-level
+    parser has no option that takes a value), or ``None``.
+
+    Parameters
+    ----------
+    argv
+        The arguments after the program name.
+    """
+    return next((arg for arg in argv if not arg.startswith("-")), None)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,8 +107,8 @@ def main(argv: list[str] | None = None) -> int:
         The exit code: the subcommand's, or 2 after a :class:`~robustwf.errors.RobustWFError`,
         whose message is printed to standard error.
     """
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(command_in(argv)).parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except RobustWFError as err:

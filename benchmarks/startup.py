@@ -1,0 +1,339 @@
+"""What a user waits for: whole-process wall times of the ``robustwf`` command line beside FLORIS.
+
+Every timing is one whole process (interpreter start, imports, kernel cache load, the work,
+exit), repeated ``--runs`` times and reported as min / median / max. All jobs run ALTERNATELY
+in one loop (round 1: every job once, round 2: every job once, ...), so a change in machine load
+hits every job alike and the ratios stay fair on a shared machine. Before the timed rounds every
+job runs once untimed (it compiles numba's on-disk kernel cache in each tree and warms the OS
+file cache).
+
+Jobs
+----
+``evaluate``      ``robustwf evaluate --case acc2019 --json``
+``floris-run``    a Python script: import FLORIS 4.7, set the acc2019 layout and inflow, ``run()``
+``optimize``      ``robustwf optimize --case acc2019 --sigma 2 --json``
+``floris-sr``     a Python script: FLORIS's ``YawOptimizationSR`` on an ``UncertainFlorisModel``
+                  (``wd_std`` = 2 deg) of the same layout, yaw bounds of the case
+``help``          ``robustwf --help``
+``run``           ``robustwf run acc2019 --out DIR --no-figures`` (``--closed-loop``; ~50 s each)
+
+The ``robustwf`` jobs run once per source tree (``--tree LABEL=PATH``, imported through
+``PYTHONPATH``), so a base commit and a branch sit side by side::
+
+    git archive 3ab542b | tar -x -C /tmp/base_speed
+    python benchmarks/startup.py --tree base=/tmp/base_speed --tree branch=. --runs 7
+
+The table replaces the block between the ``timings`` markers of ``--out`` (default
+``benchmarks/RESULTS_startup.md``), leaving the rest of that file as it is.
+
+Profiling helpers (the numbers behind the findings in RESULTS_startup.md)::
+
+    python benchmarks/startup.py imports robustwf.cli robustwf.commands.evaluate
+    python benchmarks/startup.py kernels
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import shlex
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "RESULTS_startup.md"
+START, END = "<!-- timings:start -->", "<!-- timings:end -->"
+
+FLORIS_RUN = """\
+from floris import FlorisModel
+
+fmodel = FlorisModel("defaults")
+fmodel.set(layout_x={x}, layout_y={y}, wind_directions=[{wd}], wind_speeds=[{ws}],
+           turbulence_intensities=[{ti}])
+fmodel.run()
+print(fmodel.get_farm_power()[0])
+"""
+
+FLORIS_SR = """\
+from floris import FlorisModel, UncertainFlorisModel
+from floris.optimization.yaw_optimization.yaw_optimizer_sr import YawOptimizationSR
+
+fmodel = FlorisModel("defaults")
+fmodel.set(layout_x={x}, layout_y={y}, wind_directions=[{wd}], wind_speeds=[{ws}],
+           turbulence_intensities=[{ti}])
+umodel = UncertainFlorisModel(fmodel, wd_std={sigma})
+df = YawOptimizationSR(umodel, minimum_yaw_angle={lo}, maximum_yaw_angle={hi}).optimize(
+    print_progress=False)
+print(list(df["yaw_angles_opt"].iloc[0]), df["farm_power_opt"].iloc[0])
+"""
+
+
+@dataclass
+class Job:
+    """One command timed as a whole process."""
+
+    name: str
+    tree: str
+    argv: list[str]
+    env: dict[str, str]
+    times: list[float] = field(default_factory=list)
+
+    def once(self) -> float:
+        """Run the command once; its wall time [s]."""
+        start = time.perf_counter()
+        out = subprocess.run(self.argv, env=self.env, capture_output=True, text=True)
+        wall = time.perf_counter() - start
+        if out.returncode != 0:
+            raise RuntimeError(f"{self.name} ({self.tree}) failed:\n{out.stderr[-2000:]}")
+        return wall
+
+
+def robustwf_argv() -> list[str]:
+    """The ``robustwf`` console script next to this interpreter, else ``python -m robustwf``."""
+    script = Path(sys.executable).with_name("robustwf")
+    return [str(script)] if script.is_file() else [sys.executable, "-m", "robustwf"]
+
+
+def tree_env(path: Path) -> dict[str, str]:
+    """The environment that imports ``robustwf`` from the source tree at ``path``."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(path)
+    return env
+
+
+def case_values() -> dict[str, object]:
+    """Layout, inflow and yaw bounds of the shipped acc2019 case."""
+    case = yaml.safe_load((ROOT / "data" / "cases" / "acc2019.yaml").read_text())
+    lo, hi = case["controller"]["yaw_bounds"]
+    return {
+        "x": case["farm"]["x"],
+        "y": case["farm"]["y"],
+        "wd": case["inflow"]["wind_direction"],
+        "ws": case["inflow"]["wind_speed"],
+        "ti": case["inflow"]["turbulence_intensity"],
+        "lo": lo,
+        "hi": hi,
+        "sigma": 2.0,
+    }
+
+
+def build_jobs(trees: dict[str, Path], work: Path, with_run: bool) -> list[Job]:
+    """Every job in the order one round runs them."""
+    values = case_values()
+    scripts = {}
+    for name, text in (("floris-run", FLORIS_RUN), ("floris-sr", FLORIS_SR)):
+        path = work / f"{name.replace('-', '_')}.py"
+        path.write_text(text.format(**values))
+        scripts[name] = path
+    plain = dict(os.environ)
+    plain.pop("PYTHONPATH", None)
+    cli = robustwf_argv()
+    jobs: list[Job] = [Job("floris-run", "FLORIS 4.7", [sys.executable, str(scripts["floris-run"])],
+                           plain)]
+    jobs += [Job("evaluate", label, cli + ["evaluate", "--case", "acc2019", "--json"],
+                 tree_env(path)) for label, path in trees.items()]
+    jobs.append(Job("floris-sr", "FLORIS 4.7", [sys.executable, str(scripts["floris-sr"])], plain))
+    jobs += [Job("optimize", label, cli + ["optimize", "--case", "acc2019", "--sigma", "2",
+                                           "--json"], tree_env(path))
+             for label, path in trees.items()]
+    jobs += [Job("help", label, cli + ["--help"], tree_env(path)) for label, path in trees.items()]
+    if with_run:
+        jobs += [Job("run", label, cli + ["run", "acc2019", "--out", str(work / f"run-{label}"),
+                                          "--no-figures"], tree_env(path))
+                 for label, path in trees.items()]
+    return jobs
+
+
+def load_average() -> str:
+    """The 1-minute load average, or '?' where the platform has none."""
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except OSError:
+        return "?"
+
+
+def table(jobs: list[Job], trees: dict[str, Path], command: str, loads: tuple[str, str],
+          runs_of_run: int) -> str:
+    """The markdown block: timings, the goals of issue 17, and how they were measured."""
+    lines = [
+        START,
+        f"Command: `{command}`",
+        "",
+        f"Machine: {platform.node()} ({os.cpu_count()} cores, Python {platform.python_version()})"
+        f", {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; 1-minute load average "
+        f"{loads[0]} at the start, {loads[1]} at the end (the machine is shared, so absolute "
+        "times vary; the jobs ran alternately, so their ratios are comparable).",
+        "",
+        "Trees: " + ", ".join(f"`{label}` = {path}" for label, path in trees.items()),
+        "",
+        "| job | source | runs | min [s] | median [s] | max [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for job in jobs:
+        t = job.times
+        lines.append(f"| {job.name} | {job.tree} | {len(t)} | {min(t):.3f} | "
+                     f"{statistics.median(t):.3f} | {max(t):.3f} |")
+    med = {(j.name, j.tree): statistics.median(j.times) for j in jobs}
+    lines += ["", "Goals of issue 17 (medians):", "",
+              "| goal | source | value | met |", "|---|---|---|---|"]
+    for label in trees:
+        ev = med[("evaluate", label)] / med[("floris-run", "FLORIS 4.7")]
+        op = med[("optimize", label)] / med[("floris-sr", "FLORIS 4.7")]
+        hp = med[("help", label)]
+        lines += [
+            f"| evaluate <= 0.5 x FLORIS script | {label} | {ev:.2f} x | "
+            f"{'yes' if ev <= 0.5 else 'no'} |",
+            f"| optimize <= 0.5 x FLORIS SR script | {label} | {op:.2f} x | "
+            f"{'yes' if op <= 0.5 else 'no'} |",
+            f"| --help <= 0.3 s | {label} | {hp:.3f} s | {'yes' if hp <= 0.3 else 'no'} |",
+        ]
+    if runs_of_run:
+        lines += ["", f"`run` jobs: {runs_of_run} timed run(s) each (issue goal: <= 15 s)."]
+    lines.append(END)
+    return "\n".join(lines)
+
+
+def write_results(block: str, out: Path) -> None:
+    """Put ``block`` between the timing markers of ``out`` (the rest of the file is kept)."""
+    if out.is_file():
+        text = out.read_text()
+        if START in text and END in text:
+            head, rest = text.split(START, 1)
+            out.write_text(head + block + rest.split(END, 1)[1])
+            return
+        out.write_text(text.rstrip() + "\n\n" + block + "\n")
+        return
+    out.write_text("# Start-up and wall time where users wait (issue 17)\n\n" + block + "\n")
+
+
+def time_jobs(args: argparse.Namespace) -> None:
+    """The ``time`` command: alternate the jobs, print and write the table."""
+    trees = {}
+    for spec in args.tree or [f"branch={ROOT}"]:
+        label, _, path = spec.partition("=")
+        trees[label] = Path(path).resolve()
+    command = "python benchmarks/startup.py " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    loads = [load_average()]
+    with tempfile.TemporaryDirectory() as tmp:
+        jobs = build_jobs(trees, Path(tmp), args.with_run)
+        for job in jobs:  # untimed: kernel caches compiled, files cached
+            job.once()
+        for r in range(args.runs):
+            for job in jobs:
+                if job.name == "run" and r >= args.run_repeats:
+                    continue
+                job.times.append(job.once())
+            print(f"round {r + 1}/{args.runs} done (load {load_average()})", file=sys.stderr)
+    loads.append(load_average())
+    block = table(jobs, trees, command, (loads[0], loads[1]),
+                  args.run_repeats if args.with_run else 0)
+    print(block)
+    if not args.no_write:
+        write_results(block, args.out)
+
+
+LINE = re.compile(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)")
+
+
+def import_tree(module: str, pythonpath: Path) -> list[tuple[int, int, int, str]]:
+    """``python -X importtime -c 'import MODULE'`` parsed: (depth, self [us], cumulative [us],
+    name), in the order Python reports them (children before their parent)."""
+    out = subprocess.run([sys.executable, "-X", "importtime", "-c", f"import {module}"],
+                         env=tree_env(pythonpath), capture_output=True, text=True, check=True)
+    rows = []
+    for line in out.stderr.splitlines():
+        m = LINE.match(line)
+        if m:
+            rows.append((len(m.group(3)) // 2, int(m.group(1)), int(m.group(2)), m.group(4)))
+    return rows
+
+
+def imports(args: argparse.Namespace) -> None:
+    """The ``imports`` command: per module, its cumulative import time and the largest
+    third-party modules it imports directly from a first-party module (or at top level)."""
+    for module in args.modules:
+        rows = import_tree(module, Path(args.pythonpath).resolve())
+        total = sum(r[2] for r in rows if r[0] == 0 and r[3] not in ("site", "encodings"))
+        print(f"{module}: {total / 1e3:.0f} ms (all top-level imports but site)")
+        parents: list[str | None] = [None] * len(rows)
+        for i, (depth, *_rest) in enumerate(rows):
+            for j in range(i + 1, len(rows)):
+                if rows[j][0] < depth:
+                    parents[i] = rows[j][3]
+                    break
+        for i, (_depth, _own, cum, name) in enumerate(rows):
+            owner = parents[i] or "(top level)"
+            if name.startswith("robustwf") or not owner.startswith(("robustwf", "(top")):
+                continue
+            if cum >= args.threshold * 1e3 and name not in ("site", "encodings"):
+                print(f"  {cum / 1e3:7.0f} ms  {name:<22} imported by {owner}")
+
+
+KERNELS = """\
+import time
+t0 = time.perf_counter()
+from robustwf.cases import load_case
+from robustwf.solver import Controls, evaluate
+import numpy as np
+t1 = time.perf_counter()
+case = load_case("acc2019")
+from robustwf.cases import build_model
+model = build_model({"name": case.model.name, "params": case.model.params})
+t2 = time.perf_counter()
+evaluate(case.farm, case.inflow, Controls(yaw=np.zeros(1), pitch=np.zeros(1)), model)
+t3 = time.perf_counter()
+evaluate(case.farm, case.inflow, Controls(yaw=np.zeros(1), pitch=np.zeros(1)), model)
+t4 = time.perf_counter()
+print(f"import {t1 - t0:.3f} s; case and model {t2 - t1:.3f} s; first evaluate (kernel cache "
+      f"load) {t3 - t2:.3f} s; second evaluate {1e3 * (t4 - t3):.2f} ms")
+"""
+
+
+def kernels(args: argparse.Namespace) -> None:
+    """The ``kernels`` command: import, first-call (numba cache load) and warm-call times of one
+    evaluation in fresh processes."""
+    for _ in range(args.runs):
+        out = subprocess.run([sys.executable, "-c", KERNELS], env=tree_env(Path(args.pythonpath)),
+                             capture_output=True, text=True, check=True)
+        print(out.stdout.strip())
+
+
+def main() -> None:
+    """Parse the arguments and run the chosen command (``time`` by default)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="what")
+    t = sub.add_parser("time", help="alternate whole-process timings (default)")
+    t.add_argument("--tree", action="append", help="LABEL=PATH of a source tree (repeatable)")
+    t.add_argument("--runs", type=int, default=5, help="timed runs per job")
+    t.add_argument("--with-run", action="store_true", help="also time `robustwf run acc2019`")
+    t.add_argument("--run-repeats", type=int, default=1, help="timed runs of `robustwf run`")
+    t.add_argument("--out", type=Path, default=RESULTS, help="markdown file to update")
+    t.add_argument("--no-write", action="store_true", help="print only")
+    t.set_defaults(func=time_jobs)
+    i = sub.add_parser("imports", help="import-time tree of modules, heaviest packages")
+    i.add_argument("modules", nargs="+")
+    i.add_argument("--pythonpath", default=str(ROOT))
+    i.add_argument("--threshold", type=float, default=20.0, help="smallest package shown [ms]")
+    i.set_defaults(func=imports)
+    k = sub.add_parser("kernels", help="first-call (kernel cache load) time of evaluate")
+    k.add_argument("--pythonpath", default=str(ROOT))
+    k.add_argument("--runs", type=int, default=3)
+    k.set_defaults(func=kernels)
+    argv = sys.argv[1:]
+    if not argv or argv[0] not in ("time", "imports", "kernels", "-h", "--help"):
+        argv = ["time", *argv]
+    args = parser.parse_args(argv)
+    args.func(args)
+
+
+if __name__ == "__main__":
+    main()
