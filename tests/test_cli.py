@@ -91,3 +91,9 @@ def test_the_parser_of_one_command_is_the_full_parsers(command):
 
     assert help_of(build_parser(command), command) == help_of(build_parser(), command)
     assert build_parser(None).format_help() == build_parser().format_help()
+
+
+def test_a_commands_help_imports_neither_numpy_nor_the_model():
+    loaded = _modules_after(["evaluate", "--help"])
+    assert "robustwf.commands.evaluate" in loaded
+    assert not loaded & {"numpy", "robustwf.solver", "robustwf.cases"}

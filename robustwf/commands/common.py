@@ -7,8 +7,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from robustwf.errors import ConfigError, InputError
 
 __all__ = ["add_farm_options", "farm_and_model", "float_list", "inflow_from_args", "print_json"]
@@ -148,6 +146,7 @@ def print_json(payload: dict[str, Any]) -> None:
     payload
         The mapping to print.
     """
+    import numpy as np
 
     def default(obj: Any) -> Any:
         if isinstance(obj, np.ndarray):

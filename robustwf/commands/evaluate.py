@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from robustwf.commands.common import (
     add_farm_options,
     farm_and_model,
@@ -56,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
     args
         The parsed command-line arguments.
     """
+    import numpy as np
+
     from robustwf.errors import InputError
     from robustwf.solver import Controls, evaluate
 
