@@ -15,7 +15,11 @@ Jobs
 ``floris-sr``     a Python script: FLORIS's ``YawOptimizationSR`` on an ``UncertainFlorisModel``
                   (``wd_std`` = 2 deg) of the same layout, yaw bounds of the case
 ``help``          ``robustwf --help``
-``run``           ``robustwf run acc2019 --out DIR --no-figures`` (``--closed-loop``; ~50 s each)
+``run``           ``robustwf run acc2019 --out DIR --no-figures`` (``--with-run``; ~50 s each)
+
+Each row gives the wall time and, beside it, the CPU time (user + system) of the process and the
+children it waited for: on a loaded machine the wall time grows with the load, the CPU time far
+less.
 
 The ``robustwf`` jobs run once per source tree (``--tree LABEL=PATH``, imported through
 ``PYTHONPATH``), so a base commit and a branch sit side by side::
@@ -86,15 +90,23 @@ class Job:
     argv: list[str]
     env: dict[str, str]
     times: list[float] = field(default_factory=list)
+    cpu: list[float] = field(default_factory=list)
 
-    def once(self) -> float:
-        """Run the command once; its wall time [s]."""
-        start = time.perf_counter()
-        out = subprocess.run(self.argv, env=self.env, capture_output=True, text=True)
-        wall = time.perf_counter() - start
-        if out.returncode != 0:
-            raise RuntimeError(f"{self.name} ({self.tree}) failed:\n{out.stderr[-2000:]}")
-        return wall
+    def once(self) -> tuple[float, float]:
+        """Run the command once: its wall time [s] and its CPU time [s] (user + system of the
+        process and the children it waited for; far less sensitive to machine load)."""
+        with tempfile.TemporaryFile() as err:
+            start = time.perf_counter()
+            proc = subprocess.Popen(self.argv, env=self.env, stdout=subprocess.DEVNULL,
+                                    stderr=err)
+            _, status, usage = os.wait4(proc.pid, 0)
+            wall = time.perf_counter() - start
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            if proc.returncode != 0:
+                err.seek(0)
+                text = err.read().decode(errors="replace")[-2000:]
+                raise RuntimeError(f"{self.name} ({self.tree}) failed:\n{text}")
+        return wall, usage.ru_utime + usage.ru_stime
 
 
 def robustwf_argv() -> list[str]:
@@ -126,7 +138,7 @@ def case_values() -> dict[str, object]:
     }
 
 
-def build_jobs(trees: dict[str, Path], work: Path, with_run: bool) -> list[Job]:
+def build_jobs(trees: dict[str, Path], work: Path, run_trees: list[str]) -> list[Job]:
     """Every job in the order one round runs them."""
     values = case_values()
     scripts = {}
@@ -146,10 +158,9 @@ def build_jobs(trees: dict[str, Path], work: Path, with_run: bool) -> list[Job]:
                                            "--json"], tree_env(path))
              for label, path in trees.items()]
     jobs += [Job("help", label, cli + ["--help"], tree_env(path)) for label, path in trees.items()]
-    if with_run:
-        jobs += [Job("run", label, cli + ["run", "acc2019", "--out", str(work / f"run-{label}"),
-                                          "--no-figures"], tree_env(path))
-                 for label, path in trees.items()]
+    jobs += [Job("run", label, cli + ["run", "acc2019", "--out", str(work / f"run-{label}"),
+                                      "--no-figures"], tree_env(trees[label]))
+             for label in run_trees]
     return jobs
 
 
@@ -175,27 +186,30 @@ def table(jobs: list[Job], trees: dict[str, Path], command: str, loads: tuple[st
         "",
         "Trees: " + ", ".join(f"`{label}` = {path}" for label, path in trees.items()),
         "",
-        "| job | source | runs | min [s] | median [s] | max [s] |",
-        "|---|---|---|---|---|---|",
+        "| job | source | runs | min [s] | median [s] | max [s] | CPU median [s] |",
+        "|---|---|---|---|---|---|---|",
     ]
     for job in jobs:
         t = job.times
         lines.append(f"| {job.name} | {job.tree} | {len(t)} | {min(t):.3f} | "
-                     f"{statistics.median(t):.3f} | {max(t):.3f} |")
+                     f"{statistics.median(t):.3f} | {max(t):.3f} | "
+                     f"{statistics.median(job.cpu):.3f} |")
     med = {(j.name, j.tree): statistics.median(j.times) for j in jobs}
-    lines += ["", "Goals of issue 17 (medians):", "",
-              "| goal | source | value | met |", "|---|---|---|---|"]
+    cpu = {(j.name, j.tree): statistics.median(j.cpu) for j in jobs}
+    lines += ["", "Goals of issue 17 (wall medians; CPU medians beside them, less load-sensitive):",
+              "", "| goal | source | wall | CPU | met (wall) |", "|---|---|---|---|---|"]
+    floris = ("FLORIS 4.7",)
     for label in trees:
-        ev = med[("evaluate", label)] / med[("floris-run", "FLORIS 4.7")]
-        op = med[("optimize", label)] / med[("floris-sr", "FLORIS 4.7")]
+        rows = [("evaluate <= 0.5 x FLORIS script", ("evaluate", label), ("floris-run", *floris)),
+                ("optimize <= 0.5 x FLORIS SR script", ("optimize", label),
+                 ("floris-sr", *floris))]
+        for goal, ours, theirs in rows:
+            ratio = med[ours] / med[theirs]
+            lines.append(f"| {goal} | {label} | {ratio:.2f} x | {cpu[ours] / cpu[theirs]:.2f} x | "
+                         f"{'yes' if ratio <= 0.5 else 'no'} |")
         hp = med[("help", label)]
-        lines += [
-            f"| evaluate <= 0.5 x FLORIS script | {label} | {ev:.2f} x | "
-            f"{'yes' if ev <= 0.5 else 'no'} |",
-            f"| optimize <= 0.5 x FLORIS SR script | {label} | {op:.2f} x | "
-            f"{'yes' if op <= 0.5 else 'no'} |",
-            f"| --help <= 0.3 s | {label} | {hp:.3f} s | {'yes' if hp <= 0.3 else 'no'} |",
-        ]
+        lines.append(f"| --help <= 0.3 s | {label} | {hp:.3f} s | {cpu[('help', label)]:.3f} s | "
+                     f"{'yes' if hp <= 0.3 else 'no'} |")
     if runs_of_run:
         lines += ["", f"`run` jobs: {runs_of_run} timed run(s) each (issue goal: <= 15 s)."]
     lines.append(END)
@@ -224,14 +238,17 @@ def time_jobs(args: argparse.Namespace) -> None:
     command = "python benchmarks/startup.py " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     loads = [load_average()]
     with tempfile.TemporaryDirectory() as tmp:
-        jobs = build_jobs(trees, Path(tmp), args.with_run)
+        run_trees = (args.run_tree or list(trees)) if args.with_run else []
+        jobs = build_jobs(trees, Path(tmp), run_trees)
         for job in jobs:  # untimed: kernel caches compiled, files cached
             job.once()
         for r in range(args.runs):
             for job in jobs:
                 if job.name == "run" and r >= args.run_repeats:
                     continue
-                job.times.append(job.once())
+                wall, cpu = job.once()
+                job.times.append(wall)
+                job.cpu.append(cpu)
             print(f"round {r + 1}/{args.runs} done (load {load_average()})", file=sys.stderr)
     loads.append(load_average())
     block = table(jobs, trees, command, (loads[0], loads[1]),
@@ -316,6 +333,8 @@ def main() -> None:
     t.add_argument("--runs", type=int, default=5, help="timed runs per job")
     t.add_argument("--with-run", action="store_true", help="also time `robustwf run acc2019`")
     t.add_argument("--run-repeats", type=int, default=1, help="timed runs of `robustwf run`")
+    t.add_argument("--run-tree", action="append",
+                   help="LABEL of a tree whose `robustwf run` is timed (default: every tree)")
     t.add_argument("--out", type=Path, default=RESULTS, help="markdown file to update")
     t.add_argument("--no-write", action="store_true", help="print only")
     t.set_defaults(func=time_jobs)
