@@ -1,8 +1,10 @@
 """Speed of the surrogate against FLORIS 4.7 on the same problems (project issue 2).
 
-Both sides solve the same steady-state problem: robustwf's ``floris-gauss`` formulation and a
-FLORIS 4.7 ``FlorisModel`` with ``gauss`` velocity and deflection, ``crespo_hernandez``
-turbulence and ``sosfs`` combination (secondary steering, yaw-added recovery, transverse
+The benchmark runs for every registered formulation that names a FLORIS peer
+(``Formulation.floris_peer``; today ``floris-gauss``). Both sides solve the same steady-state
+problem: the robustwf formulation and a FLORIS 4.7 ``FlorisModel`` whose ``wake`` section is the
+peer's (for ``floris-gauss``: ``gauss`` velocity and deflection, ``crespo_hernandez``
+turbulence and ``sosfs`` combination; secondary steering, yaw-added recovery, transverse
 velocities and active wake mixing off), FLORIS's nrel_5MW turbine (D = 125.88 m for both), its
 3 x 3 rotor grid, shear 0.12, reference height = hub height, air density 1.225. The benchmark
 checks that they give the same turbine powers before it times them.
@@ -47,23 +49,20 @@ from robustwf.cases import load_case
 from robustwf.farm import Farm
 from robustwf.solver import Controls, Inflow, evaluate
 from robustwf.turbine import nrel5mw
+from robustwf.wake.registry import formulations
 
 RESULTS = Path(__file__).with_name("RESULTS_surrogate.md")
 GOALS = {"a": 30.0, "b": 3.0, "c": 5.0}  # required speed-up of robustwf over FLORIS [-]
 
 
-def floris_model():
-    """A FLORIS 4.7 model configured like ``model="floris-gauss"``."""
+def floris_model(peer):
+    """A FLORIS 4.7 model whose ``wake`` section is a formulation's ``floris_peer``."""
     from floris import FlorisModel
 
     d = FlorisModel("defaults").core.as_dict()
     d["logging"]["console"]["enable"] = False
-    d["wake"]["model_strings"] = {"velocity_model": "gauss", "deflection_model": "gauss",
-                                  "turbulence_model": "crespo_hernandez",
-                                  "combination_model": "sosfs"}
-    for key in ("enable_secondary_steering", "enable_yaw_added_recovery",
-                "enable_transverse_velocities", "enable_active_wake_mixing"):
-        d["wake"][key] = False
+    for key, value in peer.items():
+        d["wake"][key] = dict(value) if hasattr(value, "keys") else value
     return FlorisModel(d)
 
 
@@ -112,9 +111,10 @@ class Timing:
     case: Case
     floris: float  # set + run + get powers [s per call]
     floris_run: float  # run() only [s per call]
-    ours: float  # floris-gauss [s per call]
+    ours: float  # the formulation with the FLORIS peer [s per call]
     ours_b16: float  # bastankhah2016 [s per call]
-    max_rel_diff: float  # powers, floris-gauss vs FLORIS [-]
+    max_rel_diff: float  # powers, the formulation vs FLORIS [-]
+    name: str = "floris-gauss"  # the formulation
 
     @property
     def ratio(self) -> float:
@@ -125,13 +125,13 @@ class Timing:
         return self.ratio >= GOALS[self.case.key]
 
 
-def time_case(case: Case, fm, repeat: int) -> Timing:
+def time_case(case: Case, fm, repeat: int, name: str = "floris-gauss") -> Timing:
     n_s = case.n_scenarios
     inflow = Inflow(np.full(n_s, case.wind_speed), case.wind_direction, np.full(n_s, case.ti))
     controls = Controls(case.yaw)
 
     def ours() -> np.ndarray:
-        return evaluate(case.farm, inflow, controls, model="floris-gauss").power
+        return evaluate(case.farm, inflow, controls, model=name).power
 
     def ours_b16() -> np.ndarray:
         return evaluate(case.farm, inflow, controls, model="bastankhah2016").power
@@ -152,7 +152,7 @@ def time_case(case: Case, fm, repeat: int) -> Timing:
     max_rel = float(np.max(np.abs(mine - ref) / np.maximum(np.abs(ref), 1.0)))
     return Timing(case, floris=median_time(floris, repeat), floris_run=median_time(fm.run, repeat),
                   ours=median_time(ours, repeat), ours_b16=median_time(ours_b16, repeat),
-                  max_rel_diff=max_rel)
+                  max_rel_diff=max_rel, name=name)
 
 
 def fmt(seconds: float) -> str:
@@ -202,10 +202,19 @@ def report(timings: list[Timing], info: dict[str, str], command: str) -> str:
     lines = ["# Surrogate speed: robustwf against FLORIS 4.7", ""]
     lines += [f"- {k}: {v}" for k, v in info.items()]
     lines += [f"- command: `{command}`", ""]
-    lines += ["Times are medians per call (per scenario for b) on the machine above; ratio = "
-              "FLORIS time / robustwf time. FLORIS: `set(yaw_angles)` + `run()` + "
-              "`get_turbine_powers()`; robustwf: `evaluate(..., model=\"floris-gauss\")`. "
-              "Both are configured identically (see the script's docstring).", ""]
+    names = list(dict.fromkeys(t.name for t in timings))
+    for name in names:
+        if len(names) > 1:
+            lines += [f"## {name}", ""]
+        lines += section([t for t in timings if t.name == name], name)
+    return "\n".join(lines) + "\n"
+
+
+def section(timings: list[Timing], name: str) -> list[str]:
+    lines = ["Times are medians per call (per scenario for b) on the machine above; ratio = "
+             "FLORIS time / robustwf time. FLORIS: `set(yaw_angles)` + `run()` + "
+             f"`get_turbine_powers()`; robustwf: `evaluate(..., model=\"{name}\")`. "
+             "Both are configured identically (see the script's docstring).", ""]
     lines += ["| case | FLORIS time | robustwf time | ratio | goal | met? |",
               "|---|---:|---:|---:|---:|:---:|"]
     for t in timings:
@@ -219,14 +228,14 @@ def report(timings: list[Timing], info: dict[str, str], command: str) -> str:
               f"measure for FLORIS) every goal is met too: {'yes' if conservative else 'no'}."]
     lines += ["", "Other timings, same runs:", "",
               "| case | FLORIS `run()` only | ratio to it | robustwf bastankhah2016 | "
-              "max rel. power difference, floris-gauss vs FLORIS |",
+              f"max rel. power difference, {name} vs FLORIS |",
               "|---|---:|---:|---:|---:|"]
     for t in timings:
         per = t.case.n_scenarios
         lines.append(f"| {t.case.key} | {fmt(t.floris_run / per)} | "
                      f"{t.floris_run / t.ours:.1f}x | {fmt(t.ours_b16 / per)} | "
                      f"{t.max_rel_diff:.1e} |")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -237,13 +246,16 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(["python", "benchmarks/surrogate_vs_floris.py",
                         *map(shlex.quote, sys.argv[1:] if argv is None else argv)])
 
-    fm = floris_model()
     timings = []
-    for case in cases():
-        t = time_case(case, fm, args.repeat)
-        print(f"case {case.key}: max rel. power difference floris-gauss vs FLORIS "
-              f"{t.max_rel_diff:.1e}", file=sys.stderr)
-        timings.append(t)
+    for formulation in formulations():
+        if formulation.floris_peer is None:
+            continue
+        fm = floris_model(formulation.floris_peer)
+        for case in cases():
+            t = time_case(case, fm, args.repeat, formulation.name)
+            print(f"case {case.key}: max rel. power difference {formulation.name} vs FLORIS "
+                  f"{t.max_rel_diff:.1e}", file=sys.stderr)
+            timings.append(t)
     text = report(timings, machine(), command)
     print(text)
     if not args.no_write:

@@ -2,8 +2,9 @@
 
 Every function solves the farm with :func:`robustwf.solver.evaluate` and then superposes every
 turbine's wake at the requested points with the same deficit, deflection and combination as
-the solver. For ``floris-gauss`` the source TI is the rotor mean (FLORIS keeps it per rotor
-point); for ``bastankhah2016`` the field is exact. Outputs are xarray objects with ``units``.
+the solver. The source TI is the rotor mean: for a formulation with one TI per rotor
+(``bastankhah2016``) the field is exact; for one with a TI per rotor point (``floris-gauss``)
+it is an approximation. Outputs are xarray objects with ``units``.
 """
 
 from __future__ import annotations
@@ -72,8 +73,7 @@ def sample_points(
     z_ref = turbine.hub_height if inflow.reference_height is None else inflow.reference_height
     u_init = u_s[:, None] * (zp[None, :] / z_ref) ** inflow.shear_exponent
     out = np.empty((n_s, xp.size))
-    kernel.sample(
-        model.kind,
+    kernel.make_sample(model.formulation.pieces)(
         np.array(_param_matrix(model, n_s, params), order="C"),
         xt,
         yt,

@@ -269,7 +269,7 @@ def rotate_to_wind_frame(
 
 def _scenario_count(n_inflow: int, controls: Controls | None, params: ArrayLike | None) -> int:
     """The number of scenarios S: the inflow's, or the leading dimension of (S, T) set-points or
-    (S, 10) parameters when the inflow is a single one."""
+    (S, N) parameters when the inflow is a single one."""
     counts = []
     for name in ("yaw", "pitch"):
         value = np.asarray(getattr(controls or Controls(), name))
@@ -312,21 +312,21 @@ def _controls(
 
 
 def _param_matrix(model: WakeModel, n_s: int, params: ArrayLike | None) -> np.ndarray:
+    n_par = model.formulation.n_params
     if params is None:
-        return np.broadcast_to(model.param_vector(), (n_s, kernel.N_PARAMS))
+        return np.broadcast_to(model.param_vector(), (n_s, n_par))
     arr = np.asarray(params, dtype=float)
     if arr.ndim == 1:
         arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != kernel.N_PARAMS or arr.shape[0] not in (1, n_s):
+    if arr.ndim != 2 or arr.shape[1] != n_par or arr.shape[0] not in (1, n_s):
         raise InputError(
             "params",
-            f"an array of shape ({kernel.N_PARAMS},), (1, "
-            f"{kernel.N_PARAMS}) or ({n_s}, {kernel.N_PARAMS})",
+            f"an array of shape ({n_par},), (1, {n_par}) or ({n_s}, {n_par})",
             arr.shape,
         )
     if not np.all(np.isfinite(arr)):
         raise InputError("params", "finite numbers", arr)
-    return np.broadcast_to(arr, (n_s, kernel.N_PARAMS))
+    return np.broadcast_to(arr, (n_s, n_par))
 
 
 def evaluate(
@@ -350,11 +350,13 @@ def evaluate(
         Yaw and pitch, broadcast to (S, T); (S, T) set-points with a single inflow evaluate S
         scenarios.
     model
-        A wake model or its name (``"bastankhah2016"``, default; ``"floris-gauss"``).
+        A wake model or the name of a registered formulation (``"bastankhah2016"``, default;
+        ``"floris-gauss"``; :func:`robustwf.wake.registry.names`).
     rotor_grid
         Rotor points for rotor averaging (default 3 x 3 within +-D/4).
     params
-        Optional wake parameters per scenario, shape (S, 10) in the order of
+        Optional wake parameters per scenario, shape (S, N) with N the formulation's
+        ``n_params`` (10 for both shipped ones), in the order of
         :func:`robustwf.wake.models.param_vector` (used to evaluate many parameter sets in one
         call, e.g. in calibration); default: the model's own parameters.
 
@@ -389,8 +391,8 @@ def evaluate(
     else:
         pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
     out = [np.empty((n_s, n_t)) for _ in range(4)]
-    kernel.sweep(
-        model.kind,
+    formulation = model.formulation
+    kernel.make_sweep(formulation.pieces)(
         np.array(params_sn, order="C"),
         order,
         xr_st,
@@ -402,7 +404,7 @@ def evaluate(
         dz_p,
         ti_s,
         float(diameter),
-        float(model.ti_range),
+        float(formulation.ti_range),
         turbine.wind_speed,
         turbine.ct,
         pitch_grid,

@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from robustwf.wake.registry import names as formulation_names
+
 __all__ = ["register", "register_calibrate", "register_validate", "run_calibrate",
            "run_validate"]
 
@@ -61,7 +63,7 @@ def register_calibrate(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
     p.add_argument("--params", type=_names, default=None,
                    help="comma-separated parameters to fit (default alpha,beta,ka,kb,ad,bd)")
     p.add_argument("--model", default="bastankhah2016",
-                   choices=["bastankhah2016", "floris-gauss"], help="wake formulation")
+                   choices=formulation_names(), help="wake formulation")
     p.add_argument("--initial", help="starting parameter set name (default: the model's)")
     p.add_argument("--bounds", type=Path,
                    help="YAML mapping of name: [lower, upper] (default: the paper's bounds)")
@@ -148,7 +150,7 @@ def register_validate(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--named", action="append", default=None,
                    help="shipped parameter set of the model (repeatable; default florisse_m)")
     p.add_argument("--model", default="bastankhah2016",
-                   choices=["bastankhah2016", "floris-gauss"], help="wake formulation")
+                   choices=formulation_names(), help="wake formulation")
     p.add_argument("--stations", type=lambda t: [float(v) for v in _names(t)],
                    default=[2.0, 4.0], help="profile distances behind each column [D]")
     p.add_argument("--reference", choices=["background", "uniform"], default="background",

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from robustwf.errors import ConfigError, InputError
+from robustwf.wake.registry import names as formulation_names
 
 __all__ = ["add_farm_options", "farm_and_model", "float_list", "inflow_from_args", "print_json"]
 
@@ -50,7 +51,7 @@ def add_farm_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--rotor-diameter", type=float, help="override the rotor diameter [m]")
     g.add_argument(
         "--model",
-        choices=["bastankhah2016", "floris-gauss"],
+        choices=formulation_names(),
         help="wake formulation (default: the case's, else bastankhah2016)",
     )
     g.add_argument(

@@ -1,3 +1,5 @@
-"""The Gaussian wake physics: parameter sets, deficit, deflection, added turbulence, the two
-named formulations (:mod:`robustwf.wake.models`) and the compiled sweep that wires them
-(:mod:`robustwf.wake.kernel`)."""
+"""The Gaussian wake physics: parameter sets, deficit, deflection, added turbulence and their
+combination; the formulations built from them (:mod:`robustwf.wake.formulation`, one module
+each in :mod:`robustwf.wake.formulations`, named in :mod:`robustwf.wake.registry`); the models
+that pair a formulation with its parameters (:mod:`robustwf.wake.models`) and the compiled
+kernels specialised per formulation (:mod:`robustwf.wake.kernel`)."""

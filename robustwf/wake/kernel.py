@@ -1,40 +1,41 @@
-"""The compiled upstream-to-downstream sweep of :func:`robustwf.solver.evaluate`.
+"""The compiled kernels of :func:`robustwf.solver.evaluate` and of the flow sampling, built
+per wake formulation.
 
-One call solves all S scenarios. For each scenario the turbines arrive sorted from upstream to
-downstream; for k = 0 .. T-1 the k-th turbine's rotor speed (cubic mean over P rotor points)
-is final, its thrust and induction follow, and its wake -- deficit and added turbulence -- is
-applied to every turbine after it. Deficits combine as the root sum of squares of
-``deficit * u_initial`` (Katic et al. 1986). All physics comes from the scalar functions of
-:mod:`~robustwf.wake.deficit`, :mod:`~robustwf.wake.deflection` and
-:mod:`~robustwf.wake.turbulence`.
+The loops are written once, here, as templates over the compiled pieces of a formulation
+(:class:`robustwf.wake.formulation.Pieces`); :func:`make_sweep` and :func:`make_sample` compile
+one specialisation per set of pieces. Inside a specialisation the pieces are compile-time
+constants, so numba inlines them as if the kernel were written for that formulation alone. Each
+specialisation is cached on disk (numba ``cache=True``) under a name that includes a digest of
+the sources of :mod:`robustwf.wake` and of the modules defining the pieces, so that an edited
+formulation is compiled again instead of loaded stale.
+
+The sweep solves all S scenarios in one call. For each scenario the turbines arrive sorted from
+upstream to downstream; for k = 0 .. T-1 the k-th turbine's rotor speed (cubic mean over P
+rotor points) is final, its thrust and induction follow, and its wake -- deficit and added
+turbulence -- is applied to every turbine after it; the deficits combine as the formulation
+says (the Katic root sum of squares of ``deficit * u_initial`` for both registered ones).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import re
+import sys
+import types
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable
 
 import numba
 import numpy as np
 
-from robustwf.wake import deficit as _d
-from robustwf.wake import deflection as _f
-from robustwf.wake import turbulence as _t
+from robustwf.wake.formulation import Pieces
 
-__all__ = [
-    "BASTANKHAH_MAX",
-    "BASTANKHAH_SOS",
-    "FLORIS_GAUSS",
-    "N_PARAMS",
-    "sweep",
-    "sample",
-    "ct_lookup",
-]
+__all__ = ["make_sweep", "make_sample", "ct_lookup"]
 
-BASTANKHAH_MAX = 0
-BASTANKHAH_SOS = 1
-FLORIS_GAUSS = 2
-#: alpha, beta, ka, kb, ad, bd, ti_constant, ti_ai, ti_initial, ti_downstream
-N_PARAMS = 10
+#: Placeholder of the pieces in the templates; each specialisation binds its own.
+pieces = types.ModuleType("robustwf.wake.kernel.pieces")
 
 
 @numba.njit(cache=True)
@@ -85,9 +86,7 @@ def ct_lookup(u, yaw_deg, pitch, ws_tab, ct_tab, pitch_grid, pws_grid, ct_ratio)
     return ct * math.cos(math.radians(yaw_deg))
 
 
-@numba.njit(cache=True)
-def sweep(
-    kind,
+def _sweep(
     params,
     order,
     x_st,
@@ -117,10 +116,8 @@ def sweep(
 
     Parameters
     ----------
-    kind
-        ``BASTANKHAH_MAX``, ``BASTANKHAH_SOS`` or ``FLORIS_GAUSS``.
     params
-        Wake parameters per scenario, (S, N_PARAMS).
+        Wake parameters per scenario, (S, N) in the formulation's order.
     order
         Turbine indices sorted from upstream to downstream, (S, T).
     x_st, y_st
@@ -147,113 +144,69 @@ def sweep(
     """
     n_s, n_t = x_st.shape
     n_p = dy_p.size
-    floris = kind == FLORIS_GAUSS
-    n_q = n_p if floris else 1
-    wake_sq = np.empty((n_t, n_p))
+    n_q = n_p if pieces.per_point_ti else 1
+    lateral = pieces.ti_lateral_reach * diameter
+    wake = np.empty((n_t, n_p))
     ti = np.empty((n_t, n_q))
-    dfc = np.empty(n_p)
+    v_p = np.empty(n_p)
     for s in range(n_s):
-        alpha, beta, ka, kb = params[s, 0], params[s, 1], params[s, 2], params[s, 3]
-        ad, bd = params[s, 4], params[s, 5]
-        c_ti, a_ti, i_ti, d_ti = params[s, 6], params[s, 7], params[s, 8], params[s, 9]
+        prm = params[s]
         amb = ti_s[s]
-        wake_sq[:, :] = 0.0
+        wake[:, :] = 0.0
         ti[:, :] = amb
         for k in range(n_t):
             ik = order[s, k]
             acc = 0.0
             for p in range(n_p):
-                u = u_init_sp[s, p] - math.sqrt(wake_sq[k, p])
+                u = u_init_sp[s, p] - pieces.combined_deficit(wake[k, p])
                 acc += u * u * u
             rs = np.cbrt(acc / n_p)
             yaw = yaw_st[s, ik]
-            ct = ct_lookup(rs, yaw, pitch_st[s, ik], ws_tab, ct_tab, pitch_grid, pws_grid, ct_ratio)
-            if floris:
-                cg = math.cos(math.radians(yaw))
-                ai = 0.5 / cg * (1.0 - math.sqrt(1.0 - ct * cg))
-            else:
-                ct *= math.cos(math.radians(yaw))
-                ai = 0.5 * (1.0 - math.sqrt(1.0 - ct))
+            ct, ai = pieces.thrust(
+                ct_lookup(rs, yaw, pitch_st[s, ik], ws_tab, ct_tab, pitch_grid, pws_grid,
+                          ct_ratio),
+                yaw,
+            )
             rotor_speed[s, ik] = rs
             ct_out[s, ik] = ct
             ai_out[s, ik] = ai
             tsum = 0.0
             for q in range(n_q):
                 tsum += ti[k, q]
-            ti_out[s, ik] = tsum / n_q
+            ti_rotor = tsum / n_q
+            ti_out[s, ik] = ti_rotor
             for j in range(k + 1, n_t):
                 ij = order[s, j]
                 dx = x_st[s, ij] - x_st[s, ik]
                 if dx <= 0.1:
                     continue
                 dyc = y_st[s, ij] - y_st[s, ik]
-                if floris:
-                    hits = 0
-                    t_prev = -1.0
-                    delta = 0.0
-                    for p in range(n_p):
-                        t_src = ti[k, p]
-                        if t_src != t_prev:
-                            delta = _f.deflection_floris(
-                                dx, yaw, ct, t_src, diameter, alpha, beta, ka, kb, ad, bd
-                            )
-                            t_prev = t_src
-                        dfc[p] = _d.deficit_floris(
-                            dx,
-                            dyc + dy_p[p] - delta,
-                            dz_p[p],
-                            yaw,
-                            ct,
-                            t_src,
-                            diameter,
-                            alpha,
-                            beta,
-                            ka,
-                            kb,
-                        )
-                        vel = dfc[p] * u_init_sp[s, p]
-                        wake_sq[j, p] += vel * vel
-                        if vel > 0.05:
-                            hits += 1
-                    if dx <= 15.0 * diameter and hits > 0:
-                        added = (
-                            hits
-                            / n_p
-                            * _t.crespo_hernandez(ai, amb, dx / diameter, c_ti, a_ti, i_ti, d_ti)
-                        )
-                        for p in range(n_p):
-                            if abs(dyc + dy_p[p]) < 2.0 * diameter:
-                                ti[j, p] = _t.combine_max(ti[j, p], added, amb)
-                else:
-                    t_src = ti[k, 0]
-                    kk = ka * t_src + kb
-                    x0 = _d.near_wake_length_bastankhah2016(diameter, yaw, ct, t_src, alpha, beta)
-                    delta = _f.deflection_bastankhah2016(dx, x0, yaw, ct, diameter, kk, ad, bd)
-                    for p in range(n_p):
-                        dyw = dyc + dy_p[p] - delta
-                        dfc[p] = _d.deficit_bastankhah2016(
-                            dx, dyw, dz_p[p], x0, yaw, ct, diameter, kk
-                        )
-                        vel = dfc[p] * u_init_sp[s, p]
-                        wake_sq[j, p] += vel * vel
-                    overlap = _d.wake_overlap_fraction(
-                        dyc - delta,
-                        0.5 * diameter,
-                        _d.wake_radius_bastankhah2016(dx, x0, yaw, diameter, kk),
+                t_prev = ti[k, 0]
+                src = pieces.source(prm, yaw, ct, t_prev, diameter)
+                delta = pieces.deflection(prm, src, dx, yaw, ct, t_prev, diameter)
+                for p in range(n_p):
+                    t_src = ti[k, min(p, n_q - 1)]
+                    if t_src != t_prev:
+                        src = pieces.source(prm, yaw, ct, t_src, diameter)
+                        delta = pieces.deflection(prm, src, dx, yaw, ct, t_src, diameter)
+                        t_prev = t_src
+                    dfc = pieces.deficit(
+                        prm, src, dx, dyc + dy_p[p] - delta, dz_p[p], yaw, ct, t_src, diameter
                     )
-                    if dx < ti_range * diameter and overlap > 0.0:
-                        added = overlap * _t.crespo_hernandez(
-                            ai, t_src, dx / diameter, c_ti, a_ti, i_ti, d_ti
-                        )
-                        if kind == BASTANKHAH_MAX:
-                            ti[j, 0] = _t.combine_max(ti[j, 0], added, amb)
-                        else:
-                            ti[j, 0] = _t.combine_sum_of_squares(ti[j, 0], added, amb)
+                    v_p[p] = dfc * u_init_sp[s, p]
+                    wake[j, p] = pieces.add_deficit(wake[j, p], v_p[p])
+                fraction = pieces.rotor_fraction(src, dx, dyc, delta, yaw, diameter, v_p)
+                if fraction > 0.0:
+                    d_ti = pieces.added_ti(prm, ai, amb, ti_rotor, dx, diameter, ti_range)
+                    if d_ti > 0.0:
+                        added = fraction * d_ti
+                        for q in range(n_q):
+                            dyq = dyc + dy_p[q] if n_q > 1 else dyc
+                            if abs(dyq) < lateral:
+                                ti[j, q] = pieces.combine_ti(ti[j, q], added, amb)
 
 
-@numba.njit(cache=True)
-def sample(
-    kind,
+def _sample(
     params,
     x_st,
     y_st,
@@ -270,13 +223,13 @@ def sample(
 ):
     """Streamwise speed [m/s] at N points per scenario, in place in ``u_out`` (S, N).
 
-    Every turbine's wake acts on every point downstream of it; deficits combine as in
-    :func:`sweep`.
+    Every turbine's wake acts on every point downstream of it; deficits combine as in the
+    sweep.
 
     Parameters
     ----------
-    kind, params
-        As for :func:`sweep`.
+    params
+        As for the sweep.
     x_st, y_st
         Wind-frame turbine positions [m], (S, T).
     yaw_st, ct_st, ti_st
@@ -297,37 +250,90 @@ def sample(
     """
     n_s, n_t = x_st.shape
     n_n = zp_n.size
-    floris = kind == FLORIS_GAUSS
     for s in range(n_s):
-        alpha, beta, ka, kb = params[s, 0], params[s, 1], params[s, 2], params[s, 3]
-        ad, bd = params[s, 4], params[s, 5]
+        prm = params[s]
         for n in range(n_n):
             u_out[s, n] = 0.0
         for t in range(n_t):
             yaw, ct, ti = yaw_st[s, t], ct_st[s, t], ti_st[s, t]
-            if floris:
-                x0 = 0.0
-                kk = 0.0
-            else:
-                kk = ka * ti + kb
-                x0 = _d.near_wake_length_bastankhah2016(diameter, yaw, ct, ti, alpha, beta)
+            src = pieces.source(prm, yaw, ct, ti, diameter)
             for n in range(n_n):
                 dx = xp_sn[s, n] - x_st[s, t]
                 if dx <= 0.1:
                     continue
                 dy = yp_sn[s, n] - y_st[s, t]
                 dz = zp_n[n] - hub_height
-                if floris:
-                    delta = _f.deflection_floris(
-                        dx, yaw, ct, ti, diameter, alpha, beta, ka, kb, ad, bd
-                    )
-                    dfc = _d.deficit_floris(
-                        dx, dy - delta, dz, yaw, ct, ti, diameter, alpha, beta, ka, kb
-                    )
-                else:
-                    delta = _f.deflection_bastankhah2016(dx, x0, yaw, ct, diameter, kk, ad, bd)
-                    dfc = _d.deficit_bastankhah2016(dx, dy - delta, dz, x0, yaw, ct, diameter, kk)
-                vel = dfc * u_init_sn[s, n]
-                u_out[s, n] += vel * vel
+                delta = pieces.deflection(prm, src, dx, yaw, ct, ti, diameter)
+                dfc = pieces.deficit(prm, src, dx, dy - delta, dz, yaw, ct, ti, diameter)
+                u_out[s, n] = pieces.add_deficit(u_out[s, n], dfc * u_init_sn[s, n])
         for n in range(n_n):
-            u_out[s, n] = u_init_sn[s, n] - math.sqrt(u_out[s, n])
+            u_out[s, n] = u_init_sn[s, n] - pieces.combined_deficit(u_out[s, n])
+
+
+@lru_cache(maxsize=None)
+def _source_digest(modules: tuple[str, ...]) -> str:
+    """Digest of the sources of robustwf.wake and of the given modules (first 12 hex digits)."""
+    wake_dir = Path(__file__).resolve().parent
+    files = set(wake_dir.rglob("*.py"))
+    for name in modules:
+        path = getattr(sys.modules.get(name), "__file__", None)
+        if path is not None:
+            files.add(Path(path).resolve())
+    h = hashlib.sha256()
+    for path in sorted(files):
+        h.update(str(path.relative_to(path.anchor)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _specialise(template: Callable, p: Pieces) -> Callable:
+    """Compile ``template`` with its ``pieces`` bound to ``p`` (cached on disk)."""
+    namespace = types.ModuleType(f"{__name__}.pieces[{p.label}]")
+    values = p.namespace()
+    for name, value in values.items():
+        setattr(namespace, name, value)
+    modules = tuple(sorted({getattr(v, "__module__", "") or "" for v in values.values()} - {""}))
+    identity = repr(
+        [(k, getattr(v, "__module__", None), getattr(v, "__qualname__", getattr(v, "__name__", v)))
+         for k, v in values.items()]
+    )
+    digest = hashlib.sha256((identity + _source_digest(modules)).encode()).hexdigest()[:16]
+    glb = dict(template.__globals__)
+    glb["pieces"] = namespace
+    fn = types.FunctionType(template.__code__, glb, template.__name__, template.__defaults__)
+    label = re.sub(r"[^A-Za-z0-9]", "_", p.label)
+    fn.__qualname__ = f"{template.__name__.lstrip('_')}_{label}_{digest}"
+    fn.__doc__ = template.__doc__
+    return numba.njit(cache=True)(fn)
+
+
+@lru_cache(maxsize=None)
+def make_sweep(p: Pieces) -> Callable:
+    """The compiled sweep of :func:`robustwf.solver.evaluate` for one set of pieces.
+
+    Called as ``sweep(params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p, ti_s,
+    diameter, ti_range, ws_tab, ct_tab, pitch_grid, pws_grid, ct_ratio, rotor_speed, ct_out,
+    ai_out, ti_out)``; it solves every scenario in place (the four outputs, (S, T)).
+
+    Parameters
+    ----------
+    p
+        The formulation's pieces (``formulation.pieces``).
+    """
+    return _specialise(_sweep, p)
+
+
+@lru_cache(maxsize=None)
+def make_sample(p: Pieces) -> Callable:
+    """The compiled flow sampling of :mod:`robustwf.flowfield` for one set of pieces.
+
+    Called as ``sample(params, x_st, y_st, yaw_st, ct_st, ti_st, xp_sn, yp_sn, zp_n,
+    u_init_sn, hub_height, diameter, u_out)``; it writes the streamwise speed [m/s] at N points
+    per scenario into ``u_out`` (S, N).
+
+    Parameters
+    ----------
+    p
+        The formulation's pieces (``formulation.pieces``).
+    """
+    return _specialise(_sample, p)

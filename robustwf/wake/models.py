@@ -1,9 +1,9 @@
-"""The two named wake formulations and their registry.
+"""Wake models: a formulation and its parameters, and :func:`get_model`.
 
-A wake model is a frozen bundle of a parameter set and the choice of formulation; it holds no
-equations. The compiled sweep (:mod:`robustwf.wake.kernel`) wires the scalar physics of
-:mod:`robustwf.wake.deficit`, :mod:`~robustwf.wake.deflection` and
-:mod:`~robustwf.wake.turbulence` together according to :attr:`kind`.
+A wake model is a frozen bundle of a parameter set and a formulation
+(:class:`~robustwf.wake.formulation.Formulation`, from :mod:`robustwf.wake.registry`); it holds
+no equations. :class:`FormulationModel` serves every registered formulation;
+:class:`Bastankhah2016` and :class:`FlorisGauss` are the named models of the two shipped ones.
 
 Differences between the formulations (all deliberate, each from its source):
 
@@ -28,55 +28,77 @@ turbine TI                  one value per rotor               one value per roto
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from dataclasses import replace as _replace
+from typing import Any, Protocol
 
 import numpy as np
 
-from robustwf.errors import ConfigError
-from robustwf.wake import kernel
-from robustwf.wake.params import WakeParams, parameter_set
+from robustwf.wake import formulation as _formulation
+from robustwf.wake.formulation import Formulation
+from robustwf.wake.params import WakeParams
+from robustwf.wake.registry import get_formulation
 
-__all__ = ["WakeModel", "Bastankhah2016", "FlorisGauss", "MODELS", "get_model"]
-
-_PARAM_ORDER = (
-    "alpha",
-    "beta",
-    "ka",
-    "kb",
-    "ad",
-    "bd",
-    "ti_constant",
-    "ti_ai",
-    "ti_initial",
-    "ti_downstream",
-)
+__all__ = ["WakeModel", "FormulationModel", "Bastankhah2016", "FlorisGauss", "get_model",
+           "param_vector"]
 
 
 class WakeModel(Protocol):
-    """What the solver needs of a wake formulation."""
+    """What the solver needs of a wake model."""
 
     name: str
-    params: WakeParams
-    #: kernel formulation id (:mod:`robustwf.wake.kernel`)
-    kind: int
-    #: reach of the added turbulence [D]
-    ti_range: float
+    params: Any
+    formulation: Formulation
 
     def param_vector(self) -> np.ndarray:
-        """The parameters in the kernel's order, shape (N_PARAMS,)."""
+        """The parameters in the formulation's order, shape (formulation.n_params,)."""
         ...
 
 
 def param_vector(params: WakeParams) -> np.ndarray:
-    """The parameters in the kernel's order, shape (N_PARAMS,)."""
-    return np.array([getattr(params, k) for k in _PARAM_ORDER])
+    """The parameters in the kernel's order, shape (N,) (the dataclass's field order).
+
+    Parameters
+    ----------
+    params
+        A :class:`WakeParams` or another formulation's parameter dataclass.
+    """
+    return _formulation.param_vector(params)
+
+
+@dataclass(frozen=True)
+class FormulationModel:
+    """A wake model of any registered formulation.
+
+    Parameters
+    ----------
+    formulation
+        The formulation, or its registered name.
+    params
+        Its parameters (an instance of ``formulation.params_type``), a set name, or ``None``
+        for its default set.
+    """
+
+    formulation: Formulation | str
+    params: Any = None
+    name: str = field(default="", init=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.formulation, str):
+            object.__setattr__(self, "formulation", get_formulation(self.formulation))
+        object.__setattr__(self, "params", self.formulation.resolve(self.params))
+        object.__setattr__(self, "name", self.formulation.name)
+
+    def param_vector(self) -> np.ndarray:
+        """The parameters in the formulation's order, shape (formulation.n_params,)."""
+        return param_vector(self.params)
 
 
 @dataclass(frozen=True)
 class Bastankhah2016:
     """The paper's surrogate: Bastankhah & Porte-Agel (2016) with the potential core, yaw
     deflection, rotor offset ``ad D + bd x``, Katic sum-of-squares combination and
-    Crespo-Hernandez added turbulence combined after Niayifar & Porte-Agel (2016).
+    Crespo-Hernandez added turbulence combined after Niayifar & Porte-Agel (2016)
+    (:mod:`robustwf.wake.formulations.bastankhah2016`).
 
     Parameters
     ----------
@@ -94,20 +116,18 @@ class Bastankhah2016:
     ti_combination: str = "max"
     ti_range: float = 15.0
     name: str = field(default="bastankhah2016", init=False)
+    formulation: Formulation = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if isinstance(self.params, str):
-            object.__setattr__(self, "params", parameter_set("bastankhah2016", self.params))
-        if self.ti_combination not in ("max", "sum-of-squares"):
-            raise ConfigError("ti_combination", "'max' or 'sum-of-squares'", self.ti_combination)
-
-    @property
-    def kind(self) -> int:
-        """Kernel formulation id: the TI combination decides between the two of the paper."""
-        return kernel.BASTANKHAH_MAX if self.ti_combination == "max" else kernel.BASTANKHAH_SOS
+        base = get_formulation("bastankhah2016")
+        form = base.variant(ti_combination=self.ti_combination)
+        if self.ti_range != form.ti_range:
+            form = _replace(form, ti_range=self.ti_range)
+        object.__setattr__(self, "formulation", form)
+        object.__setattr__(self, "params", form.resolve(self.params))
 
     def param_vector(self) -> np.ndarray:
-        """The parameters in the kernel's order, shape (N_PARAMS,)."""
+        """The parameters in the kernel's order, shape (10,)."""
         return param_vector(self.params)
 
 
@@ -115,7 +135,7 @@ class Bastankhah2016:
 class FlorisGauss:
     """FLORIS v4.7's ``gauss`` velocity + ``gauss`` deflection + ``crespo_hernandez``
     turbulence + ``sosfs`` combination, with secondary steering, yaw-added recovery and
-    transverse velocities (the GCH features) off.
+    transverse velocities (the GCH features) off (:mod:`robustwf.wake.formulations.floris_gauss`).
 
     Parameters
     ----------
@@ -126,20 +146,25 @@ class FlorisGauss:
 
     params: WakeParams | str = "floris_v4"
     name: str = field(default="floris-gauss", init=False)
-    kind: int = field(default=kernel.FLORIS_GAUSS, init=False)
-    ti_range: float = field(default=15.0, init=False)
+    formulation: Formulation = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if isinstance(self.params, str):
-            object.__setattr__(self, "params", parameter_set("floris-gauss", self.params))
+        object.__setattr__(self, "formulation", get_formulation("floris-gauss"))
+        object.__setattr__(self, "params", self.formulation.resolve(self.params))
+
+    @property
+    def ti_range(self) -> float:
+        """Reach of the added turbulence [D] (15, FLORIS's)."""
+        return self.formulation.ti_range
 
     def param_vector(self) -> np.ndarray:
-        """The parameters in the kernel's order, shape (N_PARAMS,)."""
+        """The parameters in the kernel's order, shape (10,)."""
         return param_vector(self.params)
 
 
-#: Registry of formulations by name.
-MODELS: dict[str, type] = {"bastankhah2016": Bastankhah2016, "floris-gauss": FlorisGauss}
+#: The named model classes of the shipped formulations; any other registered formulation is
+#: served by :class:`FormulationModel`.
+_NAMED = {"bastankhah2016": Bastankhah2016, "floris-gauss": FlorisGauss}
 
 
 def get_model(
@@ -150,16 +175,17 @@ def get_model(
     Parameters
     ----------
     model
-        ``"bastankhah2016"`` (``None``, the default) or ``"floris-gauss"``; a model object is
-        returned as it is.
+        A registered formulation's name (:func:`robustwf.wake.registry.names`;
+        ``"bastankhah2016"`` for ``None``, the default); a model object is returned as it is.
     params
-        A :class:`~robustwf.wake.params.WakeParams` or a set name for a model given by name;
-        ``None`` is the model's default set.
+        A parameter object or a set name for a model given by name; ``None`` is the model's
+        default set.
     """
     if model is None:
         model = "bastankhah2016"
     if not isinstance(model, str):
         return model
-    if model not in MODELS:
-        raise ConfigError("model", f"one of {sorted(MODELS)}", model)
-    return MODELS[model]() if params is None else MODELS[model](params=params)
+    formulation = get_formulation(model)
+    if model in _NAMED:
+        return _NAMED[model]() if params is None else _NAMED[model](params=params)
+    return FormulationModel(formulation, params)

@@ -14,13 +14,19 @@ defaults). ``ad`` and ``bd`` are the rotor-induced lateral offset ``ad*D + bd*x`
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping
 
 import numpy as np
 
 from robustwf.errors import ConfigError
 
-__all__ = ["WakeParams", "PARAMETER_SETS", "PAPER_BOUNDS", "parameter_set"]
+__all__ = [
+    "WakeParams",
+    "PARAMETER_SETS",
+    "PAPER_BOUNDS",
+    "CRESPO_HERNANDEZ_FLORIS",
+    "parameter_set",
+]
 
 
 @dataclass(frozen=True)
@@ -104,23 +110,37 @@ class WakeParams:
         return cls(**mapping)
 
 
-# FLORIS v4.7 input files (defaults, gch.yaml) use constant 0.5; the class default is 0.9.
-_CH_FLORIS = dict(ti_constant=0.5, ti_ai=0.8, ti_initial=0.1, ti_downstream=-0.32)
+#: FLORIS v4.7's Crespo-Hernandez constants as its input files set them (defaults, gch.yaml);
+#: the class default ``ti_constant`` is 0.9.
+CRESPO_HERNANDEZ_FLORIS: dict[str, float] = dict(
+    ti_constant=0.5, ti_ai=0.8, ti_initial=0.1, ti_downstream=-0.32
+)
 
-#: Named parameter sets, per formulation. Sources: the paper's Table (calibrated Psi_opt);
-#: FLORISSE_M ``model_definition.m`` defaults; FLORIS v4.7 ``gauss`` defaults.
-PARAMETER_SETS: dict[str, dict[str, WakeParams]] = {
-    "bastankhah2016": {
-        "paper": WakeParams(alpha=3.16, beta=0.328, ka=0.174, kb=9.69e-4, ad=-1.34e-3, bd=-2.68e-3),
-        "florisse_m": WakeParams(
-            alpha=2.32, beta=0.154, ka=0.3837, kb=0.0037, ad=-4.5 / 126.4, bd=-0.01
-        ),
-        "floris_v4": WakeParams(alpha=4 * 0.58, beta=2 * 0.077, ka=0.38, kb=0.004, **_CH_FLORIS),
-    },
-    "floris-gauss": {
-        "floris_v4": WakeParams(alpha=0.58, beta=0.077, ka=0.38, kb=0.004, **_CH_FLORIS),
-    },
-}
+
+class _ParameterSets(Mapping):
+    """Read-only view of every registered formulation's named sets, ``{model: {name: set}}``."""
+
+    def __getitem__(self, model: str) -> Mapping[str, WakeParams]:
+        from robustwf.wake.registry import FORMULATION_MODULES, get_formulation
+
+        if model not in FORMULATION_MODULES:
+            raise KeyError(model)
+        return get_formulation(model).parameter_sets
+
+    def __iter__(self) -> Iterator[str]:
+        from robustwf.wake.registry import names
+
+        return iter(names())
+
+    def __len__(self) -> int:
+        from robustwf.wake.registry import names
+
+        return len(names())
+
+
+#: Named parameter sets, per formulation: a view of each registered formulation's
+#: ``parameter_sets`` (defined in its module of :mod:`robustwf.wake.formulations`).
+PARAMETER_SETS: Mapping[str, Mapping[str, WakeParams]] = _ParameterSets()
 
 #: Calibration bounds of the paper's Table (bastankhah2016 form).
 PAPER_BOUNDS: dict[str, tuple[float, float]] = {
@@ -145,7 +165,6 @@ def parameter_set(model: str, name: str) -> WakeParams:
     """
     if model not in PARAMETER_SETS:
         raise ConfigError("model", f"one of {sorted(PARAMETER_SETS)}", model)
-    sets = PARAMETER_SETS[model]
-    if name not in sets:
-        raise ConfigError("params", f"one of {sorted(sets)} for {model}", name)
-    return sets[name]
+    from robustwf.wake.registry import get_formulation
+
+    return get_formulation(model).parameter_set(name)
