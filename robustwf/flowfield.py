@@ -24,7 +24,6 @@ from robustwf.solver import (
     evaluate,
     rotate_to_wind_frame,
 )
-from robustwf.wake import kernel
 from robustwf.wake.models import WakeModel, get_model
 
 __all__ = ["sample_points", "hub_plane", "cross_slices"]
@@ -73,7 +72,7 @@ def sample_points(
     z_ref = turbine.hub_height if inflow.reference_height is None else inflow.reference_height
     u_init = u_s[:, None] * (zp[None, :] / z_ref) ** inflow.shear_exponent
     out = np.empty((n_s, xp.size))
-    kernel.make_sample(model.formulation.pieces)(
+    model.formulation.pieces.sample(
         np.array(_param_matrix(model, n_s, params), order="C"),
         xt,
         yt,

@@ -25,7 +25,6 @@ from robustwf.conventions import yaw_from_heading
 from robustwf.errors import InputError
 from robustwf.farm import Farm
 from robustwf.turbine import power as turbine_power
-from robustwf.wake import kernel
 from robustwf.wake.models import WakeModel, get_model
 
 __all__ = ["Inflow", "Controls", "RotorGrid", "FarmResult", "evaluate", "rotate_to_wind_frame"]
@@ -392,7 +391,7 @@ def evaluate(
         pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
     out = [np.empty((n_s, n_t)) for _ in range(4)]
     formulation = model.formulation
-    kernel.make_sweep(formulation.pieces)(
+    formulation.pieces.sweep(
         np.array(params_sn, order="C"),
         order,
         xr_st,

@@ -328,7 +328,7 @@ def _jensen_deficit(prm, src, dx, dy, dz, yaw_deg, ct, ti, diameter):
 
 
 @numba.njit(cache=True)
-def _no_fraction(src, dx, dyc, delta, yaw_deg, diameter, v_p):
+def _no_fraction(src, dx, dyc, delta, yaw_deg, diameter, hits, n_p):
     return 0.0
 
 

@@ -22,20 +22,26 @@ piece                     call and result
 ``deficit``               ``(prm, src, dx, dy, dz, yaw, ct, ti, diameter) -> deficit`` [-]
 ``add_deficit``           ``(total, v) -> total``: one more wake's speed deficit ``v`` [m/s]
 ``combined_deficit``      ``(total) -> deficit`` [m/s]: the combined deficit of all wakes
-``rotor_fraction``        ``(src, dx, dyc, delta, yaw, diameter, v_p) -> f`` [-]: the part of
-                          a target rotor in the wake (``v_p`` its per-point deficits [m/s])
+``rotor_fraction``        ``(src, dx, dyc, delta, yaw, diameter, hits, n_p) -> f`` [-]: the
+                          part of a target rotor in the wake (``hits`` of its ``n_p`` points
+                          have a speed deficit above ``in_wake_deficit``)
 ``added_ti``              ``(prm, a, ti_ambient, ti_source, dx, diameter, reach) -> dI`` [-],
                           zero beyond ``reach`` rotor diameters
 ``combine_ti``            ``(ti, added, ambient) -> ti`` [-]
 ``per_point_ti``          ``True``: one TI per rotor point; ``False``: one per rotor
 ``ti_lateral_reach``      added TI reaches rotor points with ``|dy| <`` this many D (``inf``)
+``in_wake_deficit``       speed deficit [m/s] above which a rotor point counts as a hit
 ========================  ==================================================================
+
+The kernels receive the parameters of a scenario as a tuple (``prm[i]`` is the i-th field of the
+formulation's parameter type), so that the pieces take only scalars and inline fully.
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field, fields, replace
+from functools import cached_property, lru_cache
 from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
@@ -66,6 +72,12 @@ class Pieces:
         One turbulence intensity per rotor point (``True``) or per rotor (``False``).
     ti_lateral_reach
         Lateral reach of the added turbulence from the source hub [D]; ``inf`` for none.
+    in_wake_deficit
+        Speed deficit [m/s] above which a rotor point is in the wake (counted for
+        ``rotor_fraction``).
+    n_params
+        Length of the parameter vector; filled in by :class:`Formulation` from its parameter
+        type.
     """
 
     label: str
@@ -80,16 +92,42 @@ class Pieces:
     combine_ti: Callable
     per_point_ti: bool
     ti_lateral_reach: float
+    in_wake_deficit: float = 0.05
+    n_params: int | None = None
 
     def __post_init__(self) -> None:
         if not re.fullmatch(r"[A-Za-z0-9_.=-]+", self.label):
             raise ConfigError("pieces.label", "letters, digits, '_', '-', '=' or '.'", self.label)
         object.__setattr__(self, "per_point_ti", bool(self.per_point_ti))
         object.__setattr__(self, "ti_lateral_reach", float(self.ti_lateral_reach))
+        object.__setattr__(self, "in_wake_deficit", float(self.in_wake_deficit))
+
+    @cached_property
+    def sweep(self) -> Callable:
+        """The compiled sweep of these pieces (:func:`robustwf.wake.kernel.make_sweep`)."""
+        from robustwf.wake.kernel import make_sweep
+
+        return make_sweep(self)
+
+    @cached_property
+    def sample(self) -> Callable:
+        """The compiled flow sampling of these pieces (:func:`robustwf.wake.kernel.make_sample`)."""
+        from robustwf.wake.kernel import make_sample
+
+        return make_sample(self)
 
     def namespace(self) -> dict[str, Any]:
         """The pieces by name, as the kernels see them."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "label"}
+        return {
+            f.name: getattr(self, f.name)
+            for f in fields(self)
+            if f.name not in ("label", "n_params")
+        }
+
+
+@lru_cache(maxsize=None)
+def _field_names(params_type: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(params_type))
 
 
 def param_vector(params: Any) -> np.ndarray:
@@ -100,7 +138,7 @@ def param_vector(params: Any) -> np.ndarray:
     params
         A parameter dataclass instance (e.g. :class:`~robustwf.wake.params.WakeParams`).
     """
-    return np.array([float(getattr(params, f.name)) for f in fields(params)])
+    return np.array([float(getattr(params, k)) for k in _field_names(type(params))])
 
 
 def _frozen(mapping: Mapping) -> Mapping:
@@ -172,6 +210,8 @@ class Formulation:
         chosen.update(self.selected)
         object.__setattr__(self, "selected", _frozen(chosen))
         names = set(self.param_names)
+        if self.pieces.n_params != self.n_params:
+            object.__setattr__(self, "pieces", replace(self.pieces, n_params=self.n_params))
         for set_name, params in self.parameter_sets.items():
             if not isinstance(params, self.params_type):
                 raise ConfigError(
@@ -191,12 +231,12 @@ class Formulation:
     @property
     def param_names(self) -> tuple[str, ...]:
         """Names of the parameters, in the order of the parameter vector."""
-        return tuple(f.name for f in fields(self.params_type))
+        return _field_names(self.params_type)
 
     @property
     def n_params(self) -> int:
         """Length of the parameter vector."""
-        return len(fields(self.params_type))
+        return len(_field_names(self.params_type))
 
     @property
     def defaults(self) -> Any:
@@ -263,6 +303,8 @@ class Formulation:
         **choices
             Option name to value, among :attr:`options`.
         """
+        if all(self.selected.get(k, None) == v for k, v in choices.items()):
+            return self
         selected = dict(self.selected)
         for option, value in choices.items():
             if option not in self.options:

@@ -29,7 +29,9 @@ from typing import Callable
 
 import numba
 import numpy as np
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
+from robustwf.errors import ConfigError
 from robustwf.wake.formulation import Pieces
 
 __all__ = ["make_sweep", "make_sample", "ct_lookup"]
@@ -148,9 +150,8 @@ def _sweep(
     lateral = pieces.ti_lateral_reach * diameter
     wake = np.empty((n_t, n_p))
     ti = np.empty((n_t, n_q))
-    v_p = np.empty(n_p)
     for s in range(n_s):
-        prm = params[s]
+        prm = pieces.unpack(params[s])
         amb = ti_s[s]
         wake[:, :] = 0.0
         ti[:, :] = amb
@@ -184,18 +185,21 @@ def _sweep(
                 t_prev = ti[k, 0]
                 src = pieces.source(prm, yaw, ct, t_prev, diameter)
                 delta = pieces.deflection(prm, src, dx, yaw, ct, t_prev, diameter)
+                hits = 0
                 for p in range(n_p):
-                    t_src = ti[k, min(p, n_q - 1)]
-                    if t_src != t_prev:
+                    t_src = ti[k, p if n_q > 1 else 0]
+                    if n_q > 1 and t_src != t_prev:
                         src = pieces.source(prm, yaw, ct, t_src, diameter)
                         delta = pieces.deflection(prm, src, dx, yaw, ct, t_src, diameter)
                         t_prev = t_src
                     dfc = pieces.deficit(
                         prm, src, dx, dyc + dy_p[p] - delta, dz_p[p], yaw, ct, t_src, diameter
                     )
-                    v_p[p] = dfc * u_init_sp[s, p]
-                    wake[j, p] = pieces.add_deficit(wake[j, p], v_p[p])
-                fraction = pieces.rotor_fraction(src, dx, dyc, delta, yaw, diameter, v_p)
+                    vel = dfc * u_init_sp[s, p]
+                    wake[j, p] = pieces.add_deficit(wake[j, p], vel)
+                    if vel > pieces.in_wake_deficit:
+                        hits += 1
+                fraction = pieces.rotor_fraction(src, dx, dyc, delta, yaw, diameter, hits, n_p)
                 if fraction > 0.0:
                     d_ti = pieces.added_ti(prm, ai, amb, ti_rotor, dx, diameter, ti_range)
                     if d_ti > 0.0:
@@ -251,7 +255,7 @@ def _sample(
     n_s, n_t = x_st.shape
     n_n = zp_n.size
     for s in range(n_s):
-        prm = params[s]
+        prm = pieces.unpack(params[s])
         for n in range(n_n):
             u_out[s, n] = 0.0
         for t in range(n_t):
@@ -268,6 +272,17 @@ def _sample(
                 u_out[s, n] = pieces.add_deficit(u_out[s, n], dfc * u_init_sn[s, n])
         for n in range(n_n):
             u_out[s, n] = u_init_sn[s, n] - pieces.combined_deficit(u_out[s, n])
+
+
+@lru_cache(maxsize=None)
+def _unpacker(n: int) -> Callable:
+    """A compiled ``row -> tuple`` of the first ``n`` values of a 1-D array."""
+
+    @numba.njit(cache=True)
+    def unpack(row):
+        return to_fixed_tuple(row, n)
+
+    return unpack
 
 
 @lru_cache(maxsize=None)
@@ -288,8 +303,10 @@ def _source_digest(modules: tuple[str, ...]) -> str:
 
 def _specialise(template: Callable, p: Pieces) -> Callable:
     """Compile ``template`` with its ``pieces`` bound to ``p`` (cached on disk)."""
+    if p.n_params is None:
+        raise ConfigError("pieces.n_params", "the length of the parameter vector", None)
     namespace = types.ModuleType(f"{__name__}.pieces[{p.label}]")
-    values = p.namespace()
+    values = {**p.namespace(), "unpack": _unpacker(p.n_params)}
     for name, value in values.items():
         setattr(namespace, name, value)
     modules = tuple(sorted({getattr(v, "__module__", "") or "" for v in values.values()} - {""}))

@@ -54,7 +54,7 @@ def _deficit(prm, src, dx, dy, dz, yaw_deg, ct, ti, diameter):
 
 
 @numba.njit(cache=True)
-def _rotor_fraction(src, dx, dyc, delta, yaw_deg, diameter, v_p):
+def _rotor_fraction(src, dx, dyc, delta, yaw_deg, diameter, hits, n_p):
     """Rotor area inside the 2-sigma wake circle [-] (continuous in every argument)."""
     radius = _d.wake_radius_bastankhah2016(dx, src[0], yaw_deg, diameter, src[1])
     return _d.wake_overlap_fraction(dyc - delta, 0.5 * diameter, radius)

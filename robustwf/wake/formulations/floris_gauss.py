@@ -55,13 +55,9 @@ def _deficit(prm, src, dx, dy, dz, yaw_deg, ct, ti, diameter):
 
 
 @numba.njit(cache=True)
-def _rotor_fraction(src, dx, dyc, delta, yaw_deg, diameter, v_p):
+def _rotor_fraction(src, dx, dyc, delta, yaw_deg, diameter, hits, n_p):
     """Fraction of rotor points with a speed deficit above 0.05 m/s [-]."""
-    hits = 0
-    for p in range(v_p.size):
-        if v_p[p] > 0.05:
-            hits += 1
-    return hits / v_p.size
+    return hits / n_p
 
 
 @numba.njit(cache=True)
@@ -89,6 +85,7 @@ FORMULATION = Formulation(
         combine_ti=_t.combine_max,
         per_point_ti=True,
         ti_lateral_reach=2.0,
+        in_wake_deficit=0.05,
     ),
     params_type=WakeParams,
     parameter_sets={
