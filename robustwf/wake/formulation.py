@@ -57,7 +57,8 @@ class Pieces:
     """The compiled functions of a formulation: what a kernel specialisation is built from.
 
     Two equal ``Pieces`` share one compiled kernel. Every function is a numba function (or a
-    numba ufunc called with scalars); see the module docstring for their signatures.
+    numba ufunc called with scalars), best ``@numba.njit(cache=True, inline="always")`` so that
+    the kernels inline it; see the module docstring for their signatures.
 
     Parameters
     ----------

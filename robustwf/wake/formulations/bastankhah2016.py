@@ -26,41 +26,41 @@ __all__ = ["FORMULATION"]
 _ALPHA, _BETA, _KA, _KB, _AD, _BD, _TI_C, _TI_A, _TI_I, _TI_D = range(10)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _thrust(ct, yaw_deg):
     """Wake thrust ``Ct cos^2(gamma)`` and induction ``(1 - sqrt(1 - Ct cos^2))/2`` [-]."""
     ct = ct * math.cos(math.radians(yaw_deg))
     return ct, 0.5 * (1.0 - math.sqrt(1.0 - ct))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _source(prm, yaw_deg, ct, ti, diameter):
     """Near-wake length x0 [m] and expansion ``k = ka I + kb`` [-] of one source."""
     x0 = _d.near_wake_length_bastankhah2016(diameter, yaw_deg, ct, ti, prm[_ALPHA], prm[_BETA])
     return x0, prm[_KA] * ti + prm[_KB]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _deflection(prm, src, dx, yaw_deg, ct, ti, diameter):
     """Wake-centre offset [m] (:func:`~robustwf.wake.deflection.deflection_bastankhah2016`)."""
     return _f.deflection_bastankhah2016(dx, src[0], yaw_deg, ct, diameter, src[1], prm[_AD],
                                         prm[_BD])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _deficit(prm, src, dx, dy, dz, yaw_deg, ct, ti, diameter):
     """Velocity deficit [-] (:func:`~robustwf.wake.deficit.deficit_bastankhah2016`)."""
     return _d.deficit_bastankhah2016(dx, dy, dz, src[0], yaw_deg, ct, diameter, src[1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _rotor_fraction(src, dx, dyc, delta, yaw_deg, diameter, hits, n_p):
     """Rotor area inside the 2-sigma wake circle [-] (continuous in every argument)."""
     radius = _d.wake_radius_bastankhah2016(dx, src[0], yaw_deg, diameter, src[1])
     return _d.wake_overlap_fraction(dyc - delta, 0.5 * diameter, radius)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _added_ti(prm, ai, ti_ambient, ti_source, dx, diameter, reach):
     """Crespo-Hernandez added TI [-] from the source's rotor TI, for ``dx < reach D``."""
     if dx < reach * diameter:

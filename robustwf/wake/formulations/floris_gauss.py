@@ -27,40 +27,40 @@ __all__ = ["FORMULATION"]
 _ALPHA, _BETA, _KA, _KB, _AD, _BD, _TI_C, _TI_A, _TI_I, _TI_D = range(10)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _thrust(ct, yaw_deg):
     """FLORIS keeps the projected Ct; induction ``(1 - sqrt(1 - Ct cos))/(2 cos)`` [-]."""
     cg = math.cos(math.radians(yaw_deg))
     return ct, 0.5 / cg * (1.0 - math.sqrt(1.0 - ct * cg))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _source(prm, yaw_deg, ct, ti, diameter):
     """Nothing is shared: FLORIS computes x0 and k inside its deficit and deflection."""
     return ()
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _deflection(prm, src, dx, yaw_deg, ct, ti, diameter):
     """Wake-centre offset [m] (:func:`~robustwf.wake.deflection.deflection_floris`)."""
     return _f.deflection_floris(dx, yaw_deg, ct, ti, diameter, prm[_ALPHA], prm[_BETA],
                                 prm[_KA], prm[_KB], prm[_AD], prm[_BD])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _deficit(prm, src, dx, dy, dz, yaw_deg, ct, ti, diameter):
     """Velocity deficit [-] (:func:`~robustwf.wake.deficit.deficit_floris`)."""
     return _d.deficit_floris(dx, dy, dz, yaw_deg, ct, ti, diameter, prm[_ALPHA], prm[_BETA],
                              prm[_KA], prm[_KB])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _rotor_fraction(src, dx, dyc, delta, yaw_deg, diameter, hits, n_p):
     """Fraction of rotor points with a speed deficit above 0.05 m/s [-]."""
     return hits / n_p
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _added_ti(prm, ai, ti_ambient, ti_source, dx, diameter, reach):
     """Crespo-Hernandez added TI [-] from the ambient TI, for ``dx <= reach D``."""
     if dx <= reach * diameter:
