@@ -117,3 +117,26 @@ def test_wake_params_order_is_the_kernel_order():
         assert [names[i] for i in idx] == ["alpha", "beta", "ka", "kb", "ad", "bd",
                                            "ti_constant", "ti_ai", "ti_initial",
                                            "ti_downstream"]
+
+
+def test_an_edited_piece_module_changes_the_kernel_name(tmp_path, monkeypatch):
+    """The on-disk cache name of a kernel includes a digest of the sources of the modules its
+    pieces come from, so that an edited formulation is compiled again, not loaded stale."""
+    import importlib
+    import sys
+
+    module = tmp_path / "rwf_digest_probe.py"
+    module.write_text("def piece():\n    return 1.0\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    probe = importlib.import_module("rwf_digest_probe")
+    try:
+        before = kernel._source_digest(("rwf_digest_probe",))
+        assert kernel._source_digest(("rwf_digest_probe",)) == before
+        module.write_text("def piece():\n    return 2.0\n")
+        kernel._source_digest.cache_clear()
+        after = kernel._source_digest(("rwf_digest_probe",))
+        assert after != before
+        assert kernel._source_digest(()) != after  # the module's source is part of it
+    finally:
+        kernel._source_digest.cache_clear()
+        sys.modules.pop(probe.__name__, None)
