@@ -29,7 +29,7 @@ from robustwf.calibration.common import Progress, no_progress
 from robustwf.calibration.slices import SliceProblem
 from robustwf.errors import ConfigError, DataError, InputError, check_bounds
 from robustwf.wake.models import WakeModel, get_model, param_vector
-from robustwf.wake.params import PAPER_BOUNDS, WakeParams
+from robustwf.wake.params import WakeParams
 
 __all__ = [
     "CALIBRATED_NAMES",
@@ -44,11 +44,13 @@ _ORDER = tuple(f.name for f in fields(WakeParams))
 
 
 def default_bounds(model: str | WakeModel, diameter: float) -> dict[str, tuple[float, float]]:
-    """The paper's bounds in the form of ``model``'s parameters.
+    """The calibration bounds of ``model``'s formulation, in its parameters' own units.
 
-    ``bastankhah2016`` uses the paper's Table as is. ``floris-gauss`` writes the near-wake
-    coefficients as ``4 alpha`` and ``2 beta`` and the rotor offset ``ad`` in metres, so its
-    bounds are the paper's divided by 4 and 2 and multiplied by ``diameter`` [m].
+    Each formulation states its bounds (:meth:`robustwf.wake.formulation.Formulation.
+    calibration_bounds`): ``bastankhah2016`` uses the paper's Table as is; ``floris-gauss``
+    writes the near-wake coefficients as ``4 alpha`` and ``2 beta`` and the rotor offset ``ad``
+    in metres, so its bounds are the paper's divided by 4 and 2 and multiplied by ``diameter``
+    [m].
 
     Parameters
     ----------
@@ -57,13 +59,7 @@ def default_bounds(model: str | WakeModel, diameter: float) -> dict[str, tuple[f
     diameter
         Rotor diameter [m].
     """
-    name = get_model(model).name
-    bounds = dict(PAPER_BOUNDS)
-    if name == "floris-gauss":
-        bounds["alpha"] = tuple(b / 4.0 for b in PAPER_BOUNDS["alpha"])
-        bounds["beta"] = tuple(b / 2.0 for b in PAPER_BOUNDS["beta"])
-        bounds["ad"] = tuple(b * diameter for b in PAPER_BOUNDS["ad"])
-    return bounds
+    return get_model(model).formulation.calibration_bounds(diameter)
 
 
 @dataclass
