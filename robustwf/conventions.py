@@ -23,6 +23,18 @@ SOWFA compass yaw
     controller sent ``270 - gamma`` for wind from 270 deg, which is the same relation.
 SOWFA standard frame
     SOWFA's internal frame: ``standard = (270 - compass) mod 360``.
+ROSCO / OpenFAST frame
+    OpenFAST's inertial frame has z up and angles about z positive counter-clockwise seen from
+    above; robustwf takes its X axis along the case's x (east), so a flow along +X is wind
+    from 270 deg. ROSCO sends ``NacHeading`` (the nacelle yaw: the shaft, pointing downwind,
+    counter-clockwise from X [deg]) and ``NacVane`` (the measured yaw error: flow angle minus
+    nacelle yaw [deg]); ``NacHeading + NacVane`` is the flow angle, the direction the wind
+    blows *towards*, counter-clockwise from X. Hence ``wind_direction = 270 - (NacHeading +
+    NacVane)`` and ``heading = 270 - NacHeading``. ROSCO steers ``NacHeading`` to
+    ``NacHeading + NacVane + ZMQ_YawOffset``: in steady state the nacelle yaw minus the flow
+    angle, counter-clockwise, equals the offset, which is FLORIS's yaw (rotor counter-clockwise
+    of the wind). So ``ZMQ_YawOffset = +gamma`` (:data:`ROSCO_YAW_OFFSET_SIGN`), relative to
+    each turbine's own measured wind direction.
 The paper / FLORISSE_M frames
     The paper's yaw has FLORIS's sign (``gamma_paper = gamma``): its controller sent the compass
     setpoint ``270 - gamma``, which is the heading relation above. Its wind direction ``phi`` is
@@ -56,7 +68,16 @@ __all__ = [
     "yaw_from_paper_yaw",
     "wind_direction_from_paper",
     "paper_wind_direction",
+    "ROSCO_YAW_OFFSET_SIGN",
+    "rosco_yaw_offset_from_yaw",
+    "yaw_from_rosco_yaw_offset",
+    "wind_direction_from_rosco",
+    "heading_from_rosco",
 ]
+
+#: Sign of ROSCO's ``ZMQ_YawOffset`` against FLORIS's yaw (derived in the module docstring):
+#: ``ZMQ_YawOffset = ROSCO_YAW_OFFSET_SIGN * gamma``.
+ROSCO_YAW_OFFSET_SIGN = 1.0
 
 
 def wrap_360(angle: ArrayLike) -> np.ndarray:
@@ -221,3 +242,54 @@ def paper_wind_direction(wind_direction: ArrayLike, reference: float = 270.0) ->
         Direction of ``phi = 0`` [deg, meteorological].
     """
     return angle_difference(reference, wind_direction)
+
+
+def rosco_yaw_offset_from_yaw(yaw: ArrayLike) -> np.ndarray:
+    """ROSCO's ``ZMQ_YawOffset`` [deg] for a surrogate (FLORIS) yaw misalignment [deg].
+
+    Parameters
+    ----------
+    yaw
+        Yaw misalignment [deg], FLORIS sign, relative to the wind direction.
+    """
+    return ROSCO_YAW_OFFSET_SIGN * np.asarray(yaw, dtype=float)
+
+
+def yaw_from_rosco_yaw_offset(offset: ArrayLike) -> np.ndarray:
+    """Surrogate (FLORIS) yaw misalignment [deg] that ROSCO's ``ZMQ_YawOffset`` [deg] commands.
+
+    Parameters
+    ----------
+    offset
+        ``ZMQ_YawOffset`` [deg], OpenFAST sign.
+    """
+    return ROSCO_YAW_OFFSET_SIGN * np.asarray(offset, dtype=float)
+
+
+def wind_direction_from_rosco(nacelle_heading: ArrayLike, nacelle_vane: ArrayLike) -> np.ndarray:
+    """Meteorological wind direction [deg] of ROSCO's ``NacHeading + NacVane`` reading.
+
+    ``270 - (NacHeading + NacVane)``, wrapped to [0, 360).
+
+    Parameters
+    ----------
+    nacelle_heading
+        ``NacHeading`` [deg, OpenFAST frame: counter-clockwise from X].
+    nacelle_vane
+        ``NacVane`` [deg]: the measured flow angle minus the nacelle yaw.
+    """
+    flow = np.asarray(nacelle_heading, dtype=float) + np.asarray(nacelle_vane, dtype=float)
+    return wrap_360(270.0 - flow)
+
+
+def heading_from_rosco(nacelle_heading: ArrayLike) -> np.ndarray:
+    """Nacelle heading [deg, compass: the way the rotor faces] of ROSCO's ``NacHeading``.
+
+    ``270 - NacHeading``, wrapped to [0, 360).
+
+    Parameters
+    ----------
+    nacelle_heading
+        ``NacHeading`` [deg, OpenFAST frame: the downwind shaft, counter-clockwise from X].
+    """
+    return wrap_360(270.0 - np.asarray(nacelle_heading, dtype=float))

@@ -248,6 +248,9 @@ class RejectReason(enum.IntEnum):
     NOT_FINITE = 5
     TIME_BACKWARDS = 6
     MULTIPART = 7
+    UNKNOWN_ID = 8
+    DUPLICATE_ID = 9
+    BAD_STATUS = 10
 
 
 class RequestError(ProtocolError):

@@ -17,7 +17,10 @@ if any were sent, ``setpoint_generator_torque_Nm`` (step, turbine) — what went
 reply; ``setpoint_wind_direction_deg`` (step); flags ``held``, ``rejected`` (a
 :class:`~robustwf.link.protocol.RejectReason` code), ``controller_late``,
 ``controller_error``; ``latency_s`` (step) time from receiving the request to the reply
-being ready [s] and ``request_bytes``.
+being ready [s] and ``request_bytes``. A ROSCO recording (``per_turbine``) holds one row per
+turbine call: only that turbine's ``measured_<field>`` are set, and ``turbine`` (step, the
+turbine's index, -1 if unknown) and ``i_status`` (step, ROSCO's ``iStatus``) say whose call it
+was.
 """
 
 from __future__ import annotations
@@ -73,6 +76,10 @@ class ExchangeRecord:
         Time from receiving the request to the reply being ready [s].
     request_bytes
         Size of the request [bytes].
+    turbine
+        Index of the calling turbine (ROSCO: one turbine per request); -1 if not known.
+    status
+        ROSCO's ``iStatus`` of the request (0 first, 1 running, -1 last call).
     """
 
     wall_time_s: float
@@ -85,6 +92,8 @@ class ExchangeRecord:
     controller_error: bool
     latency_s: float
     request_bytes: int
+    turbine: int = -1
+    status: int = 0
 
 
 _FLAG_VARS = ("held", "controller_late", "controller_error")
@@ -105,6 +114,8 @@ class ExchangeRecorder:
         Seconds between periodic rewrites [s].
     attrs
         Extra global attributes (strings or numbers).
+    per_turbine
+        Whether every row is one turbine's call (ROSCO): adds ``turbine`` and ``i_status``.
     """
 
     def __init__(
@@ -115,7 +126,9 @@ class ExchangeRecorder:
         *,
         flush_interval_s: float = 2.0,
         attrs: Mapping[str, Any] | None = None,
+        per_turbine: bool = False,
     ):
+        self.per_turbine = bool(per_turbine)
         self.path = Path(path)
         if not self.path.parent.is_dir():
             raise InputError("record", "a file in an existing folder", str(self.path))
@@ -227,6 +240,8 @@ class ExchangeRecorder:
             "controller_error": np.array([r.controller_error for r in rows], dtype=np.int8),
             "latency_s": np.array([r.latency_s for r in rows]),
             "request_bytes": np.array([r.request_bytes for r in rows], dtype=np.int32),
+            "turbine": np.array([r.turbine for r in rows], dtype=np.int32),
+            "i_status": np.array([r.status for r in rows], dtype=np.int8),
         }
         for key, arr in new.items():
             self._chunks.setdefault(key, []).append(arr)
@@ -309,9 +324,20 @@ class ExchangeRecorder:
             {"units": "s", "long_name": "request received to reply ready"},
         )
         data["request_bytes"] = ("step", col("request_bytes", (), np.int32), {"units": "bytes"})
+        if self.per_turbine:
+            data["turbine"] = (
+                "step",
+                col("turbine", (), np.int32),
+                {"units": "1", "long_name": "index of the calling turbine (-1: unknown)"},
+            )
+            data["i_status"] = (
+                "step",
+                col("i_status", (), np.int8),
+                {"units": "1", "long_name": "ROSCO iStatus (0 first, 1 running, -1 last call)"},
+            )
         n = data["time"][1].shape[0]
         attrs: dict[str, Any] = {
-            "title": "robustwf SOWFA link exchanges",
+            "title": f"robustwf {self.attrs.get('protocol', 'SOWFA')} link exchanges",
             "complete": int(complete),
             "end_reason": end_reason,
             "n_exchanges": int(n),

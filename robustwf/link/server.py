@@ -42,6 +42,7 @@ from zmq.utils.monitor import recv_monitor_message
 
 from robustwf.errors import InputError, LinkError, ProtocolError
 from robustwf.link.controller import (
+    Measurements,
     Setpoints,
     SupervisoryController,
     measurements_from_values,
@@ -308,15 +309,7 @@ class LinkServer:
             )
         self.max_request_bytes = max_request_bytes
         self.max_message_bytes = max_message_bytes
-        worst = max_reply_bytes(self.layout, self.n_turbines)
-        if worst > MAX_MESSAGE_BYTES:
-            raise InputError(
-                "n_turbines",
-                f"a farm whose reply fits SOWFA's {MAX_MESSAGE_BYTES}-byte buffer "
-                f"(layout {self.layout.name!r}: at most "
-                f"{(MAX_MESSAGE_BYTES - 2) // (16 * self.layout.n_outputs)} turbines)",
-                self.n_turbines,
-            )
+        self._check_farm()
         initial = controller.initial_setpoints()
         try:
             self._held = self._make_held(initial)
@@ -334,6 +327,7 @@ class LinkServer:
         self._last_time_s: float | None = None
         self._new_peer = False
         self._reject_log_counts: dict[RejectReason, int] = {}
+        self._end_of_run: str | None = None
         self.end_reason = ""
 
         check_bind(bind, self.security)
@@ -366,7 +360,9 @@ class LinkServer:
                         "endpoint": self.endpoint,
                         "controller": type(controller).__qualname__,
                         "budget_s": self.budget_s,
+                        **self._record_attrs(),
                     },
+                    per_turbine=self._per_turbine_records,
                 )
             except Exception:
                 self._close_sockets()
@@ -376,13 +372,21 @@ class LinkServer:
         # hand-off to the worker (about 30 us per request on a 2-core machine)
         self._inline = getattr(controller, "runs_inline", False) is True
         logger.info(
-            "SOWFA link serving on %s: %d turbines, layout %s, budget %.3g s, idle timeout %.3g s",
+            "%s link serving on %s: %d turbines, layout %s, budget %.3g s, idle timeout %.3g s",
+            self.protocol,
             self.endpoint,
             self.n_turbines,
             self.layout.name,
             self.budget_s,
             self.idle_timeout_s,
         )
+
+    #: Name of the wire protocol, for logs and recordings.
+    protocol = "SOWFA"
+    #: Whether a recording row holds one turbine's request (ROSCO) or the farm's (SOWFA).
+    _per_turbine_records = False
+    #: Log level of connection and disconnection events.
+    _connection_log_level = logging.INFO
 
     # ------------------------------------------------------------------ public API
     @property
@@ -408,7 +412,8 @@ class LinkServer:
         -------
         str
             Why it ended: ``"idle_timeout"`` or ``"stopped"`` (``"interrupted"`` is recorded
-            when a ``KeyboardInterrupt`` ends it, which is then re-raised).
+            when a ``KeyboardInterrupt`` ends it, which is then re-raised); the ROSCO server
+            also ends with ``"all_finished"`` when every turbine has sent its last call.
         """
         self._claim("serve_forever")
         return self._serve()
@@ -502,6 +507,8 @@ class LinkServer:
                 self._serve_one()
                 last_activity = time.monotonic()
                 timeout = self.idle_timeout_s
+                if self._end_of_run is not None:
+                    return self._end_of_run
             elif time.monotonic() - last_activity > timeout:
                 logger.info("no request for %.3g s: end of run", timeout)
                 return "idle_timeout"
@@ -520,10 +527,14 @@ class LinkServer:
             if kind == zmq.EVENT_HANDSHAKE_SUCCEEDED:
                 self._stats.n_connections += 1
                 self._new_peer = True
-                logger.info("client connected (%d so far)", self._stats.n_connections)
+                logger.log(
+                    self._connection_log_level,
+                    "client connected (%d so far)",
+                    self._stats.n_connections,
+                )
             elif kind == zmq.EVENT_DISCONNECTED:
                 self._stats.n_disconnections += 1
-                logger.info("client disconnected")
+                logger.log(self._connection_log_level, "client disconnected")
             elif kind == zmq.EVENT_HANDSHAKE_FAILED_AUTH:
                 self._stats.n_auth_failures += 1
                 if self._stats.n_auth_failures <= _LOG_FIRST:
@@ -543,7 +554,7 @@ class LinkServer:
             if err.errno == zmq.EFSM:
                 # The REP socket still owes a reply (a send failed earlier): pay it with the
                 # held setpoints so the state machine can receive again.
-                self._send(self._held.reply)
+                self._send(self._fallback_reply())
             return
         self._send(self.handle_request(frames))
 
@@ -583,10 +594,10 @@ class LinkServer:
         except Exception:
             self._stats.n_internal_errors += 1
             logger.exception("unexpected error while handling a request; replying held setpoints")
-            reply = self._held.reply
+            reply = self._fallback_reply()
             partial = (float("nan"), None, int(RejectReason.ACCEPTED), True, False, False)
         if self._recorder is not None:
-            time_s, values, rejected, held, late, error = partial
+            time_s, values, rejected, held, late, error = partial[:6]
             try:
                 self._recorder.append(
                     ExchangeRecord(
@@ -600,6 +611,8 @@ class LinkServer:
                         controller_error=error,
                         latency_s=time.perf_counter() - start,
                         request_bytes=sum(len(f) for f in frames),
+                        turbine=partial[6] if len(partial) > 6 else -1,
+                        status=partial[7] if len(partial) > 7 else 0,
                     )
                 )
             except Exception:
@@ -607,13 +620,11 @@ class LinkServer:
                 logger.exception("recording the exchange failed")
         return reply
 
-    def _process(
-        self, frames: list[bytes], start: float
-    ) -> tuple[bytes, tuple[float, np.ndarray | None, int, bool, bool, bool]]:
+    def _process(self, frames: list[bytes], start: float) -> tuple[bytes, tuple[Any, ...]]:
         error = False
         if self._pending is not None and self._pending.done():
             error = not self._absorb()
-        time_s, values_tm = float("nan"), None
+        request: Any = None
         try:
             if len(frames) != 1:
                 raise RequestError(
@@ -622,38 +633,55 @@ class LinkServer:
                     "a single-frame message",
                     f"{len(frames)} frames",
                 )
-            time_s, values_tm = decode_request(
-                frames[0], self.layout, self.n_turbines, max_bytes=self.max_request_bytes
-            )
-            if self._last_time_s is not None and time_s < self._last_time_s and not self._new_peer:
-                raise RequestError(
-                    RejectReason.TIME_BACKWARDS,
-                    "time",
-                    f"a time >= the last accepted one ({self._last_time_s:g} s)",
-                    time_s,
-                )
+            request = self._decode(frames[0])
+            step = self._accept(request)
         except RequestError as err:
             self._reject(err)
             self._stats.n_held += 1
             late = self._pending is not None
             if late:
                 self._stats.n_controller_late += 1
-            return self._held.reply, (time_s, values_tm, int(err.reason), True, late, error)
-
-        if self._new_peer and self._last_time_s is not None and time_s < self._last_time_s:
-            logger.info("new client: simulation time restarts at %g s", time_s)
-        self._new_peer = False
-        self._last_time_s = time_s
+            time_s, values_tm = self._record_values(request)
+            return self._rejected_reply(request, err), (
+                time_s,
+                values_tm,
+                int(err.reason),
+                True,
+                late,
+                error,
+                *self._record_extra(request, err),
+            )
         self._stats.n_accepted += 1
-        measurements = measurements_from_values(
-            time_s, values_tm, self.layout, self._held.setpoints.wind_direction_deg
+        fresh = False
+        if step is not None:
+            fresh, ok = self._run_controller(*step, start + self.budget_s)
+            error = (not ok) or error
+        late = self._pending is not None
+        if late:
+            self._stats.n_controller_late += 1
+        if not fresh:
+            self._stats.n_held += 1
+        time_s, values_tm = self._record_values(request)
+        return self._reply(request), (
+            time_s,
+            values_tm,
+            0,
+            not fresh,
+            late,
+            error,
+            *self._record_extra(request, None),
         )
-        deadline = start + self.budget_s
+
+    def _run_controller(
+        self, time_s: float, measurements: Measurements, deadline: float
+    ) -> tuple[bool, bool]:
+        """Hand one step to the controller within the budget; returns ``(fresh, ok)``."""
+        ok = True
         fresh = False
         if self._pending is not None:
             _wait(self._pending, deadline - time.perf_counter())
             if self._pending.done():
-                error = (not self._absorb()) or error
+                ok = self._absorb()
         if self._pending is None:
             self._stats.n_controller_updates += 1
             if self._inline:
@@ -662,17 +690,77 @@ class LinkServer:
                 self._pending = self._worker.submit(self.controller.update, time_s, measurements)
                 _wait(self._pending, deadline - time.perf_counter())
             if self._pending.done():
-                ok = self._absorb()
-                error = (not ok) or error
-                fresh = ok
+                absorbed = self._absorb()
+                ok = absorbed and ok
+                fresh = absorbed
         else:
             self._stats.n_controller_busy += 1
-        late = self._pending is not None
-        if late:
-            self._stats.n_controller_late += 1
-        if not fresh:
-            self._stats.n_held += 1
-        return self._held.reply, (time_s, values_tm, 0, not fresh, late, error)
+        return fresh, ok
+
+    # ------------------------------------------------------------------ protocol hooks
+    # The SOWFA wire; :class:`~robustwf.link.rosco_server.RoscoServer` overrides these.
+    def _check_farm(self) -> None:
+        """Refuse a farm whose worst-case reply does not fit the client's buffer."""
+        worst = max_reply_bytes(self.layout, self.n_turbines)
+        if worst > MAX_MESSAGE_BYTES:
+            raise InputError(
+                "n_turbines",
+                f"a farm whose reply fits SOWFA's {MAX_MESSAGE_BYTES}-byte buffer "
+                f"(layout {self.layout.name!r}: at most "
+                f"{(MAX_MESSAGE_BYTES - 2) // (16 * self.layout.n_outputs)} turbines)",
+                self.n_turbines,
+            )
+
+    def _record_attrs(self) -> dict[str, Any]:
+        """Extra global attributes of the recording."""
+        return {}
+
+    def _decode(self, frame: bytes) -> tuple[float, np.ndarray]:
+        """Decode one request frame (raises :class:`RequestError`)."""
+        return decode_request(
+            frame, self.layout, self.n_turbines, max_bytes=self.max_request_bytes
+        )
+
+    def _accept(self, request: Any) -> tuple[float, Measurements] | None:
+        """Check a decoded request against the run; the step for the controller, if any."""
+        time_s, values_tm = request
+        if self._last_time_s is not None and time_s < self._last_time_s and not self._new_peer:
+            raise RequestError(
+                RejectReason.TIME_BACKWARDS,
+                "time",
+                f"a time >= the last accepted one ({self._last_time_s:g} s)",
+                time_s,
+            )
+        if self._new_peer and self._last_time_s is not None and time_s < self._last_time_s:
+            logger.info("new client: simulation time restarts at %g s", time_s)
+        self._new_peer = False
+        self._last_time_s = time_s
+        measurements = measurements_from_values(
+            time_s, values_tm, self.layout, self._held.setpoints.wind_direction_deg
+        )
+        return time_s, measurements
+
+    def _record_values(self, request: Any) -> tuple[float, np.ndarray | None]:
+        """Simulation time [s] and farm values of a request for the recording."""
+        if request is None:
+            return float("nan"), None
+        return request
+
+    def _record_extra(self, request: Any, err: RequestError | None) -> tuple[int, ...]:
+        """Extra recording fields of a request: ``()`` or ``(turbine, status)``."""
+        return ()
+
+    def _reply(self, request: Any) -> bytes:
+        """The reply to an accepted request: the held setpoints."""
+        return self._held.reply
+
+    def _rejected_reply(self, request: Any, err: RequestError) -> bytes:
+        """The reply to a rejected request: the held setpoints."""
+        return self._held.reply
+
+    def _fallback_reply(self) -> bytes:
+        """The reply when handling a request failed unexpectedly."""
+        return self._held.reply
 
     # ------------------------------------------------------------------ helpers
     def _make_held(self, setpoints: Any) -> _Held:
@@ -752,8 +840,9 @@ class LinkServer:
             self._recorder.close(end_reason=reason)
         stats = self._stats
         logger.info(
-            "SOWFA link closed (%s): %d requests, %d replies, %d held, rejected %s, "
+            "%s link closed (%s): %d requests, %d replies, %d held, rejected %s, "
             "%d controller errors",
+            self.protocol,
             reason,
             stats.n_requests,
             stats.n_replies,

@@ -1,0 +1,366 @@
+"""The ZeroMQ REP server ROSCO's wind-farm-control interface talks to (FAST.Farm, OpenFAST).
+
+:class:`RoscoServer` is a :class:`~robustwf.link.server.LinkServer` with ROSCO's wire: it keeps
+the server's guarantees (one reply per request within ``budget_s``, zero-order hold while an
+update runs, recording, loopback default, ZAP allow-list, ``ZMQ_MAXMSGSIZE``) and adds what
+ROSCO needs.
+
+* **One request per turbine and call**, on a connection of its own: every ROSCO call connects,
+  sends, receives and closes. The turbine is identified by ``ZMQ_ID``, mapped to the case's
+  turbines in order (``turbine_ids``). A request with an unknown ID is answered with ROSCO's
+  neutral defaults and logged; a second report of a time an ID has already reported (two
+  turbines with one ID, or a clock going back without a restart) is answered with that
+  turbine's held setpoints and logged (``duplicate_id``).
+* **Steps across turbines**: the controller gets one farm-wide
+  :class:`~robustwf.link.controller.Measurements` per control step, when every turbine
+  reported that time (turbines of one FAST.Farm step arrive in any order). A turbine missing
+  from ``lost_after_steps`` newer steps is logged as stopped and the farm goes on without it
+  (its last reading stands in) until it reports again; one that reports times the farm has
+  passed (restarted, ``iStatus`` 0) is logged and likewise stands aside until it catches up.
+  No step reaches the controller before every turbine has reported once.
+* **Replies**: each turbine gets its own 8 setpoints from the held
+  :class:`~robustwf.link.controller.Setpoints`: ``ZMQ_YawOffset`` =
+  :func:`robustwf.conventions.rosco_yaw_offset_from_yaw` of the yaw setpoint (relative to the
+  turbine's own measured wind direction), ``ZMQ_PitOffset`` = the pitch setpoint [rad] on
+  every blade, no torque offset, reference ratios 1.
+* **End of run**: when every turbine has sent ``iStatus`` -1 (``"all_finished"``) or after the
+  idle timeout.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from robustwf.conventions import heading_from_rosco, wind_direction_from_rosco, yaw_from_heading
+from robustwf.conventions import rosco_yaw_offset_from_yaw as _offset_from_yaw
+from robustwf.errors import InputError
+from robustwf.link.controller import Measurements, Setpoints
+from robustwf.link.protocol import RejectReason, RequestError
+from robustwf.link.rosco_protocol import (
+    ROSCO_DEFAULT_SETPOINTS,
+    ROSCO_LAYOUT,
+    ROSCO_MEASUREMENT_FIELDS,
+    ROSCO_MESSAGE_BYTES,
+    RoscoRequest,
+    decode_rosco_request,
+    encode_rosco_reply,
+)
+from robustwf.link.server import LinkServer, _Held
+
+__all__ = ["DEFAULT_ROSCO_BIND", "DEFAULT_ROSCO_MAX_MESSAGE_BYTES", "RoscoServer"]
+
+logger = logging.getLogger(__name__)
+
+#: Default endpoint: loopback only, the port of ROSCO's examples (``tcp://localhost:5555``).
+DEFAULT_ROSCO_BIND = "tcp://127.0.0.1:5555"
+
+#: Default ``ZMQ_MAXMSGSIZE`` [bytes]: well above ROSCO's 357-byte requests.
+DEFAULT_ROSCO_MAX_MESSAGE_BYTES = 1024
+
+_HEADING = ROSCO_MEASUREMENT_FIELDS.index("nacelle_heading_deg")
+_VANE = ROSCO_MEASUREMENT_FIELDS.index("nacelle_vane_deg")
+_N_FIELDS = ROSCO_LAYOUT.n_inputs
+_DEFAULT_REPLY = encode_rosco_reply(ROSCO_DEFAULT_SETPOINTS)
+
+
+class _Step:
+    """The readings of one simulation time, filled as the turbines report it."""
+
+    __slots__ = ("reported", "time_s", "values")
+
+    def __init__(self, time_s: float, n_turbines: int):
+        self.time_s = time_s
+        self.values = np.full((n_turbines, _N_FIELDS), np.nan)
+        self.reported = np.zeros(n_turbines, dtype=bool)
+
+
+class RoscoServer(LinkServer):
+    """ZeroMQ REP server speaking ROSCO's wind-farm-control protocol to N turbines.
+
+    Parameters
+    ----------
+    controller
+        The supervisory controller (see
+        :class:`~robustwf.link.controller.SupervisoryController`); it gets measurements of the
+        layout :data:`~robustwf.link.rosco_protocol.ROSCO_LAYOUT`.
+    n_turbines
+        Number of turbines.
+    turbine_ids
+        ``ZMQ_ID`` of each turbine, in the case's turbine order; default ``1 .. n_turbines``.
+    bind
+        Endpoint to bind (default loopback port 5555); port ``0`` picks a free one.
+    lost_after_steps
+        A turbine missing from this many newer steps is taken as stopped.
+    budget_s, idle_timeout_s, first_request_timeout_s, record, flush_interval_s, security
+        As for :class:`~robustwf.link.server.LinkServer`.
+    max_request_bytes
+        Longest request [bytes] the decoder accepts (ROSCO sends 357).
+    max_message_bytes
+        ``ZMQ_MAXMSGSIZE`` [bytes]: longer messages are dropped by ZeroMQ with the connection.
+    poll_interval_s
+        Longest wait [s] before the loop checks :meth:`stop` and the idle timeout.
+
+    Raises
+    ------
+    InputError
+        For invalid settings, IDs or initial setpoints.
+    LinkError
+        If the socket cannot be set up.
+    """
+
+    protocol = "ROSCO"
+    _per_turbine_records = True
+    # every ROSCO call is a connection of its own
+    _connection_log_level = logging.DEBUG
+
+    def __init__(
+        self,
+        controller: Any,
+        n_turbines: int,
+        *,
+        turbine_ids: Sequence[int] | None = None,
+        bind: str = DEFAULT_ROSCO_BIND,
+        lost_after_steps: int = 3,
+        budget_s: float = 0.1,
+        idle_timeout_s: float = 600.0,
+        first_request_timeout_s: float | None = None,
+        record: Any = None,
+        flush_interval_s: float = 2.0,
+        security: Any = None,
+        max_request_bytes: int = ROSCO_MESSAGE_BYTES,
+        max_message_bytes: int = DEFAULT_ROSCO_MAX_MESSAGE_BYTES,
+        poll_interval_s: float = 0.05,
+    ):
+        if isinstance(n_turbines, bool) or not isinstance(n_turbines, (int, np.integer)):
+            raise InputError("n_turbines", "a positive integer", n_turbines)
+        if n_turbines < 1:
+            raise InputError("n_turbines", "a positive integer", n_turbines)
+        ids = tuple(range(1, int(n_turbines) + 1)) if turbine_ids is None else tuple(turbine_ids)
+        if len(ids) != n_turbines or not all(
+            isinstance(i, (int, np.integer)) and not isinstance(i, bool) for i in ids
+        ):
+            raise InputError("turbine_ids", f"{n_turbines} integer ZMQ_IDs", turbine_ids)
+        if len(set(ids)) != len(ids):
+            raise InputError("turbine_ids", "distinct ZMQ_IDs", turbine_ids)
+        if isinstance(lost_after_steps, bool) or not (
+            isinstance(lost_after_steps, (int, np.integer)) and lost_after_steps >= 1
+        ):
+            raise InputError("lost_after_steps", "a positive integer", lost_after_steps)
+        self.turbine_ids = tuple(int(i) for i in ids)
+        self.lost_after_steps = int(lost_after_steps)
+        self._index = {zmq_id: k for k, zmq_id in enumerate(self.turbine_ids)}
+        n = int(n_turbines)
+        self._steps: dict[float, _Step] = {}
+        self._emitted_time: float | None = None
+        self._latest = np.full((n, _N_FIELDS), np.nan)
+        self._last_time: list[float | None] = [None] * n
+        self._ever = np.zeros(n, dtype=bool)
+        self._aside = np.zeros(n, dtype=bool)
+        self._finished = np.zeros(n, dtype=bool)
+        #: Number of complete steps handed to the controller.
+        self.n_steps = 0
+        super().__init__(
+            controller,
+            n,
+            bind=bind,
+            layout=ROSCO_LAYOUT,
+            budget_s=budget_s,
+            idle_timeout_s=idle_timeout_s,
+            first_request_timeout_s=first_request_timeout_s,
+            record=record,
+            flush_interval_s=flush_interval_s,
+            security=security,
+            max_request_bytes=max_request_bytes,
+            max_message_bytes=max_message_bytes,
+            poll_interval_s=poll_interval_s,
+        )
+
+    # ------------------------------------------------------------------ public API
+    @property
+    def finished(self) -> np.ndarray:
+        """Which turbines have sent their last call (``iStatus`` -1), shape ``(n_turbines,)``."""
+        return self._finished.copy()
+
+    @property
+    def stood_aside(self) -> np.ndarray:
+        """Which turbines the steps currently go on without (stopped or behind)."""
+        return self._aside.copy()
+
+    def reply_for(self, zmq_id: int) -> bytes:
+        """The reply a call from ``zmq_id`` would get now (ROSCO's defaults if unknown).
+
+        Parameters
+        ----------
+        zmq_id
+            A turbine's ``ZMQ_ID``.
+        """
+        index = self._index.get(zmq_id)
+        return _DEFAULT_REPLY if index is None else self._held.reply[index]
+
+    # ------------------------------------------------------------------ protocol hooks
+    def _check_farm(self) -> None:
+        """Every reply is one turbine's 8 setpoints: any farm size fits."""
+
+    def _record_attrs(self) -> dict[str, Any]:
+        return {"protocol": "ROSCO", "zmq_ids": " ".join(map(str, self.turbine_ids))}
+
+    def _make_held(self, setpoints: Any) -> _Held:
+        if not isinstance(setpoints, Setpoints):
+            raise InputError("setpoints", "a Setpoints instance", setpoints)
+        if setpoints.n_turbines != self.n_turbines:
+            raise InputError("setpoints", f"{self.n_turbines} turbines", setpoints.n_turbines)
+        rows = np.tile(np.asarray(ROSCO_DEFAULT_SETPOINTS), (self.n_turbines, 1))
+        rows[:, 1] = _offset_from_yaw(setpoints.yaw_deg)
+        rows[:, 2:5] = np.deg2rad(setpoints.pitch_deg)[:, None]
+        return _Held(setpoints, tuple(encode_rosco_reply(row) for row in rows))
+
+    def _decode(self, frame: bytes) -> RoscoRequest:
+        return decode_rosco_request(frame, max_bytes=self.max_request_bytes)
+
+    def _reply(self, request: RoscoRequest) -> bytes:
+        return self.reply_for(request.zmq_id)
+
+    def _rejected_reply(self, request: Any, err: RequestError) -> bytes:
+        # an undecodable request still names its turbine if its first number is an ID
+        zmq_id = getattr(err, "zmq_id", None) if request is None else request.zmq_id
+        return self.reply_for(zmq_id)
+
+    def _fallback_reply(self) -> bytes:
+        return _DEFAULT_REPLY
+
+    def _record_values(self, request: Any) -> tuple[float, np.ndarray | None]:
+        if request is None:
+            return float("nan"), None
+        values = np.full((self.n_turbines, _N_FIELDS), np.nan)
+        index = self._index.get(request.zmq_id)
+        if index is not None:
+            values[index] = self._row(request)
+        return request.time_s, values
+
+    def _record_extra(self, request: Any, err: RequestError | None) -> tuple[int, ...]:
+        if request is None:
+            return (-1, 0)
+        return (self._index.get(request.zmq_id, -1), request.status)
+
+    # ------------------------------------------------------------------ steps
+    @staticmethod
+    def _row(request: RoscoRequest) -> np.ndarray:
+        row = np.empty(_N_FIELDS)
+        row[:-1] = request.values
+        row[-1] = wind_direction_from_rosco(request.values[_HEADING], request.values[_VANE])
+        return row
+
+    def _name(self, index: int) -> str:
+        return f"turbine {index} (ZMQ_ID {self.turbine_ids[index]})"
+
+    def _accept(self, request: RoscoRequest) -> tuple[float, Measurements] | None:
+        index = self._index.get(request.zmq_id)
+        if index is None:
+            raise RequestError(
+                RejectReason.UNKNOWN_ID,
+                "zmq_id",
+                f"one of the farm's ZMQ_IDs {list(self.turbine_ids)}",
+                request.zmq_id,
+            )
+        t = request.time_s
+        last = self._last_time[index]
+        if request.status == 0:
+            if last is not None:
+                logger.warning("%s restarted at t = %g s", self._name(index), t)
+            self._finished[index] = False
+        elif last is not None and (t < last or (t == last and request.status != -1)):
+            raise RequestError(
+                RejectReason.DUPLICATE_ID,
+                "zmq_id",
+                f"one report per time from ZMQ_ID {request.zmq_id} (its last: {last:g} s); a "
+                "second turbine with this ID, or its clock went back without iStatus 0",
+                f"t = {t:g} s",
+            )
+        self._last_time[index] = t
+        if request.status == -1:
+            self._finished[index] = True
+            logger.info("%s sent its last call at t = %g s", self._name(index), t)
+            if self._finished.all():
+                self._end_of_run = "all_finished"
+        row = self._row(request)
+        self._latest[index] = row
+        self._ever[index] = True
+        return self._add_to_step(index, t, row, last_call=request.status == -1)
+
+    def _add_to_step(
+        self, index: int, t: float, row: np.ndarray, *, last_call: bool
+    ) -> tuple[float, Measurements] | None:
+        emitted = self._emitted_time
+        if emitted is not None and t <= emitted:
+            if last_call:
+                return self._complete_step()
+            if not self._aside[index]:
+                self._aside[index] = True
+                logger.warning(
+                    "%s reports t = %g s, behind the farm's last step (%g s): steps go on "
+                    "without it until it catches up",
+                    self._name(index),
+                    t,
+                    emitted,
+                )
+            if (self._aside | self._finished).all():
+                logger.warning("every turbine is behind: the farm restarted at t = %g s", t)
+                self._steps.clear()
+                self._emitted_time = None
+                self._aside[:] = False
+            return None
+        if self._aside[index]:
+            self._aside[index] = False
+            logger.info("%s reports again at t = %g s", self._name(index), t)
+        step = self._steps.get(t)
+        if step is None:
+            step = self._steps[t] = _Step(t, self.n_turbines)
+        step.values[index] = row
+        step.reported[index] = True
+        if len(self._steps) > self.lost_after_steps:
+            self._stand_aside_missing()
+        return self._complete_step()
+
+    def _stand_aside_missing(self) -> None:
+        times = sorted(self._steps)
+        oldest = self._steps[times[0]]
+        missing = ~oldest.reported & ~self._aside & ~self._finished & self._ever
+        for index in np.flatnonzero(missing):
+            self._aside[index] = True
+            logger.warning(
+                "%s stopped reporting: missing from t = %g s while others reached t = %g s",
+                self._name(int(index)),
+                oldest.time_s,
+                times[-1],
+            )
+        if not self._ever.all():
+            never = [self._name(int(i)) for i in np.flatnonzero(~self._ever)]
+            logger.warning("no step for the controller: %s never reported", ", ".join(never))
+            del self._steps[times[0]]
+
+    def _complete_step(self) -> tuple[float, Measurements] | None:
+        if not self._ever.all():
+            return None
+        needed = ~self._aside & ~self._finished
+        done = [t for t, step in self._steps.items() if step.reported[needed].all()]
+        if not done:
+            return None
+        t = max(done)
+        step = self._steps[t]
+        for older in [u for u in self._steps if u <= t]:
+            del self._steps[older]
+        self._emitted_time = t
+        self.n_steps += 1
+        values = np.where(step.reported[:, None], step.values, self._latest)
+        values.setflags(write=False)
+        wind = self._held.setpoints.wind_direction_deg
+        yaw = yaw_from_heading(heading_from_rosco(values[:, _HEADING]), wind)
+        yaw.setflags(write=False)
+        measurements = Measurements(
+            time_s=t, layout=self.layout, values_tm=values, yaw_deg=yaw, wind_direction_deg=wind
+        )
+        return t, measurements
