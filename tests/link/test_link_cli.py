@@ -15,20 +15,20 @@ import numpy as np
 import pytest
 from link_helpers import WAIT_S, values_2019, wait_until
 
+from robustwf.commands.serve import main, register
 from robustwf.errors import ConfigError
 from robustwf.link import SowfaStandIn, open_record
-from robustwf.link.cli import main, register
 
 N = 3
 
 
 def start_serve(*args: str) -> tuple[subprocess.Popen, str]:
-    """Start ``python -m robustwf.link serve ...``; return it and the endpoint it printed."""
+    """Start ``python -m robustwf serve ...``; return it and the endpoint it printed."""
     proc = subprocess.Popen(
         [
             sys.executable,
             "-m",
-            "robustwf.link",
+            "robustwf",
             "serve",
             "--n-turbines",
             str(N),
@@ -206,7 +206,7 @@ def test_2020_layout_needs_a_generator_torque(capsys):
 def test_curve_certificates_and_allow_list_become_security_settings(tmp_path):
     import zmq.auth
 
-    from robustwf.link.cli import _security
+    from robustwf.commands.serve import _security
 
     server_public, server_secret = zmq.auth.create_certificates(tmp_path, "server")
     clients = tmp_path / "clients"
