@@ -18,8 +18,8 @@ reply; ``setpoint_wind_direction_deg`` (step); flags ``held``, ``rejected`` (a
 :class:`~robustwf.link.protocol.RejectReason` code), ``controller_late``,
 ``controller_error``; ``latency_s`` (step) time from receiving the request to the reply
 being ready [s] and ``request_bytes``. A ROSCO recording (``per_turbine``) holds one row per
-turbine call: only that turbine's ``measured_<field>`` are set, and ``turbine`` (step, the
-turbine's index, -1 if unknown) and ``i_status`` (step, ROSCO's ``iStatus``) say whose call it
+turbine call: only that turbine's ``measured_<field>`` are set, and ``caller_turbine`` (step,
+the turbine's index, -1 if unknown) and ``i_status`` (step, ROSCO's ``iStatus``) say whose call it
 was.
 """
 
@@ -115,7 +115,8 @@ class ExchangeRecorder:
     attrs
         Extra global attributes (strings or numbers).
     per_turbine
-        Whether every row is one turbine's call (ROSCO): adds ``turbine`` and ``i_status``.
+        Whether every row is one turbine's call (ROSCO): adds ``caller_turbine`` and
+        ``i_status``.
     """
 
     def __init__(
@@ -325,7 +326,7 @@ class ExchangeRecorder:
         )
         data["request_bytes"] = ("step", col("request_bytes", (), np.int32), {"units": "bytes"})
         if self.per_turbine:
-            data["turbine"] = (
+            data["caller_turbine"] = (
                 "step",
                 col("turbine", (), np.int32),
                 {"units": "1", "long_name": "index of the calling turbine (-1: unknown)"},

@@ -15,7 +15,8 @@ ROSCO needs.
   :class:`~robustwf.link.controller.Measurements` per control step, when every turbine
   reported that time (turbines of one FAST.Farm step arrive in any order). A turbine missing
   from ``lost_after_steps`` newer steps is logged as stopped and the farm goes on without it
-  (its last reading stands in) until it reports again; one that reports times the farm has
+  (its last reading stands in; of the steps it held up, the newest complete one goes to the
+  controller) until it reports again; one that reports times the farm has
   passed (restarted, ``iStatus`` 0) is logged and likewise stands aside until it catches up.
   No step reaches the controller before every turbine has reported once.
 * **Replies**: each turbine gets its own 8 setpoints from the held
@@ -298,6 +299,12 @@ class RoscoServer(LinkServer):
         if emitted is not None and t <= emitted:
             if last_call:
                 return self._complete_step()
+            if t == emitted:
+                # the farm completed this step just before this turbine reported it
+                if self._aside[index]:
+                    self._aside[index] = False
+                    logger.info("%s reports again at t = %g s", self._name(index), t)
+                return None
             if not self._aside[index]:
                 self._aside[index] = True
                 logger.warning(

@@ -238,3 +238,42 @@ def test_curve_certificates_and_allow_list_become_security_settings(tmp_path):
     args.curve_cert = server_public
     with pytest.raises(ConfigError, match="secret"):
         _security(args)
+
+
+def test_serve_rosco_runs_until_every_turbine_finished(tmp_path, rng):
+    from robustwf.link.rosco_standin import RoscoStandIn
+
+    record = tmp_path / "rosco.nc"
+    proc, endpoint = start_serve(
+        "--protocol", "rosco", "--zmq-ids", "5,6,7", "--controller", "hold", "--yaw", "4",
+        "--record", str(record),
+    )
+    try:
+        farm = RoscoStandIn(endpoint, N, turbine_ids=(5, 6, 7), timeout_s=WAIT_S)
+        for k in range(3):
+            reply = farm.exchange(float(k), np.ones((N, 14)))
+        farm.finish(3.0, np.ones((N, 14)))
+    finally:
+        code, out, err = finish(proc)
+    assert code == 0, err
+    np.testing.assert_allclose(reply[:, 1], 4.0)
+    assert "all_finished: 12 requests, 12 replies" in out
+    assert "steps: 4, turbines finished: 3/3" in out
+    ds = open_record(record)
+    assert ds.attrs["complete"] == 1 and ds.attrs["zmq_ids"] == "5 6 7"
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--protocol", "rosco", "--layout", "2019"],
+        ["--zmq-ids", "1,2"],
+        ["--protocol", "rosco", "--zmq-ids", "1,1"],
+        ["--protocol", "rosco", "--zmq-ids", "1,x"],
+        ["--protocol", "rosco", "--lost-after-steps", "0"],
+    ],
+)
+def test_serve_rosco_option_errors_exit_2(extra, capsys):
+    base = ["serve", "--n-turbines", "2", "--bind", "tcp://127.0.0.1:0", "--idle-timeout", "0.1"]
+    assert main([*base, *extra]) == 2
+    assert "error" in capsys.readouterr().err
