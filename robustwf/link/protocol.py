@@ -43,6 +43,7 @@ __all__ = [
     "encode_request",
     "get_layout",
     "max_reply_bytes",
+    "warm_up",
 ]
 
 #: Size of SOWFA's message buffers [bytes]: every request is exactly this long, and a reply
@@ -318,10 +319,20 @@ def decode_request(
         raise RequestError(
             RejectReason.OVERSIZE, "request", f"at most {max_bytes} bytes", f"{size} bytes"
         )
-    raw = bytes(buf)
+    raw = buf if type(buf) is bytes else bytes(buf)
     cut = raw.find(b"\x00")
     if cut >= 0:
         raw = raw[:cut]
+    # the compiled parser reads well-formed requests in one pass, exactly as float() does;
+    # anything else goes down the checks below, which also name what is wrong
+    numbers = np.empty(1 + n_t * lay.n_inputs)
+    if _parse_numbers()(np.frombuffer(raw, np.uint8), numbers) == numbers.size:
+        return float(numbers[0]), numbers[1:].reshape(n_t, lay.n_inputs)
+    return _decode_slowly(raw, lay, n_t)
+
+
+def _decode_slowly(raw: bytes, lay: FieldLayout, n_t: int) -> tuple[float, np.ndarray]:
+    """:func:`decode_request`'s checks one by one (the text before the NUL)."""
     try:
         text = raw.decode("ascii")
     except UnicodeDecodeError as err:
@@ -360,6 +371,24 @@ def decode_request(
             RejectReason.NOT_FINITE, name, "a finite number (no NaN or inf)", tokens[idx]
         )
     return float(numbers[0]), numbers[1:].reshape(n_t, lay.n_inputs)
+
+
+_PARSER: Any = None
+
+
+def _parse_numbers() -> Any:
+    """The compiled number parser (:mod:`robustwf.link._fastparse`), loaded on first use."""
+    global _PARSER
+    if _PARSER is None:
+        from robustwf.link._fastparse import parse_numbers
+
+        _PARSER = parse_numbers
+    return _PARSER
+
+
+def warm_up() -> None:
+    """Load (or compile) the compiled request parser now, so no request waits for it."""
+    _parse_numbers()(np.frombuffer(b"1 2", np.uint8), np.empty(2))
 
 
 def _is_float(token: str) -> bool:

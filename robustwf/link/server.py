@@ -57,6 +57,7 @@ from robustwf.link.protocol import (
     encode_reply,
     get_layout,
     max_reply_bytes,
+    warm_up,
 )
 from robustwf.link.recorder import ExchangeRecord, ExchangeRecorder
 from robustwf.link.security import SecurityConfig, apply_security, check_bind, endpoint_host
@@ -188,17 +189,6 @@ class _Worker:
                 future.set_result(result)
 
 
-def _call_now(fn: Callable[..., Any], *args: Any) -> Future:
-    """Run ``fn`` here and return its outcome as a finished :class:`Future`."""
-    future: Future = Future()
-    future.set_running_or_notify_cancel()
-    try:
-        future.set_result(fn(*args))
-    except Exception as err:  # noqa: BLE001 - every outcome must reach the future
-        future.set_exception(err)
-    return future
-
-
 def _wait(future: Future, timeout_s: float) -> None:
     """Wait at most ``timeout_s`` [s] for ``future`` (cheaper than ``concurrent.futures.wait``)."""
     try:
@@ -310,6 +300,7 @@ class LinkServer:
         self.max_request_bytes = max_request_bytes
         self.max_message_bytes = max_message_bytes
         self._check_farm()
+        warm_up()
         initial = controller.initial_setpoints()
         try:
             self._held = self._make_held(initial)
@@ -685,7 +676,17 @@ class LinkServer:
         if self._pending is None:
             self._stats.n_controller_updates += 1
             if self._inline:
-                self._pending = _call_now(self.controller.update, time_s, measurements)
+                # called here, in the serving thread: no future, no hand-off
+                try:
+                    result = self.controller.update(time_s, measurements)
+                except Exception as err:  # noqa: BLE001 - a controller failure is held
+                    self._controller_failed(
+                        "controller update raised; holding setpoints",
+                        exc_info=(type(err), err, err.__traceback__),
+                    )
+                    return False, False
+                taken = self._take(result)
+                return taken, taken and ok
             else:
                 self._pending = self._worker.submit(self.controller.update, time_s, measurements)
                 _wait(self._pending, deadline - time.perf_counter())
@@ -784,7 +785,10 @@ class LinkServer:
                 exc_info=(type(err), err, err.__traceback__),
             )
             return False
-        result = future.result()
+        return self._take(future.result())
+
+    def _take(self, result: Any) -> bool:
+        """Hold an update's result (``None``: keep holding); ``False`` if it is invalid."""
         if result is None:
             return True
         try:

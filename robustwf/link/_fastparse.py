@@ -1,0 +1,117 @@
+"""A compiled parser for the numbers of a SOWFA request, exact where it answers at all.
+
+:func:`parse_numbers` reads whitespace-separated decimal numbers from ASCII bytes into a
+preallocated array in one compiled pass. It answers only where the result is provably the same
+as Python's ``float`` (correctly rounded): at most 15 significant digits and a decimal exponent
+within +-22, so that the value is one IEEE operation on two exact operands, ``M * 10**e`` or
+``M / 10**-e`` (Clinger's fast path). For anything else (other characters, more digits, ``nan``,
+``1_0``, too many or too few numbers) it returns -1 and the caller takes the pure-Python path,
+which also produces the errors.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["parse_numbers"]
+
+_POW10 = np.array([10.0**k for k in range(23)])
+
+
+@numba.njit(cache=True, nogil=True)
+def _is_space(c: int) -> bool:
+    return c == 32 or (c >= 9 and c <= 13)
+
+
+@numba.njit(cache=True, nogil=True)
+def parse_numbers(buf: np.ndarray, out: np.ndarray) -> int:  # noqa: C901 - one scanner
+    """Parse the numbers of ``buf`` into ``out``; their count, or -1 for "use the slow path".
+
+    Parameters
+    ----------
+    buf
+        The request text (before its NUL) as a ``uint8`` array.
+    out
+        Array to fill, ``float64``; its size is the number of numbers expected.
+
+    Returns
+    -------
+    int
+        How many numbers were read (all of ``buf``), or -1 if ``buf`` holds anything the fast
+        path does not read exactly, or more numbers than ``out`` holds.
+    """
+    pow10 = _POW10
+    n = buf.size
+    cap = out.size
+    i = 0
+    k = 0
+    while True:
+        while i < n and _is_space(buf[i]):
+            i += 1
+        if i >= n:
+            return k
+        if k >= cap:
+            return -1
+        negative = False
+        c = buf[i]
+        if c == 43 or c == 45:
+            negative = c == 45
+            i += 1
+        mantissa = 0
+        n_digits = 0
+        n_fraction = 0
+        seen_digit = False
+        seen_dot = False
+        while i < n:
+            c = buf[i]
+            if c >= 48 and c <= 57:
+                seen_digit = True
+                if mantissa == 0 and c == 48:
+                    if seen_dot:
+                        n_fraction += 1
+                else:
+                    if n_digits >= 15:
+                        return -1
+                    mantissa = mantissa * 10 + (c - 48)
+                    n_digits += 1
+                    if seen_dot:
+                        n_fraction += 1
+                i += 1
+            elif c == 46 and not seen_dot:
+                seen_dot = True
+                i += 1
+            else:
+                break
+        if not seen_digit:
+            return -1
+        exponent = 0
+        if i < n and (buf[i] == 101 or buf[i] == 69):
+            i += 1
+            exp_negative = False
+            if i < n and (buf[i] == 43 or buf[i] == 45):
+                exp_negative = buf[i] == 45
+                i += 1
+            n_exp = 0
+            while i < n and buf[i] >= 48 and buf[i] <= 57:
+                if n_exp < 5:
+                    exponent = exponent * 10 + (buf[i] - 48)
+                n_exp += 1
+                i += 1
+            if n_exp == 0 or n_exp >= 5:
+                return -1
+            if exp_negative:
+                exponent = -exponent
+        if i < n and not _is_space(buf[i]):
+            return -1
+        e10 = exponent - n_fraction
+        if mantissa == 0:
+            value = 0.0
+        elif e10 >= 0 and e10 <= 22:
+            value = float(mantissa) * pow10[e10]
+        elif e10 < 0 and e10 >= -22:
+            value = float(mantissa) / pow10[-e10]
+        else:
+            return -1
+        out[k] = -value if negative else value
+        k += 1
