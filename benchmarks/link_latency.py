@@ -1,4 +1,4 @@
-"""Round-trip latency of the SOWFA link on loopback.
+"""Round-trip latency of the SOWFA and ROSCO links on loopback.
 
 The SOWFA stand-in runs in a separate process (as SOWFA does) and times each request/reply:
 from handing the 9,900-byte request to ZeroMQ until the reply is back. That round trip covers
@@ -13,6 +13,15 @@ Controllers
 ``fresh``  a trivial controller returning new setpoints every step, so every reply is encoded.
 
 A bare pyzmq REQ/REP echo with the same message sizes is measured as the transport floor.
+
+ROSCO wire
+----------
+Every ROSCO call is a connection of its own (``zmq_client.c``): a new context and REQ socket,
+connect, send 357 bytes, receive, close, destroy. One step of an N-turbine farm is N such
+calls, one turbine after another (as FAST.Farm calls its turbines' controllers). The timed
+region of a call is all of it, **connect and close included**; the server is
+:class:`~robustwf.link.rosco_server.RoscoServer` with the same two controllers (it updates
+once per complete step). The floor is a bare REP echo answered by connection-per-call clients.
 
 Usage::
 
@@ -35,6 +44,12 @@ import zmq
 
 from robustwf.link import HoldController, LinkServer, Setpoints, SowfaStandIn
 from robustwf.link.protocol import decode_request, encode_reply
+
+try:  # the ROSCO wire (absent from older checkouts, which then measure SOWFA only)
+    from robustwf.link.rosco_server import RoscoServer
+    from robustwf.link.rosco_standin import RoscoTurbineClient
+except ImportError:
+    RoscoServer = RoscoTurbineClient = None
 
 
 class FreshController:
@@ -74,6 +89,100 @@ def client_process(endpoint: str, n_turbines: int, steps: int, warmup: int, conn
             sowfa.read_reply(reply)
     conn.send(rtt[warmup:])
     conn.close()
+
+
+def rosco_client_process(
+    endpoint: str, n_turbines: int, steps: int, warmup: int, conn: Any
+) -> None:
+    """Child process: ``steps + warmup`` steps of one call per turbine; per-call RTTs [s]."""
+    rng = np.random.default_rng(1)
+    turbines = [
+        RoscoTurbineClient(endpoint, k + 1, timeout_s=10.0, seed=k) for k in range(n_turbines)
+    ]
+    rtt = np.empty((steps + warmup, n_turbines))
+    for k in range(steps + warmup):
+        values = rng.uniform(0.0, 1e6, (n_turbines, 14))
+        for i, turbine in enumerate(turbines):
+            payload = turbine.format_request(0 if k == 0 else 1, 0.5 * k, values[i])
+            start = time.perf_counter()
+            reply = turbine.call_raw(payload)
+            rtt[k, i] = time.perf_counter() - start
+            turbine.read_reply(reply)
+    conn.send(rtt[warmup:].ravel())
+    conn.close()
+
+
+def rosco_echo_client(endpoint: str, steps: int, warmup: int, conn: Any) -> None:
+    """Child process of the connection-per-call baseline: context, socket, connect, close."""
+    payload = b"1" * 357
+    rtt = np.empty(steps + warmup)
+    for k in range(steps + warmup):
+        start = time.perf_counter()
+        context = zmq.Context()
+        sock = context.socket(zmq.REQ)
+        sock.linger = 0
+        sock.rcvtimeo = 10000
+        sock.connect(endpoint)
+        sock.send(payload)
+        sock.recv()
+        sock.close(linger=0)
+        context.term()
+        rtt[k] = time.perf_counter() - start
+    conn.send(rtt[warmup:])
+    conn.close()
+
+
+def bench_rosco(n_turbines: int, controller_name: str, steps: int, warmup: int) -> np.ndarray:
+    controller = (
+        HoldController(Setpoints.uniform(n_turbines))
+        if controller_name == "hold"
+        else FreshController(n_turbines)
+    )
+    server = RoscoServer(
+        controller,
+        n_turbines,
+        bind="tcp://127.0.0.1:0",
+        budget_s=0.1,
+        idle_timeout_s=600.0,
+        poll_interval_s=0.05,
+    )
+    server.start()
+    try:
+        rtt = _run_client(rosco_client_process, server.endpoint, n_turbines, steps, warmup)
+    finally:
+        server.close()
+    stats = server.statistics()
+    if stats.n_rejected_total or stats.n_replies != (steps + warmup) * n_turbines:
+        raise RuntimeError(f"unexpected server statistics: {stats}")
+    if server.n_steps != steps + warmup:
+        raise RuntimeError(f"{server.n_steps} complete steps, expected {steps + warmup}")
+    return rtt
+
+
+def bench_rosco_echo(calls: int, warmup: int) -> np.ndarray:
+    context = zmq.Context()
+    sock = context.socket(zmq.REP)
+    sock.linger = 0
+    port = sock.bind_to_random_port("tcp://127.0.0.1")
+
+    def serve() -> None:
+        poller = zmq.Poller()
+        poller.register(sock, zmq.POLLIN)
+        for _ in range(calls + warmup):
+            if not poller.poll(10000):
+                return
+            sock.recv()
+            sock.send(b"0,0,0,0,0,1,1,1\x00")
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        rtt = _run_client(rosco_echo_client, f"tcp://127.0.0.1:{port}", calls, warmup)
+    finally:
+        thread.join(15)
+        sock.close()
+        context.term()
+    return rtt
 
 
 def echo_client(endpoint: str, size: int, steps: int, warmup: int, conn: Any) -> None:
@@ -198,11 +307,23 @@ CASES = (
 )
 
 
+ROSCO_CASES = (
+    "ROSCO: bare pyzmq echo, connection per call (floor)",
+    "ROSCO: server, hold controller",
+    "ROSCO: server, fresh setpoints each step",
+)
+
+
 def _run_case(case: str, n_turbines: int, steps: int, warmup: int) -> np.ndarray:
     if case == CASES[0]:
         reply_bytes = bench_codec(n_turbines)["reply_bytes"]
         return bench_echo(9900, reply_bytes, steps, warmup)
-    return bench_server(n_turbines, "hold" if case == CASES[1] else "fresh", steps, warmup)
+    if case in CASES:
+        return bench_server(n_turbines, "hold" if case == CASES[1] else "fresh", steps, warmup)
+    if case == ROSCO_CASES[0]:
+        return bench_rosco_echo(steps * n_turbines, warmup * n_turbines)
+    controller = "hold" if case == ROSCO_CASES[1] else "fresh"
+    return bench_rosco(n_turbines, controller, steps, warmup)
 
 
 def main() -> None:
@@ -216,9 +337,21 @@ def main() -> None:
         help="runs of every case, interleaved so that machine load hits all alike",
     )
     parser.add_argument("--turbines", type=int, nargs="+", default=[9, 100])
+    parser.add_argument(
+        "--rosco-steps",
+        type=int,
+        default=60,
+        help="timed ROSCO steps per run (each one call per turbine; 0: skip ROSCO)",
+    )
+    parser.add_argument("--rosco-warmup", type=int, default=5, help="untimed ROSCO steps first")
+    parser.add_argument("--sowfa", action=argparse.BooleanOptionalAction, default=True,
+                        help="measure the SOWFA wire (default yes)")
     args = parser.parse_args()
+    cases = [(case, args.steps, args.warmup) for case in CASES] if args.sowfa else []
+    if args.rosco_steps > 0 and RoscoServer is not None:
+        cases += [(case, args.rosco_steps, args.rosco_warmup) for case in ROSCO_CASES]
 
-    print("# SOWFA link latency, loopback, client in a separate process\n")
+    print("# SOWFA and ROSCO link latency, loopback, client in a separate process\n")
     print(
         f"python {platform.python_version()}, pyzmq {zmq.__version__}, libzmq "
         f"{zmq.zmq_version()}, {platform.machine()}, {os.cpu_count()} CPUs; "
@@ -227,13 +360,13 @@ def main() -> None:
     rtts: dict[tuple[int, str], list[np.ndarray]] = {}
     for _ in range(args.repeat):
         for n_t in args.turbines:
-            for case in CASES:
-                rtts.setdefault((n_t, case), []).append(
-                    _run_case(case, n_t, args.steps, args.warmup)
-                )
+            for case, steps, warmup in cases:
+                rtts.setdefault((n_t, case), []).append(_run_case(case, n_t, steps, warmup))
     print(
         f"load average after: {os.getloadavg()[0]:.2f}; {args.repeat} runs x {args.steps} "
-        f"timed exchanges per case (after {args.warmup} warm-up)\n"
+        f"timed SOWFA exchanges per case (after {args.warmup} warm-up), x {args.rosco_steps} "
+        f"ROSCO steps of one call per turbine (after {args.rosco_warmup}); ROSCO rows are "
+        "per call, connect and close included\n"
     )
     print(
         "| turbines | case | median [µs] | p99 [µs] | mean [µs] | max [µs] | "
@@ -247,6 +380,8 @@ def main() -> None:
             f"| {n_t} | {case} | {r['median_us']:.0f} | {r['p99_us']:.0f} | "
             f"{r['mean_us']:.0f} | {r['max_us']:.0f} | {best:.0f} |"
         )
+    if not args.sowfa:
+        return
     print("\n| turbines | decode_request [µs] | encode_reply [µs] | reply [bytes] |")
     print("|---:|---:|---:|---:|")
     for n_t in args.turbines:
