@@ -1,7 +1,8 @@
-"""The SOWFA super-controller link: a ZeroMQ REP server speaking SOWFA's wire format.
+"""The controller link: ZeroMQ REP servers speaking SOWFA's and ROSCO's wire formats.
 
-SOWFA (the LES) is a ``ZMQ_REQ`` client sending one request per time step; robustwf is the
-server. Modules:
+SOWFA (the LES) is a ``ZMQ_REQ`` client sending one request per time step; every turbine's
+ROSCO (FAST.Farm, OpenFAST, AMR-Wind + OpenFAST) is one sending one request per call on a
+connection of its own. robustwf is the server. Modules:
 
 :mod:`~robustwf.link.protocol`
     Field layouts (2019, 2020, user-declared), request decoding, reply encoding — pure functions.
@@ -17,6 +18,13 @@ server. Modules:
     Loopback by default, ZAP allow-lists, optional CURVE.
 :mod:`~robustwf.link.sowfa_standin`
     :class:`SowfaStandIn`, a REQ client that behaves like SOWFA byte for byte.
+:mod:`~robustwf.link.rosco_protocol`
+    ROSCO's request and reply format (``zmq_client.c``) — pure functions.
+:mod:`~robustwf.link.rosco_server`
+    :class:`RoscoServer`: the same guarantees for N turbines identified by ``ZMQ_ID``, with
+    measurements gathered per control step across turbines.
+:mod:`~robustwf.link.rosco_standin`
+    :class:`RoscoStandIn`, N turbines' ROSCO clients byte for byte.
 """
 
 from robustwf.link.controller import (
@@ -35,6 +43,8 @@ from robustwf.link.protocol import (
     encode_reply,
 )
 from robustwf.link.recorder import ExchangeRecorder, open_record
+from robustwf.link.rosco_server import RoscoServer
+from robustwf.link.rosco_standin import RoscoStandIn
 from robustwf.link.security import SecurityConfig
 from robustwf.link.server import LinkServer, LinkStatistics
 from robustwf.link.sowfa_standin import SowfaStandIn
@@ -50,6 +60,8 @@ __all__ = [
     "LinkStatistics",
     "Measurements",
     "RejectReason",
+    "RoscoServer",
+    "RoscoStandIn",
     "SecurityConfig",
     "Setpoints",
     "SowfaStandIn",

@@ -236,6 +236,8 @@ class RoscoServer(LinkServer):
     def _record_values(self, request: Any) -> tuple[float, np.ndarray | None]:
         if request is None:
             return float("nan"), None
+        if self._recorder is None:
+            return request.time_s, None
         values = np.full((self.n_turbines, _N_FIELDS), np.nan)
         index = self._index.get(request.zmq_id)
         if index is not None:
