@@ -73,6 +73,7 @@ __all__ = [
     "yaw_from_rosco_yaw_offset",
     "wind_direction_from_rosco",
     "heading_from_rosco",
+    "rosco_readings_from_heading",
 ]
 
 #: Sign of ROSCO's ``ZMQ_YawOffset`` against FLORIS's yaw (derived in the module docstring):
@@ -293,3 +294,25 @@ def heading_from_rosco(nacelle_heading: ArrayLike) -> np.ndarray:
         ``NacHeading`` [deg, OpenFAST frame: the downwind shaft, counter-clockwise from X].
     """
     return wrap_360(270.0 - np.asarray(nacelle_heading, dtype=float))
+
+
+def rosco_readings_from_heading(
+    heading: ArrayLike, wind_direction: ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
+    """ROSCO's ``(NacHeading, NacVane)`` [deg] of a nacelle heading in a wind direction.
+
+    The inverse of :func:`heading_from_rosco` and :func:`wind_direction_from_rosco`:
+    ``NacHeading = 270 - heading`` in [-180, 180) and ``NacVane = heading - wind_direction``
+    in [-180, 180) (minus the yaw misalignment). What a plant emulator sends for ROSCO.
+
+    Parameters
+    ----------
+    heading
+        Nacelle heading [deg, compass: the way the rotor faces].
+    wind_direction
+        Wind direction at the turbine [deg, meteorological].
+    """
+    heading = np.asarray(heading, dtype=float)
+    nacelle_heading = wrap_180(270.0 - heading)
+    nacelle_vane = angle_difference(heading, wind_direction)
+    return nacelle_heading, nacelle_vane

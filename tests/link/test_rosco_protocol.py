@@ -11,6 +11,7 @@ from robustwf.conventions import (
     ROSCO_YAW_OFFSET_SIGN,
     heading_from_rosco,
     heading_from_yaw,
+    rosco_readings_from_heading,
     rosco_yaw_offset_from_yaw,
     wind_direction_from_rosco,
     yaw_from_heading,
@@ -196,3 +197,19 @@ def test_positive_offset_deflects_the_wake_like_floris_positive_yaw():
     nac_heading = 0.0 + offset  # flow angle 0 for wind from 270
     lateral_force_on_flow = -np.sin(np.radians(nac_heading))
     assert lateral_force_on_flow[0] < 0
+
+
+def test_plant_readings_round_trip():
+    rng = np.random.default_rng(2)
+    wind = rng.uniform(0, 360, 40)
+    gamma = rng.uniform(-40, 40, 40)
+    heading = heading_from_yaw(gamma, wind)
+    nac_heading, nac_vane = rosco_readings_from_heading(heading, wind)
+    np.testing.assert_allclose(nac_vane, -gamma, atol=1e-9)
+    np.testing.assert_allclose(
+        np.cos(np.radians(heading_from_rosco(nac_heading) - heading)), 1.0, atol=1e-12
+    )
+    np.testing.assert_allclose(
+        np.cos(np.radians(wind_direction_from_rosco(nac_heading, nac_vane) - wind)), 1.0,
+        atol=1e-12,
+    )
