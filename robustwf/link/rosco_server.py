@@ -162,6 +162,7 @@ class RoscoServer(LinkServer):
         self._ever = np.zeros(n, dtype=bool)
         self._aside = np.zeros(n, dtype=bool)
         self._finished = np.zeros(n, dtype=bool)
+        self._warned_never: tuple[int, ...] = ()
         #: Number of complete steps handed to the controller.
         self.n_steps = 0
         super().__init__(
@@ -347,8 +348,13 @@ class RoscoServer(LinkServer):
                 times[-1],
             )
         if not self._ever.all():
-            never = [self._name(int(i)) for i in np.flatnonzero(~self._ever)]
-            logger.warning("no step for the controller: %s never reported", ", ".join(never))
+            never = tuple(int(i) for i in np.flatnonzero(~self._ever))
+            if never != self._warned_never:
+                self._warned_never = never
+                logger.warning(
+                    "no step for the controller yet: %s never reported",
+                    ", ".join(self._name(i) for i in never),
+                )
             del self._steps[times[0]]
 
     def _complete_step(self) -> tuple[float, Measurements] | None:

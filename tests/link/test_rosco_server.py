@@ -354,3 +354,19 @@ def test_invalid_settings(kwargs, field):
     with pytest.raises(InputError) as err:
         RoscoServer(Recording(setpoints(max(n, 1))), n, bind="tcp://127.0.0.1:0", **kwargs)
     assert err.value.field == field
+
+
+def test_no_step_before_every_turbine_reported_once(rosco, rng, caplog):
+    ctrl = Recording(setpoints(N))
+    server = rosco(ctrl, lost_after_steps=2)
+    early = [RoscoTurbineClient(server.endpoint, i + 1, timeout_s=WAIT_S) for i in range(2)]
+    values = readings(N, rng)
+    with caplog.at_level(logging.WARNING, logger="robustwf.link"):
+        for k in range(6):
+            for t in early:
+                t.call(0 if k == 0 else 1, float(k), values[0])
+    assert ctrl.steps == [] and caplog.text.count("never reported") == 1
+    late = RoscoTurbineClient(server.endpoint, 3, timeout_s=WAIT_S)
+    late.call(0, 5.0, values[2])
+    assert [t for t, _ in ctrl.steps] == [5.0]
+    assert np.isfinite(ctrl.steps[0][1].values_tm).all()
