@@ -370,3 +370,27 @@ def test_no_step_before_every_turbine_reported_once(rosco, rng, caplog):
     late.call(0, 5.0, values[2])
     assert [t for t, _ in ctrl.steps] == [5.0]
     assert np.isfinite(ctrl.steps[0][1].values_tm).all()
+
+
+def test_the_tutorial_controller_runs_unchanged_over_rosco(rosco, rng):
+    from robustwf.cases import load_case
+    from robustwf.control import ControllerSettings, WindFarmController
+
+    case = load_case("acc2019")
+    settings = ControllerSettings.from_case(
+        case, variant="closed-loop", estimator="batch", first_update_s=10.0
+    )
+    ctrl = WindFarmController(case, settings)
+    n = case.n_turbines
+    server = rosco(ctrl, n_turbines=n, budget_s=WAIT_S)
+    farm = RoscoStandIn(server.endpoint, n, timeout_s=2 * WAIT_S)
+    values = readings(n, rng)
+    values[:, 1] = np.linspace(2.0e6, 1.2e6, n)  # generator power [W]
+    for k in range(12):
+        out = farm.exchange(2.0 * k, values)
+    assert len(ctrl.updates) == 1 and np.isfinite(ctrl.updates[0].wind_speed_m_s)
+    out = farm.exchange(24.0, values)
+    # the last caller completed the step: its reply carries the update's yaw (FLORIS sign)
+    assert out[-1, 1] == pytest.approx(server.held_setpoints.yaw_deg[-1], abs=1e-6)
+    assert np.abs(server.held_setpoints.yaw_deg).max() > 0
+    assert server.statistics().n_controller_errors == 0
