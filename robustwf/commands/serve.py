@@ -374,9 +374,8 @@ def _server(args: argparse.Namespace, n_turbines: int, controller: Any) -> LinkS
         else args.max_message_bytes,
     )
     if protocol == "sowfa":
-        for name in ("zmq_ids",):
-            if getattr(args, name, None) is not None:
-                raise ConfigError(f"--{name.replace('_', '-')}", "--protocol rosco", "sowfa")
+        if getattr(args, "zmq_ids", None) is not None:
+            raise ConfigError("--zmq-ids", "--protocol rosco", "--protocol sowfa")
         return LinkServer(controller, n_turbines, layout=_load_layout(args.layout), **common)
     if args.layout is not None:
         raise ConfigError("--layout", "no --layout with --protocol rosco", args.layout)
