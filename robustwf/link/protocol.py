@@ -313,7 +313,13 @@ def decode_request(
         was received; its ``reason`` is a :class:`RejectReason`.
     """
     lay = get_layout(layout)
-    n_t = _check_n_turbines(n_turbines)
+    return _decode(buf, lay, _check_n_turbines(n_turbines), max_bytes)
+
+
+def _decode(
+    buf: bytes | bytearray | memoryview, lay: FieldLayout, n_t: int, max_bytes: int
+) -> tuple[float, np.ndarray]:
+    """:func:`decode_request` with checked arguments (the server's per-request path)."""
     size = len(buf)
     if size > max_bytes:
         raise RequestError(

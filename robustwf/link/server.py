@@ -50,15 +50,16 @@ from robustwf.link.controller import (
 )
 from robustwf.link.protocol import (
     MAX_MESSAGE_BYTES,
+    YAW_INPUT_FIELDS,
     FieldLayout,
     RejectReason,
     RequestError,
-    decode_request,
     encode_reply,
     get_layout,
     max_reply_bytes,
     warm_up,
 )
+from robustwf.link.protocol import _decode as _decode_request
 from robustwf.link.recorder import ExchangeRecord, ExchangeRecorder
 from robustwf.link.security import SecurityConfig, apply_security, check_bind, endpoint_host
 
@@ -300,6 +301,7 @@ class LinkServer:
         self.max_request_bytes = max_request_bytes
         self.max_message_bytes = max_message_bytes
         self._check_farm()
+        self._yaw_input = next((f for f in YAW_INPUT_FIELDS if f in self.layout.inputs), None)
         warm_up()
         initial = controller.initial_setpoints()
         try:
@@ -577,7 +579,6 @@ class LinkServer:
         bytes
             The reply to send.
         """
-        wall = time.time()
         start = time.perf_counter()
         self._stats.n_requests += 1
         try:
@@ -592,7 +593,7 @@ class LinkServer:
             try:
                 self._recorder.append(
                     ExchangeRecord(
-                        wall_time_s=wall,
+                        wall_time_s=time.time() - (time.perf_counter() - start),
                         time_s=time_s,
                         values_tm=values,
                         setpoints=self._held.setpoints,
@@ -718,9 +719,7 @@ class LinkServer:
 
     def _decode(self, frame: bytes) -> tuple[float, np.ndarray]:
         """Decode one request frame (raises :class:`RequestError`)."""
-        return decode_request(
-            frame, self.layout, self.n_turbines, max_bytes=self.max_request_bytes
-        )
+        return _decode_request(frame, self.layout, self.n_turbines, self.max_request_bytes)
 
     def _accept(self, request: Any) -> tuple[float, Measurements] | None:
         """Check a decoded request against the run; the step for the controller, if any."""
@@ -736,10 +735,12 @@ class LinkServer:
             logger.info("new client: simulation time restarts at %g s", time_s)
         self._new_peer = False
         self._last_time_s = time_s
-        measurements = measurements_from_values(
-            time_s, values_tm, self.layout, self._held.setpoints.wind_direction_deg
-        )
-        return time_s, measurements
+        wind = self._held.setpoints.wind_direction_deg
+        if self._yaw_input is None:
+            # what measurements_from_values does for a layout without a nacelle-yaw field
+            values_tm.setflags(write=False)
+            return time_s, Measurements(time_s, self.layout, values_tm, None, wind)
+        return time_s, measurements_from_values(time_s, values_tm, self.layout, wind)
 
     def _record_values(self, request: Any) -> tuple[float, np.ndarray | None]:
         """Simulation time [s] and farm values of a request for the recording."""
