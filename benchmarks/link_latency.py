@@ -12,7 +12,10 @@ Controllers
            bytes are reused (no encode per message).
 ``fresh``  a trivial controller returning new setpoints every step, so every reply is encoded.
 
-A bare pyzmq REQ/REP echo with the same message sizes is measured as the transport floor.
+A bare pyzmq REQ/REP echo with the same message sizes is measured as the transport floor,
+twice: with a client that sends the next request at once, and with the stand-in client itself
+(which formats a request and parses the reply between two timed round trips, so the server's
+thread has gone to sleep when the request arrives: the floor the server rows compare with).
 
 ROSCO wire
 ----------
@@ -244,12 +247,17 @@ def bench_server(n_turbines: int, controller_name: str, steps: int, warmup: int)
     return rtt
 
 
-def bench_echo(size: int, reply_size: int, steps: int, warmup: int) -> np.ndarray:
+def bench_echo(
+    size: int, reply_size: int, steps: int, warmup: int, n_turbines: int | None = None
+) -> np.ndarray:
+    """REP echo in a thread; the stand-in client (``n_turbines`` given) or a bare one."""
     context = zmq.Context()
     sock = context.socket(zmq.REP)
     sock.linger = 0
     port = sock.bind_to_random_port("tcp://127.0.0.1")
     reply = b"2" * reply_size
+    if n_turbines is not None:
+        reply = encode_reply(np.zeros((n_turbines, 2)))
 
     def serve() -> None:
         poller = zmq.Poller()
@@ -262,8 +270,12 @@ def bench_echo(size: int, reply_size: int, steps: int, warmup: int) -> np.ndarra
 
     thread = threading.Thread(target=serve, daemon=True)
     thread.start()
+    endpoint = f"tcp://127.0.0.1:{port}"
     try:
-        rtt = _run_client(echo_client, f"tcp://127.0.0.1:{port}", size, steps, warmup)
+        if n_turbines is None:
+            rtt = _run_client(echo_client, endpoint, size, steps, warmup)
+        else:
+            rtt = _run_client(client_process, endpoint, n_turbines, steps, warmup)
     finally:
         thread.join(15)
         sock.close()
@@ -304,6 +316,7 @@ CASES = (
     "bare pyzmq echo (transport floor)",
     "server, hold controller",
     "server, fresh setpoints each step",
+    "bare pyzmq echo, stand-in client (floor of the server rows)",
 )
 
 
@@ -318,6 +331,8 @@ def _run_case(case: str, n_turbines: int, steps: int, warmup: int) -> np.ndarray
     if case == CASES[0]:
         reply_bytes = bench_codec(n_turbines)["reply_bytes"]
         return bench_echo(9900, reply_bytes, steps, warmup)
+    if case == CASES[3]:
+        return bench_echo(9900, 0, steps, warmup, n_turbines=n_turbines)
     if case in CASES:
         return bench_server(n_turbines, "hold" if case == CASES[1] else "fresh", steps, warmup)
     if case == ROSCO_CASES[0]:
