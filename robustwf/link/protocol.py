@@ -43,6 +43,7 @@ __all__ = [
     "encode_request",
     "get_layout",
     "max_reply_bytes",
+    "warm_up",
 ]
 
 #: Size of SOWFA's message buffers [bytes]: every request is exactly this long, and a reply
@@ -248,6 +249,9 @@ class RejectReason(enum.IntEnum):
     NOT_FINITE = 5
     TIME_BACKWARDS = 6
     MULTIPART = 7
+    UNKNOWN_ID = 8
+    DUPLICATE_ID = 9
+    BAD_STATUS = 10
 
 
 class RequestError(ProtocolError):
@@ -309,16 +313,32 @@ def decode_request(
         was received; its ``reason`` is a :class:`RejectReason`.
     """
     lay = get_layout(layout)
-    n_t = _check_n_turbines(n_turbines)
+    return _decode(buf, lay, _check_n_turbines(n_turbines), max_bytes)
+
+
+def _decode(
+    buf: bytes | bytearray | memoryview, lay: FieldLayout, n_t: int, max_bytes: int
+) -> tuple[float, np.ndarray]:
+    """:func:`decode_request` with checked arguments (the server's per-request path)."""
     size = len(buf)
     if size > max_bytes:
         raise RequestError(
             RejectReason.OVERSIZE, "request", f"at most {max_bytes} bytes", f"{size} bytes"
         )
-    raw = bytes(buf)
+    raw = buf if type(buf) is bytes else bytes(buf)
     cut = raw.find(b"\x00")
     if cut >= 0:
         raw = raw[:cut]
+    # the compiled parser reads well-formed requests in one pass, exactly as float() does;
+    # anything else goes down the checks below, which also name what is wrong
+    numbers = np.empty(1 + n_t * lay.n_inputs)
+    if _parse_numbers()(np.frombuffer(raw, np.uint8), numbers) == numbers.size:
+        return float(numbers[0]), numbers[1:].reshape(n_t, lay.n_inputs)
+    return _decode_slowly(raw, lay, n_t)
+
+
+def _decode_slowly(raw: bytes, lay: FieldLayout, n_t: int) -> tuple[float, np.ndarray]:
+    """:func:`decode_request`'s checks one by one (the text before the NUL)."""
     try:
         text = raw.decode("ascii")
     except UnicodeDecodeError as err:
@@ -357,6 +377,24 @@ def decode_request(
             RejectReason.NOT_FINITE, name, "a finite number (no NaN or inf)", tokens[idx]
         )
     return float(numbers[0]), numbers[1:].reshape(n_t, lay.n_inputs)
+
+
+_PARSER: Any = None
+
+
+def _parse_numbers() -> Any:
+    """The compiled number parser (:mod:`robustwf.link._fastparse`), loaded on first use."""
+    global _PARSER
+    if _PARSER is None:
+        from robustwf.link._fastparse import parse_numbers
+
+        _PARSER = parse_numbers
+    return _PARSER
+
+
+def warm_up() -> None:
+    """Load (or compile) the compiled request parser now, so no request waits for it."""
+    _parse_numbers()(np.frombuffer(b"1 2", np.uint8), np.empty(2))
 
 
 def _is_float(token: str) -> bool:
