@@ -21,7 +21,8 @@ from robustwf.errors import RobustWFError
 #: several names (``robustwf.commands.calibrate``: calibrate and validate).
 COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("robustwf.commands.evaluate", "evaluate the surrogate for one operating point"),
-    "serve": ("robustwf.link.cli", "serve SOWFA's super-controller ZeroMQ link until the run ends"),
+    "serve": ("robustwf.commands.serve",
+              "serve the SOWFA or ROSCO ZeroMQ controller link until the run ends"),
     "run": ("robustwf.commands.run",
             "run the closed-loop benchmark on a plant over the ZeroMQ link"),
     "optimize": ("robustwf.commands.optimize",

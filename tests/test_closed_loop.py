@@ -99,8 +99,8 @@ def test_cli_run_json(tmp_path, capsys):
 def test_serve_builds_the_tutorial_controller_from_a_case():
     import argparse
 
+    from robustwf.commands import serve as link_cli
     from robustwf.errors import ConfigError
-    from robustwf.link import cli as link_cli
 
     parser = argparse.ArgumentParser()
     link_cli.register(parser.add_subparsers())

@@ -42,20 +42,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("commands", ("robustwf.commands", "robustwf.cli", "robustwf.__main__")),
 )
 
-#: Known violations in files whose owner fixes them; the integrator deletes an entry once its fix
-#: is merged (test_allowed_violations_still_exist then says so; an entry whose imported module
-#: does not exist yet is pending, not stale). importer -> imported: why (owner).
-ALLOWED: dict[tuple[str, str], str] = {
-    # The serve command moves from link/cli.py to robustwf/commands/serve.py (arch-rosco): then
-    # the first entry is stale, and link/cli.py stays a thin alias of commands/serve.py until
-    # robustwf/cli.py's table points "serve" there (integrator), which removes the second.
-    ("robustwf.link.cli", "robustwf.control"): "serve command in the link layer (arch-rosco)",
-    ("robustwf.link.cli", "robustwf.commands.serve"): "alias until cli.py switches (integrator)",
-    # Deprecated alias of robustwf.plotting.calibration kept while docs/tutorials/3_validate.md
-    # and studies/calibration/run_calibration.py import robustwf.hifi.figures (integrator:
-    # switch them to robustwf.plotting, then delete robustwf/hifi/figures.py).
-    ("robustwf.hifi.figures", "robustwf.plotting.calibration"): "old import path (integrator)",
-}
 
 
 def module_name(path: Path) -> str:
@@ -137,14 +123,9 @@ def test_every_module_has_a_layer():
 
 
 def test_no_lower_layer_imports_a_higher_one():
-    found = {k: v for k, v in violations().items() if k not in ALLOWED}
+    found = violations()
     lines = [f"{a} -> {b}: {', '.join(where)}" for (a, b), where in sorted(found.items())]
     assert not lines, "lower layer imports a higher one:\n" + "\n".join(lines)
-
-
-def test_allowed_violations_still_exist():
-    stale = sorted(k for k in set(ALLOWED) - set(violations()) if k[1] in MODULES)
-    assert not stale, f"fixed; delete these entries from ALLOWED: {stale}"
 
 
 def test_every_imported_module_exists():

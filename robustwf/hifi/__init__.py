@@ -7,7 +7,6 @@
 - :mod:`robustwf.hifi.foam` -- writing and running one OpenFOAM v1912 case;
 - :mod:`robustwf.hifi.openfoam` -- the case sets and ``python -m robustwf.hifi.openfoam
   generate``;
-- :mod:`robustwf.hifi.figures` -- the calibration and validation figures.
 
 The shipped data (``data/hifi/``) are steady k-omega SST RANS actuator-disk solutions, not LES.
 """

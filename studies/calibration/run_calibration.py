@@ -19,8 +19,8 @@ import numpy as np
 
 from robustwf.calibration import CALIBRATED_NAMES, SliceProblem, calibrate, validate_farm
 from robustwf.datafiles import data_path
-from robustwf.hifi import figures
 from robustwf.hifi.schema import FARM_FLOW, SLICES, load
+from robustwf.plotting import calibration as figures
 from robustwf.wake.models import get_model, param_vector
 from robustwf.wake.params import parameter_set
 
