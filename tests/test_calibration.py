@@ -280,10 +280,8 @@ def test_blockage_factor_scales_the_background():
 
 
 def test_calibration_figures_are_written_from_plotting(clean, tmp_path):
-    from robustwf.hifi import figures as old_path
     from robustwf.plotting import rmse_by_distance, slice_comparison, validation_figures
 
-    assert old_path.validation_figures is validation_figures
     nominal = parameter_set("bastankhah2016", "florisse_m")
     paths = [slice_comparison(clean, {"truth": TRUTH, "nominal": nominal},
                               tmp_path / "slice.png", case="c0", x_D=5.0),
