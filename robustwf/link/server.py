@@ -40,7 +40,7 @@ import numpy as np
 import zmq
 from zmq.utils.monitor import recv_monitor_message
 
-from robustwf.errors import InputError, LinkError, ProtocolError
+from robustwf.errors import InputError, LinkError, ProtocolError, check_positive
 from robustwf.link.controller import (
     Measurements,
     Setpoints,
@@ -198,16 +198,6 @@ def _wait(future: Future, timeout_s: float) -> None:
         pass
 
 
-def _positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(name, "a number of seconds", value)
-    value = float(value)
-    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise InputError(name, f"a finite number of seconds {bound}", value)
-    return value
-
-
 class LinkServer:
     """ZeroMQ REP server speaking SOWFA's super-controller protocol.
 
@@ -279,14 +269,14 @@ class LinkServer:
         self.controller = controller
         self.n_turbines = int(n_turbines)
         self.layout = get_layout(layout)
-        self.budget_s = _positive("budget_s", budget_s, allow_zero=True)
-        self.idle_timeout_s = _positive("idle_timeout_s", idle_timeout_s)
+        self.budget_s = check_positive("budget_s", budget_s, allow_zero=True, unit="s")
+        self.idle_timeout_s = check_positive("idle_timeout_s", idle_timeout_s, unit="s")
         self.first_request_timeout_s = (
             self.idle_timeout_s
             if first_request_timeout_s is None
-            else _positive("first_request_timeout_s", first_request_timeout_s)
+            else check_positive("first_request_timeout_s", first_request_timeout_s, unit="s")
         )
-        self.poll_interval_s = _positive("poll_interval_s", poll_interval_s)
+        self.poll_interval_s = check_positive("poll_interval_s", poll_interval_s, unit="s")
         self.security = security if security is not None else SecurityConfig()
         if not isinstance(self.security, SecurityConfig):
             raise InputError("security", "a SecurityConfig", security)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from robustwf.errors import InputError, check_range
+from robustwf.errors import InputError, check_positive, check_range
 from robustwf.optimization.objectives import make_objective
 
 if TYPE_CHECKING:
@@ -39,7 +39,6 @@ __all__ = [
     "SolverSettings",
     "check_count",
     "check_optimizer",
-    "check_positive",
     "check_steps",
     "solver_settings",
 ]
@@ -50,34 +49,6 @@ YAW_FRAMES = ("heading", "wind")
 FD_SCHEMES = ("central", "forward")
 #: local methods of the fast solver for a smooth objective
 POLISH_METHODS = ("batched", "lbfgsb")
-
-
-def _number(field: str, value: Any, expected: str) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError) as err:
-        raise InputError(field, expected, value) from err
-
-
-def check_positive(field: str, value: Any) -> float:
-    """A positive finite number as a float, or :class:`~robustwf.errors.InputError`.
-
-    Parameters
-    ----------
-    field
-        Name of the setting, shown in the error.
-    value
-        The number.
-    """
-    number = _number(field, value, "a positive number")
-    check_range(field, number, 0.0, np.inf, closed="neither")
-    return number
-
-
-def _non_negative(field: str, value: Any) -> float:
-    number = _number(field, value, "a number >= 0")
-    check_range(field, number, 0.0, np.inf, closed="left")
-    return number
 
 
 def check_steps(field: str, steps: Any) -> tuple[float, ...]:
@@ -168,7 +139,8 @@ class SolverSettings:
         self._set("global_stage", bool(self.global_stage))
         self._set("sweep_points", check_count("sweep_points", self.sweep_points, 2))
         self._set("sweep_passes", check_count("sweep_passes", self.sweep_passes, 0))
-        self._set("group_tolerance", _non_negative("group_tolerance", self.group_tolerance))
+        self._set("group_tolerance",
+                  check_positive("group_tolerance", self.group_tolerance, allow_zero=True))
         self._set("fd_step", check_positive("fd_step", self.fd_step))
         self._set("fd_scheme", _choice("fd_scheme", self.fd_scheme, FD_SCHEMES))
         self._set("refine_steps", check_steps("refine_steps", self.refine_steps))
@@ -224,8 +196,8 @@ class FastSolverSettings(SolverSettings):
         super().__post_init__()
         self._set("polish", _choice("polish", self.polish, POLISH_METHODS))
         if self.ftol is not None:
-            self._set("ftol", _non_negative("ftol", self.ftol))
-        self._set("gtol", _non_negative("gtol", self.gtol))
+            self._set("ftol", check_positive("ftol", self.ftol, allow_zero=True))
+        self._set("gtol", check_positive("gtol", self.gtol, allow_zero=True))
 
     def smooth_ftol(self) -> float:
         """The polish's ``ftol`` for a smooth objective (L-BFGS) [-]."""
@@ -284,10 +256,8 @@ class ScpSettings(SolverSettings):
         super().__post_init__()
         for field in ("trust_radius", "min_radius", "max_radius"):
             self._set(field, check_positive(field, getattr(self, field)))
-        eta = _number("eta", self.eta, "a number in (0, 1)")
-        check_range("eta", eta, 0.0, 1.0, closed="neither")
-        self._set("eta", eta)
-        self._set("tol", _non_negative("tol", self.tol))
+        self._set("eta", check_range("eta", self.eta, 0.0, 1.0, closed="neither"))
+        self._set("tol", check_positive("tol", self.tol, allow_zero=True))
         if self.cvx_solver is not None and not isinstance(self.cvx_solver, str):
             raise InputError("cvx_solver", "a cvxpy solver name or None", self.cvx_solver)
 

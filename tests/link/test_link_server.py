@@ -63,7 +63,9 @@ def test_controller_types_satisfy_the_protocol():
 def test_full_exchange_of_many_steps(serve, standin, rng, tmp_path):
     controller = TimeYawController()
     record = tmp_path / "run.nc"
-    server = serve(controller, record=record, flush_interval_s=0.05)
+    # a budget far above the controller's cost, so a loaded machine cannot turn a reply into a
+    # held one: this test is about the exchange, the budget has tests of its own
+    server = serve(controller, record=record, flush_interval_s=0.05, budget_s=5.0)
     sowfa = standin(server.endpoint)
     n_steps = 300
     sent = []

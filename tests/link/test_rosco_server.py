@@ -70,6 +70,9 @@ def rosco() -> Iterator[Callable[..., RoscoServer]]:
         kwargs.setdefault("bind", "tcp://127.0.0.1:0")
         kwargs.setdefault("idle_timeout_s", 30.0)
         kwargs.setdefault("poll_interval_s", 0.01)
+        # far above a test controller's cost, so load cannot hold a reply; the tests of the
+        # budget pass their own
+        kwargs.setdefault("budget_s", 5.0)
         if controller is None:
             controller = Recording(setpoints(n_turbines))
         server = RoscoServer(controller, n_turbines, **kwargs)
