@@ -30,6 +30,7 @@ __all__ = [
     "LinkError",
     "ProtocolError",
     "check_bounds",
+    "check_count",
     "check_finite",
     "check_positive",
     "check_range",
@@ -258,3 +259,22 @@ def check_bounds(field: str, value: Any, error: type[InputError] = InputError, *
     if not low < high or (within is not None and not np.all(inside(pair))):
         raise error(field, expected, value)
     return low, high
+
+
+def check_count(field: str, value: Any, low: int = 1) -> int:
+    """An integer count >= ``low`` as an int (``bool`` is rejected).
+
+    Parameters
+    ----------
+    field
+        Name of the argument or setting, shown in the error.
+    value
+        The count.
+    low
+        The smallest count allowed.
+    """
+    import numpy as np
+
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise InputError(field, f"an integer >= {low}", value)
+    return int(value)

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robustwf.conventions import angle_difference, wrap_360
-from robustwf.errors import InputError
+from robustwf.errors import InputError, check_count
 from robustwf.solver import Inflow
 
 __all__ = [
@@ -58,12 +58,6 @@ def _finite_scalar(name: str, value: Any) -> float:
     if not np.isfinite(out):
         raise InputError(name, "a finite number", value)
     return out
-
-
-def _positive_int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InputError(name, "a positive integer", value)
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -235,7 +229,7 @@ def wind_direction_points(
     sigma = _finite_scalar("sigma", sigma)
     if sigma < 0:
         raise InputError("sigma", "a non-negative standard deviation [deg]", sigma)
-    n = _positive_int("n", n)
+    n = check_count("n", n)
     width = _finite_scalar("width", width)
     if width <= 0:
         raise InputError("width", "a positive number of standard deviations", width)
@@ -386,7 +380,7 @@ def posterior_scenarios(
         pts = np.vstack([m[None, :], m + spread, m - spread])
         w = np.concatenate([[kappa / (3.0 + kappa)], np.full(6, 0.5 / (3.0 + kappa))])
     elif method == "gauss-hermite":
-        n = _positive_int("n", n)
+        n = check_count("n", n)
         z, wz = np.polynomial.hermite_e.hermegauss(n)
         wz = wz / wz.sum()
         grid = np.stack(np.meshgrid(z, z, z, indexing="ij"), axis=-1).reshape(-1, 3)
@@ -396,7 +390,7 @@ def posterior_scenarios(
         pts = m + grid @ root.T
         w = wgrid
     else:
-        n_samples = _positive_int("n_samples", n_samples)
+        n_samples = check_count("n_samples", n_samples)
         gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         pts = m + gen.standard_normal((n_samples, 3)) @ root.T
         w = np.full(n_samples, 1.0 / n_samples)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from robustwf.errors import InputError, check_positive, check_range
+from robustwf.errors import InputError, check_count, check_positive, check_range
 from robustwf.optimization.objectives import make_objective
 
 if TYPE_CHECKING:
@@ -37,7 +37,6 @@ __all__ = [
     "FastSolverSettings",
     "ScpSettings",
     "SolverSettings",
-    "check_count",
     "check_optimizer",
     "check_steps",
     "solver_settings",
@@ -71,23 +70,6 @@ def check_steps(field: str, steps: Any) -> tuple[float, ...]:
     if out:
         check_range(field, out, 0.0, np.inf, closed="neither")
     return out
-
-
-def check_count(field: str, value: Any, low: int = 1) -> int:
-    """An integer count >= ``low`` as an int (``bool`` is rejected).
-
-    Parameters
-    ----------
-    field
-        Name of the setting, shown in the error.
-    value
-        The count.
-    low
-        The smallest count allowed.
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise InputError(field, f"an integer >= {low}", value)
-    return int(value)
 
 
 def _choice(field: str, value: Any, choices: tuple[str, ...]) -> str:
