@@ -22,10 +22,9 @@ import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
-import xarray as xr
 
 from robustwf.cases import Case
 from robustwf.control import VARIANTS, ControllerSettings, UpdateRecord, WindFarmController
@@ -34,6 +33,9 @@ from robustwf.link.server import LinkServer
 from robustwf.plant.base import RunSettings
 from robustwf.plant.registry import PLANTS, PlantEntry, get_plant
 
+if TYPE_CHECKING:
+    import xarray as xr
+
 __all__ = [
     "WINDOWS",
     "PAPER_TABLE_MW",
@@ -41,6 +43,7 @@ __all__ = [
     "run_closed_loop",
     "run_benchmark",
     "window_means",
+    "default_jobs",
     "PLANTS",
 ]
 
@@ -269,6 +272,8 @@ def run_closed_loop(
         log_path.unlink(missing_ok=True)
         server.stop()
         thread.join(30.0)
+    import xarray as xr
+
     stats = server.statistics()
     with xr.open_dataset(plant_path, engine="h5netcdf") as ds:
         plant_ds = ds.load()
@@ -309,6 +314,57 @@ def _print_progress(variant: str, fraction: float) -> None:
     sys.stderr.flush()
 
 
+class _JointProgress:
+    """Progress of runs that go on at the same time: on a terminal one line with every run's
+    percentage, rewritten in place; otherwise a line per run every 25 % (logs, CI).
+
+    Parameters
+    ----------
+    variants
+        The runs, in the order shown.
+    """
+
+    def __init__(self, variants: tuple[str, ...]):
+        self._fractions = dict.fromkeys(variants, 0.0)
+        self._quarters = dict.fromkeys(variants, 0)
+        self._lock = threading.Lock()
+        self._tty = sys.stderr.isatty()
+
+    def __call__(self, variant: str, fraction: float) -> None:
+        """Report one run's fraction done.
+
+        Parameters
+        ----------
+        variant
+            The run.
+        fraction
+            Its fraction done [-].
+        """
+        with self._lock:
+            self._fractions[variant] = fraction
+            if not self._tty:
+                quarter = int(fraction * 4)
+                if self._quarters[variant] != quarter:
+                    self._quarters[variant] = quarter
+                    sys.stderr.write(f"{variant:>12}: {100 * fraction:5.1f} %\n")
+                return
+            line = "  ".join(f"{v} {100 * f:5.1f} %" for v, f in self._fractions.items())
+            done = all(f >= 1.0 for f in self._fractions.values())
+            sys.stderr.write(f"\r{line}" + ("\n" if done else ""))
+            sys.stderr.flush()
+
+
+def default_jobs() -> int:
+    """Runs of :func:`run_benchmark` at the same time by default: ``min(4, 2 x cores)``.
+
+    A closed loop in lockstep keeps about one core half busy (the plant waits for the
+    controller's reply, the controller for the next request), so two runs per core fill the
+    cores: on 2 cores the four controllers of ``robustwf run acc2019`` took 32 s with 2 at a
+    time and 21 s with 4 (benchmarks/RESULTS_startup.md).
+    """
+    return max(1, min(4, 2 * (os.cpu_count() or 1)))
+
+
 def run_benchmark(
     case: Case,
     variants: tuple[str, ...] = VARIANTS,
@@ -318,8 +374,13 @@ def run_benchmark(
     plant: str | PlantEntry = "emulator",
     show_progress: bool = True,
     plant_options: Any = None,
+    jobs: int | None = None,
 ) -> dict[str, ClosedLoopRun]:
     """Run several controller variants on the same seeded inflow.
+
+    With ``jobs`` > 1 up to ``jobs`` variants run at the same time, each with its own link
+    server (a thread of this process) and plant process; every run is seeded alike and
+    answered in lockstep, so the results equal those of ``jobs=1`` (one after another).
 
     Parameters
     ----------
@@ -339,23 +400,40 @@ def run_benchmark(
         Show each run's progress on standard error.
     plant_options
         The plant's own settings, as for :func:`run_closed_loop`.
+    jobs
+        Variants run at the same time (default :func:`default_jobs`: ``min(4, 2 x cores)``);
+        1 runs them one after another.
 
     Returns
     -------
     dict
-        The run of each variant.
+        The run of each variant, in the order of ``variants``.
+
+    Raises
+    ------
+    InputError
+        ``jobs`` is not a positive integer.
     """
-    runs = {}
-    for variant in variants:
+    jobs = default_jobs() if jobs is None else jobs
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise InputError("jobs", "a positive integer", jobs)
+    variants = tuple(variants)
+    concurrent = jobs > 1 and len(variants) > 1
+    if not show_progress:
+        progress = None
+    else:
+        progress = _JointProgress(variants) if concurrent else _print_progress
+
+    def one(variant: str) -> ClosedLoopRun:
         settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
-        runs[variant] = run_closed_loop(
-            case,
-            variant,
-            emulator,
-            settings,
-            out_dir,
-            plant,
-            _print_progress if show_progress else None,
-            plant_options=plant_options,
-        )
-    return runs
+        return run_closed_loop(case, variant, emulator, settings, out_dir, plant, progress,
+                               plant_options=plant_options)
+
+    if not concurrent:
+        return {variant: one(variant) for variant in variants}
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=min(jobs, len(variants)),
+                            thread_name_prefix="closed-loop") as pool:
+        futures = {variant: pool.submit(one, variant) for variant in variants}
+        return {variant: futures[variant].result() for variant in variants}

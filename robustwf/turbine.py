@@ -22,6 +22,7 @@ FLORISSE_M ``nrel5mw_cpct.m`` (MIT). Table licences are in ``data/LICENSES.md``.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +30,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import RegularGridInterpolator
 
 from robustwf.datafiles import data_path
 from robustwf.errors import ConfigError, check_finite, check_positive
@@ -110,10 +110,22 @@ class PitchTable:
         u = np.clip(np.asarray(wind_speed, dtype=float), self.wind_speed[0], self.wind_speed[-1])
         p, u = np.broadcast_arrays(p, u)
         pts = np.stack([p.ravel(), u.ravel()], axis=-1)
+        cp_ratio, ct_ratio = self._interpolators
+        return cp_ratio(pts).reshape(p.shape), ct_ratio(pts).reshape(p.shape)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The fields only: the cached interpolators are rebuilt after unpickling."""
+        return {k: v for k, v in self.__dict__.items() if k != "_interpolators"}
+
+    @functools.cached_property
+    def _interpolators(self) -> tuple[Any, Any]:
+        """The bilinear interpolators of :attr:`cp_ratio` and :attr:`ct_ratio`, built once
+        (scipy.interpolate is imported on first use: it costs ~0.4 s at start-up)."""
+        from scipy.interpolate import RegularGridInterpolator
+
         grid = (self.pitch_deg, self.wind_speed)
-        rcp = RegularGridInterpolator(grid, self.cp_ratio)(pts)
-        rct = RegularGridInterpolator(grid, self.ct_ratio)(pts)
-        return rcp.reshape(p.shape), rct.reshape(p.shape)
+        return (RegularGridInterpolator(grid, self.cp_ratio),
+                RegularGridInterpolator(grid, self.ct_ratio))
 
 
 @dataclass(frozen=True)

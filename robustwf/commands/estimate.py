@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from robustwf.commands.common import float_list, print_json
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = ["register", "run"]
 
@@ -62,6 +64,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _per_turbine(name: str, value: list[float] | None, n: int, default: float | None
                  ) -> np.ndarray | None:
+    import numpy as np
+
     from robustwf.errors import InputError
 
     if value is None:
@@ -100,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     args
         The parsed command-line arguments.
     """
+
     from robustwf.cases import load_case
     from robustwf.errors import InputError
     from robustwf.estimation import feed_series, make_estimator, read_series

@@ -6,8 +6,6 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
-
 from robustwf.commands.common import print_json
 
 
@@ -50,6 +48,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the plant (default: the built-in emulator): "
         + "; ".join(f"{name}: {entry.summary}" for name, entry in sorted(PLANTS.items())),
     )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="controllers run at the same time (default min(4, 2 x cores)); 1 runs them one "
+        "after another (same results)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=run)
@@ -84,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
     args
         The parsed command-line arguments.
     """
+    import numpy as np
+
     from robustwf.cases import load_case
     from robustwf.closed_loop import WINDOWS, run_benchmark
     from robustwf.control import VARIANTS
@@ -93,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
     from robustwf.plant.registry import plant_settings_from_case
 
     names = tuple(n.strip() for n in args.controllers.split(",") if n.strip())
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError("--jobs", "a positive integer", args.jobs)
     unknown = set(names) - set(VARIANTS)
     if unknown or not names:
         raise InputError(
@@ -114,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
         args.plant,
         show_progress=not args.json,
         plant_options=physics,
+        jobs=args.jobs,
     )
     wall = time.perf_counter() - start
     figures = {}

@@ -27,7 +27,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import least_squares
 
 from robustwf.conventions import wrap_360
 from robustwf.errors import InputError
@@ -229,6 +228,8 @@ class BatchEstimator:
             rows = np.vstack([p, p + np.diag(h)])
             pred = predict(rows)
             return (-(pred[1:] - pred[0]) / h[:, None] * sqrt_w).T[used]
+
+        from scipy.optimize import least_squares
 
         x0 = np.clip(self._guess, lower, upper)
         sol = least_squares(residuals, x0, jac=jacobian, bounds=(lower, upper),

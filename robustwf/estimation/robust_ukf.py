@@ -29,8 +29,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-from filterpy.kalman import MerweScaledSigmaPoints, unscented_transform
 from numpy.typing import ArrayLike
 
 from robustwf.conventions import angle_difference, wrap_360
@@ -61,6 +59,8 @@ def robust_sqrt(matrix: ArrayLike) -> np.ndarray:
     numpy.ndarray
         (n, n) factor ``U``.
     """
+    import scipy.linalg
+
     a = np.asarray(matrix, dtype=float)
     try:
         return scipy.linalg.cholesky(a, lower=False, check_finite=True)
@@ -297,6 +297,8 @@ class RobustUKF:
         if sorted(order.tolist()) != list(range(self.dim_x)):
             raise InputError("sqrt_order", f"a permutation of 0..{self.dim_x - 1}", sqrt_order)
         self.sqrt_order = order
+        from filterpy.kalman import MerweScaledSigmaPoints  # ~1 s of imports: only when used
+
         self.points = MerweScaledSigmaPoints(self.dim_x, alpha=alpha, beta=beta, kappa=kappa,
                                              sqrt_method=self.sqrt)
         self.x = np.zeros(self.dim_x)
@@ -453,6 +455,8 @@ class RobustUKF:
         fx
             State transition for this call (default the constructor's).
         """
+        from filterpy.kalman import unscented_transform
+
         dt = self.dt if dt is None else float(dt)
         fx = self.fx if fx is None else fx
         if fx is None:
@@ -469,6 +473,8 @@ class RobustUKF:
 
     def _moments(self, sigmas_x: np.ndarray, sigmas_z: np.ndarray, R: np.ndarray,
                  idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        from filterpy.kalman import unscented_transform
+
         mask = self._angle_z[idx]
         zs = sigmas_z[:, idx]
         wm, wc = self.points.Wm, self.points.Wc
@@ -625,6 +631,8 @@ class RobustUKF:
 
         idx, S, pxz, y, gated, released = self._gate(z, sigmas, sigmas_z, R, idx, gate,
                                                      gate_mask)
+        import scipy.linalg
+
         try:
             factor = scipy.linalg.cho_factor(S, check_finite=False)
             gain = scipy.linalg.cho_solve(factor, pxz.T, check_finite=False).T

@@ -35,7 +35,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import OptimizeResult, minimize
 
 from robustwf.errors import InputError
 from robustwf.optimization.problem import YawProblem
@@ -283,6 +282,8 @@ def _polish_lbfgsb(
         grad = _smooth_gradient(problem, xx, p_s, jac)
         return -value / scale_f, -grad * scale_x / scale_f
 
+    from scipy.optimize import minimize
+
     bounds = problem.bounds / scale_x
     return minimize(
         fun,
@@ -319,6 +320,31 @@ def _two_loop(
     return r
 
 
+@dataclass(frozen=True)
+class PolishResult:
+    """What the batched polish returns (the fields of scipy's ``OptimizeResult`` it sets).
+
+    Parameters
+    ----------
+    x
+        The polished yaw angles [deg], (T,).
+    fun
+        The scaled objective at ``x`` [-].
+    nit
+        Iterations done.
+    success
+        Whether a convergence test stopped it.
+    message
+        Why it stopped.
+    """
+
+    x: np.ndarray
+    fun: float
+    nit: int
+    success: bool
+    message: str
+
+
 def _polish_batched(
     problem: YawProblem,
     x: np.ndarray,
@@ -330,7 +356,7 @@ def _polish_batched(
     gtol: float,
     memory: int = 10,
     n_steps: int = 8,
-) -> OptimizeResult:
+) -> PolishResult:
     """Projected L-BFGS with a batched backtracking line search.
 
     Each iteration costs two solver calls: the finite-difference gradient at the iterate, and
@@ -383,7 +409,7 @@ def _polish_batched(
         if reduction <= ftol:
             success, message = True, "relative reduction below ftol"
             break
-    return OptimizeResult(x=z * scale_x, fun=f, nit=nit, success=success, message=message)
+    return PolishResult(x=z * scale_x, fun=f, nit=nit, success=success, message=message)
 
 
 def _polish_epigraph(
@@ -438,6 +464,8 @@ def _polish_epigraph(
         if slack:
             blocks.append(np.eye(n_s))
         return np.hstack(blocks)
+
+    from scipy.optimize import minimize
 
     v0 = np.concatenate([x / scale_x, [0.0], np.zeros(n_aux)])
     bounds = [tuple(b) for b in problem.bounds / scale_x] + [(None, None)] + [(0.0, None)] * n_aux

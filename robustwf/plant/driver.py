@@ -15,10 +15,9 @@ import contextlib
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
-import xarray as xr
 
 from robustwf.errors import InputError
 from robustwf.farm import Farm
@@ -26,6 +25,9 @@ from robustwf.io import write_netcdf
 from robustwf.plant.base import Plant, RunSettings
 from robustwf.plant.outputs import plant_time_series
 from robustwf.plant.registry import PlantEntry, get_plant
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["WireClient", "drive", "run_plant", "sowfa_client", "split_settings"]
 

@@ -33,10 +33,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
-import xarray as xr
 
 from robustwf.conventions import yaw_from_heading
 from robustwf.errors import ConfigError, InputError
@@ -46,6 +45,9 @@ from robustwf.plant.inflow import InflowRealisation
 from robustwf.plant.outputs import plant_time_series, rotor_loads, turbine_outputs, yaw_actuator
 from robustwf.solver import Controls, Inflow, RotorGrid, evaluate
 from robustwf.wake.models import get_model
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = [
     "EmulatorPhysics",

@@ -69,10 +69,9 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
-import xarray as xr
 
 from robustwf.conventions import yaw_from_heading
 from robustwf.errors import ConfigError, InputError
@@ -80,6 +79,9 @@ from robustwf.farm import Farm
 from robustwf.plant.base import PlantBase, RunSettings
 from robustwf.plant.outputs import plant_time_series
 from robustwf.turbine import Turbine
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = [
     "INSTALL_HINT",

@@ -8,12 +8,13 @@ from dataclasses import asdict
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from robustwf.conventions import angle_difference
 from robustwf.turbine import power as turbine_power
 
 if TYPE_CHECKING:
+    import xarray as xr
+
     from robustwf.plant.base import RunSettings
     from robustwf.plant.inflow import InflowRealisation
 
@@ -208,4 +209,6 @@ def plant_time_series(
         {"units": "deg", "long_name": "farm-wide wind direction"},
     )
     all_attrs = {**run_attrs(settings), **(attrs or {}), "complete": int(complete)}
+    import xarray as xr
+
     return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"})}, attrs=all_attrs)

@@ -36,23 +36,36 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any
-
-import xarray as xr
+from typing import TYPE_CHECKING, Any
 
 from robustwf.errors import InputError
 from robustwf.studies.common import SIZES
-from robustwf.studies.runner import (
-    CaseOutcome,
-    Study,
-    StudyProgress,
-    StudyResult,
-    case_key,
-    execute_case,
-    gather,
-    open_study,
-    run_study,
-)
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from robustwf.studies.runner import Study, StudyProgress, StudyResult
+
+#: the runner's names, imported from :mod:`robustwf.studies.runner` on first use (it imports
+#: xarray, ~0.35 s, which ``robustwf study --help`` and ``--list`` do not need)
+_RUNNER_NAMES = frozenset({"CaseOutcome", "Study", "StudyProgress", "StudyResult", "case_key",
+                           "execute_case", "gather", "open_study", "run_study"})
+
+
+def __getattr__(name: str) -> Any:
+    """The runner's names (:data:`_RUNNER_NAMES`), imported on first use.
+
+    Parameters
+    ----------
+    name
+        The attribute asked for.
+    """
+    if name in _RUNNER_NAMES:
+        from robustwf.studies import runner
+
+        return getattr(runner, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "SIZES",
@@ -193,6 +206,10 @@ def run_named(name: str, size: str = "tiny", out: str | Path | None = None,
         Writes ``<name>.nc`` (the cases), ``<name>_analysis.nc``, ``<name>_summary.md`` and the
         figures into ``out``.
     """
+    import xarray as xr
+
+    from robustwf.studies.runner import run_study
+
     module = study_module(name)
     study = get_study(name, size)
     out = Path(out) if out is not None else Path("studies_out") / f"{name}-{size}"

@@ -10,12 +10,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import xarray as xr
-
 from robustwf.errors import InputError
 
 if TYPE_CHECKING:
+    import numpy as np
+    import xarray as xr
+
     from robustwf.cases import Case
 
 __all__ = [
@@ -188,6 +188,8 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
         (update, turbine) [deg]; ``run_wall_s`` [s]; with ``time_series`` also
         ``farm_power_W`` (time,) [W].
     """
+    import numpy as np
+
     from robustwf.closed_loop import run_closed_loop, window_means
     from robustwf.control import ControllerSettings
     from robustwf.estimation.base import controller_settings
@@ -251,6 +253,8 @@ def mean_ci(da: xr.DataArray, dim: str, level: float = 0.95) -> xr.Dataset:
         ``mean``, ``ci_low``, ``ci_high``, ``std`` (sample standard deviation) and ``n``
         (samples used); the interval is NaN with fewer than two samples.
     """
+    import numpy as np
+    import xarray as xr
     from scipy import stats
 
     if not 0 < level < 1:
