@@ -36,6 +36,8 @@ from robustwf.plant.registry import PLANTS, PlantEntry, get_plant
 if TYPE_CHECKING:
     import xarray as xr
 
+    from robustwf.plant.pool import PlantPool
+
 __all__ = [
     "WINDOWS",
     "PAPER_TABLE_MW",
@@ -66,27 +68,38 @@ PAPER_TABLE_MW = {
 }
 
 
-def _start_plant(args_path: Path, log_path: Path, **kwargs: Any) -> subprocess.Popen:
+def _plant_env() -> dict[str, str]:
+    """The environment of a plant process: this one's, with this robustwf's folder leading
+    ``PYTHONPATH``."""
+    import robustwf
+
+    env = dict(os.environ)
+    root = str(Path(robustwf.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    return env
+
+
+def _start_plant(args_path: Path, log_path: Path, pool: PlantPool | None = None,
+                 **kwargs: Any) -> Any:
     """Start ``python -m robustwf.plant`` on the keywords of
     :func:`robustwf.plant.driver.run_plant`, pickled to ``args_path``.
 
     A fresh interpreter (not :mod:`multiprocessing`), so that a closed loop also runs inside a
     daemonic process such as a dask worker; it imports this robustwf (its folder leads
-    ``PYTHONPATH``) and writes its console output to ``log_path``.
+    ``PYTHONPATH``) and writes its console output to ``log_path``. With a ``pool`` the plant
+    is a child forked by the pool's process instead (:mod:`robustwf.plant.pool`), which has
+    already imported the plant side.
     """
-    import robustwf
-
     args_path.write_bytes(pickle.dumps(kwargs))
-    env = dict(os.environ)
-    root = str(Path(robustwf.__file__).resolve().parent.parent)
-    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    if pool is not None:
+        return pool.start(args_path, log_path)
     with open(log_path, "wb") as log:
         return subprocess.Popen([sys.executable, "-m", "robustwf.plant", str(args_path)],
-                                env=env, stdin=subprocess.DEVNULL, stdout=log,
+                                env=_plant_env(), stdin=subprocess.DEVNULL, stdout=log,
                                 stderr=subprocess.STDOUT)
 
 
-def _stop(proc: subprocess.Popen | None) -> None:
+def _stop(proc: Any) -> None:
     """Terminate the plant process if it still runs (killed after 10 s)."""
     if proc is not None and proc.poll() is None:
         proc.terminate()
@@ -171,6 +184,7 @@ def run_closed_loop(
     progress: Callable[[str, float], None] | None = None,
     timeout_s: float = 600.0,
     plant_options: Any = None,
+    pool: PlantPool | None = None,
 ) -> ClosedLoopRun:
     """Run one controller variant in closed loop over a loopback ZeroMQ link.
 
@@ -204,6 +218,9 @@ def run_closed_loop(
         (:class:`~robustwf.plant.emulator.EmulatorPhysics`,
         :class:`~robustwf.plant.foxes_plant.FoxesSettings`); default its defaults (or the
         physics of an ``EmulatorSettings``).
+    pool
+        A :class:`~robustwf.plant.pool.PlantPool` to fork the plant from (its imports are paid
+        once for many runs); ``None`` starts a plant process of its own.
     """
     import tempfile
 
@@ -243,7 +260,7 @@ def run_closed_loop(
     log_path = folder / f".{variant}_plant.log"
     proc = None
     try:
-        proc = _start_plant(args_path, log_path, plant=entry, address=server.endpoint,
+        proc = _start_plant(args_path, log_path, pool, plant=entry, address=server.endpoint,
                             farm=case.farm, settings=run_settings, plant_settings=own,
                             out=str(plant_path))
         n_total = run_settings.n_steps
@@ -380,7 +397,9 @@ def run_benchmark(
 
     With ``jobs`` > 1 up to ``jobs`` variants run at the same time, each with its own link
     server (a thread of this process) and plant process; every run is seeded alike and
-    answered in lockstep, so the results equal those of ``jobs=1`` (one after another).
+    answered in lockstep, so the results equal those of ``jobs=1`` (one after another). The
+    plants are forked from one :class:`~robustwf.plant.pool.PlantPool` where the platform
+    allows, so the plant side's imports are paid once.
 
     Parameters
     ----------
@@ -424,16 +443,21 @@ def run_benchmark(
     else:
         progress = _JointProgress(variants) if concurrent else _print_progress
 
-    def one(variant: str) -> ClosedLoopRun:
-        settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
-        return run_closed_loop(case, variant, emulator, settings, out_dir, plant, progress,
-                               plant_options=plant_options)
+    from robustwf.plant.pool import PlantPool, pool_supported
 
-    if not concurrent:
-        return {variant: one(variant) for variant in variants}
-    from concurrent.futures import ThreadPoolExecutor
+    with contextlib.ExitStack() as stack:
+        pool = stack.enter_context(PlantPool(_plant_env())) if pool_supported() else None
 
-    with ThreadPoolExecutor(max_workers=min(jobs, len(variants)),
-                            thread_name_prefix="closed-loop") as pool:
-        futures = {variant: pool.submit(one, variant) for variant in variants}
-        return {variant: futures[variant].result() for variant in variants}
+        def one(variant: str) -> ClosedLoopRun:
+            settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
+            return run_closed_loop(case, variant, emulator, settings, out_dir, plant, progress,
+                                   plant_options=plant_options, pool=pool)
+
+        if not concurrent:
+            return {variant: one(variant) for variant in variants}
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=min(jobs, len(variants)),
+                                thread_name_prefix="closed-loop") as executor:
+            futures = {variant: executor.submit(one, variant) for variant in variants}
+            return {variant: futures[variant].result() for variant in variants}

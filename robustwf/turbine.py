@@ -99,6 +99,10 @@ class PitchTable:
     def ratios(self, pitch: ArrayLike, wind_speed: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Derating ratios of power and thrust [-], broadcast over the inputs.
 
+        Bilinear on the grid, with the arithmetic of scipy's ``RegularGridInterpolator``
+        (``method="linear"``) term for term, so the values equal its values bit for bit
+        (``tests/test_turbine.py`` checks that) at a fraction of its per-call cost.
+
         Parameters
         ----------
         pitch
@@ -109,23 +113,35 @@ class PitchTable:
         p = np.clip(np.asarray(pitch, dtype=float), self.pitch_deg[0], self.pitch_deg[-1])
         u = np.clip(np.asarray(wind_speed, dtype=float), self.wind_speed[0], self.wind_speed[-1])
         p, u = np.broadcast_arrays(p, u)
-        pts = np.stack([p.ravel(), u.ravel()], axis=-1)
-        cp_ratio, ct_ratio = self._interpolators
-        return cp_ratio(pts).reshape(p.shape), ct_ratio(pts).reshape(p.shape)
-
-    def __getstate__(self) -> dict[str, Any]:
-        """The fields only: the cached interpolators are rebuilt after unpickling."""
-        return {k: v for k, v in self.__dict__.items() if k != "_interpolators"}
+        i, y0 = _cell(self.pitch_deg, p)
+        j, y1 = _cell(self.wind_speed, u)
+        cp_ratio, ct_ratio = self._ratio_tables
+        return _bilinear(cp_ratio, i, j, y0, y1), _bilinear(ct_ratio, i, j, y0, y1)
 
     @functools.cached_property
-    def _interpolators(self) -> tuple[Any, Any]:
-        """The bilinear interpolators of :attr:`cp_ratio` and :attr:`ct_ratio`, built once
-        (scipy.interpolate is imported on first use: it costs ~0.4 s at start-up)."""
-        from scipy.interpolate import RegularGridInterpolator
+    def _ratio_tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`cp_ratio` and :attr:`ct_ratio`, computed once."""
+        return self.cp_ratio, self.ct_ratio
 
-        grid = (self.pitch_deg, self.wind_speed)
-        return (RegularGridInterpolator(grid, self.cp_ratio),
-                RegularGridInterpolator(grid, self.ct_ratio))
+    def __getstate__(self) -> dict[str, Any]:
+        """The fields only: the cached tables are rebuilt after unpickling."""
+        return {k: v for k, v in self.__dict__.items() if k != "_ratio_tables"}
+
+
+def _cell(grid: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The grid cell of each ``x`` (clamped into the grid) and the normalised distance from
+    its lower node [-], as scipy's ``RegularGridInterpolator`` finds them (the last node
+    belongs to the last cell)."""
+    i = np.clip(np.searchsorted(grid, x, side="right") - 1, 0, grid.size - 2)
+    lo = grid[i]
+    return i, (x - lo) / (grid[i + 1] - lo)
+
+
+def _bilinear(table: np.ndarray, i: np.ndarray, j: np.ndarray, y0: np.ndarray, y1: np.ndarray
+              ) -> np.ndarray:
+    """Bilinear interpolation in ``table`` in the order of scipy's ``evaluate_linear_2d``."""
+    return (table[i, j] * (1 - y0) * (1 - y1) + table[i, j + 1] * (1 - y0) * y1
+            + table[i + 1, j] * y0 * (1 - y1) + table[i + 1, j + 1] * y0 * y1)
 
 
 @dataclass(frozen=True)

@@ -283,3 +283,34 @@ def test_windio_geometry_errors_name_the_unit():
         load_windio_turbine(add(windio(), -90.0, "hub_height"))
     assert err.value.field == "turbine.hub_height"
     assert err.value.expected == "a positive number [m]"
+
+
+def test_pitch_ratios_equal_scipys_regular_grid_interpolator_bit_for_bit():
+    from scipy.interpolate import RegularGridInterpolator
+
+    table = nrel5mw().pitch_table
+    rng = np.random.default_rng(7)
+    n_p, n_u = table.pitch_deg.size, table.wind_speed.size
+    # random points (some outside the grid: clamped), every grid node, and nodes x speeds
+    pitch = np.concatenate([rng.uniform(-1.0, table.pitch_deg[-1] + 1.0, 20000),
+                            np.repeat(table.pitch_deg, n_u)])
+    speed = np.concatenate([rng.uniform(0.0, 30.0, 20000), np.tile(table.wind_speed, n_p)])
+    cp, ct = table.ratios(pitch, speed)
+    pts = np.stack([np.clip(pitch, table.pitch_deg[0], table.pitch_deg[-1]),
+                    np.clip(speed, table.wind_speed[0], table.wind_speed[-1])], axis=-1)
+    grid = (table.pitch_deg, table.wind_speed)
+    np.testing.assert_array_equal(cp, RegularGridInterpolator(grid, table.cp_ratio)(pts))
+    np.testing.assert_array_equal(ct, RegularGridInterpolator(grid, table.ct_ratio)(pts))
+    assert np.any((cp > 0) & (cp < 1)), "the points must reach the derated part of the table"
+
+
+def test_pitch_ratios_broadcast_and_survive_pickling():
+    import pickle
+
+    table = nrel5mw().pitch_table
+    cp, ct = table.ratios(np.array([[0.0], [2.0]]), np.array([6.0, 8.0, 11.0]))
+    assert cp.shape == ct.shape == (2, 3)
+    np.testing.assert_array_equal(cp[0], 1.0)
+    copy = pickle.loads(pickle.dumps(table))
+    assert "_ratio_tables" in table.__dict__ and "_ratio_tables" not in copy.__dict__
+    np.testing.assert_array_equal(copy.ratios(2.0, 8.0)[0], table.ratios(2.0, 8.0)[0])

@@ -1,4 +1,5 @@
-"""``python -m robustwf.plant ARGS_FILE``: run one plant against a controller server.
+"""``python -m robustwf.plant ARGS_FILE``: run one plant against a controller server
+(``python -m robustwf.plant --pool``: a plant pool, :mod:`robustwf.plant.pool`).
 
 ``ARGS_FILE`` is a pickle of the keywords of :func:`robustwf.plant.driver.run_plant` (written by
 :func:`robustwf.closed_loop.run_closed_loop`). The plant runs in a fresh interpreter started with
@@ -19,13 +20,17 @@ def main(argv: list[str] | None = None) -> int:
     Parameters
     ----------
     argv
-        ``[ARGS_FILE]`` (default ``sys.argv[1:]``).
+        ``[ARGS_FILE]`` or ``["--pool"]`` (default ``sys.argv[1:]``).
     """
+    argv = sys.argv[1:] if argv is None else argv
+    if argv == ["--pool"]:
+        from robustwf.plant.pool import serve_pool
+
+        return serve_pool()
     from robustwf.plant.driver import run_plant
 
-    argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
-        sys.stderr.write("usage: python -m robustwf.plant ARGS_FILE\n")
+        sys.stderr.write("usage: python -m robustwf.plant ARGS_FILE | --pool\n")
         return 2
     kwargs = pickle.loads(Path(argv[0]).read_bytes())
     run_plant(**kwargs)

@@ -1,0 +1,291 @@
+"""A plant pool: one fresh interpreter that imports the plant side once and forks a child per
+plant run, so that several closed loops do not each pay the imports and numba's kernel set-up.
+
+:func:`serve_pool` is the pool process (``python -m robustwf.plant --pool``, started with
+:mod:`subprocess` like a single plant, so it also starts from a daemonic dask worker). It reads
+one request a line on standard input (``ID<TAB>ARGS_FILE<TAB>LOG_FILE``; ``ARGS_FILE`` as for
+``python -m robustwf.plant ARGS_FILE``), forks a child that runs
+:func:`robustwf.plant.driver.run_plant` on it with its console output in ``LOG_FILE``, and
+writes ``started ID PID`` and, when the child ends, ``exit ID CODE`` (a negative code: killed by
+that signal) on standard output. It ends when standard input closes and its children have
+ended. Before its first fork it imports the driver and the SOWFA stand-in and steps a throwaway
+copy of the first emulator plant once, so that the children inherit the loaded modules and
+numba's compiled kernels.
+
+:class:`PlantPool` is the controller's side; :meth:`PlantPool.start` returns a
+:class:`PlantHandle` with the part of :class:`subprocess.Popen`'s interface that
+:func:`robustwf.closed_loop.run_closed_loop` uses. Where :func:`os.fork` does not exist
+(Windows) :func:`pool_supported` is false and the closed loop starts one process per plant.
+
+The child runs exactly the code a single plant process runs, on the same pickled keywords, so
+results are the same.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import pickle
+import select
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+from typing import IO, Any
+
+__all__ = ["PlantHandle", "PlantPool", "pool_supported", "serve_pool"]
+
+
+def pool_supported() -> bool:
+    """Whether this platform can run a :class:`PlantPool` (it needs :func:`os.fork`)."""
+    return hasattr(os, "fork")
+
+
+def _warm(kwargs: dict[str, Any]) -> None:
+    """Import the plant side and, for the built-in emulator, step a throwaway copy of the plant
+    once (loads numba's kernels); errors are left to the real run to report."""
+    import robustwf.link.sowfa_standin  # noqa: F401  (imported for the children)
+    from robustwf.plant.driver import split_settings
+    from robustwf.plant.registry import get_plant
+
+    with contextlib.suppress(Exception), contextlib.redirect_stdout(sys.stderr):
+        entry = get_plant(kwargs.get("plant", "emulator"))
+        if entry.name != "emulator":
+            return
+        run, own = split_settings(entry, kwargs.get("settings"), kwargs.get("plant_settings"))
+        with entry.build(kwargs["farm"], run, own) as plant:
+            plant.step()
+
+
+def _run_child(args_path: str, log_path: str) -> int:
+    """The child's work: its console output to ``log_path``, then the plant run."""
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    code = 1
+    try:
+        from robustwf.plant.__main__ import main
+
+        code = main([args_path])
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    except BaseException:  # the traceback goes to the log, as from a plant process
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    finally:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+    return code
+
+
+def _fork(line: str, warmed: bool, children: dict[int, str]) -> str:
+    """Fork the child of one request line (warming up first if not ``warmed``); returns
+    ``"ID PID"``."""
+    job, args_path, log_path = line.rstrip("\n").split("\t")
+    if not warmed:
+        with contextlib.suppress(Exception):
+            _warm(pickle.loads(Path(args_path).read_bytes()))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:  # the child never returns into the loop
+        code = 1
+        try:
+            code = _run_child(args_path, log_path)
+        finally:
+            os._exit(code)
+    children[pid] = job
+    return f"{job} {pid}"
+
+
+def serve_pool(stdin: IO[str] | None = None, stdout: IO[str] | None = None) -> int:
+    """Run the pool process's loop (see the module docstring); returns the exit code.
+
+    Parameters
+    ----------
+    stdin
+        Where the requests come from (default ``sys.stdin``).
+    stdout
+        Where ``started``/``exit`` lines go (default ``sys.stdout``).
+    """
+    stdin = sys.stdin if stdin is None else stdin
+    stdout = sys.stdout if stdout is None else stdout
+    children: dict[int, str] = {}  # pid -> request id
+    warmed = False
+    open_input = True
+
+    def say(line: str) -> None:
+        stdout.write(line + "\n")
+        stdout.flush()
+
+    fd = stdin.fileno()
+    pending = b""
+    while open_input or children:
+        if open_input:
+            ready, _, _ = select.select([fd], [], [], 0.05)
+            if ready:
+                data = os.read(fd, 65536)
+                open_input = bool(data)
+                pending += data
+                *lines, pending = pending.split(b"\n")
+                for line in lines:
+                    if line.strip():
+                        job = _fork(line.decode(), warmed=warmed, children=children)
+                        warmed = True
+                        say(f"started {job}")
+        else:
+            select.select([], [], [], 0.05)
+        while children:
+            pid, status = os.waitpid(-1, os.WNOHANG)
+            if pid == 0:
+                break
+            job = children.pop(pid, None)
+            if job is not None:
+                say(f"exit {job} {os.waitstatus_to_exitcode(status)}")
+    return 0
+
+
+class PlantHandle:
+    """One plant run of a :class:`PlantPool`, with the part of :class:`subprocess.Popen`'s
+    interface the closed loop uses (``poll``, ``wait``, ``returncode``, ``terminate``,
+    ``kill``).
+
+    Parameters
+    ----------
+    job
+        The request's id.
+    """
+
+    def __init__(self, job: str):
+        self.job = job
+        self.pid: int | None = None
+        self.returncode: int | None = None
+        self._started = threading.Event()
+        self._done = threading.Event()
+
+    def _finish(self, code: int) -> None:
+        self.returncode = code
+        self._started.set()
+        self._done.set()
+
+    def poll(self) -> int | None:
+        """The exit code, or ``None`` while the plant runs."""
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        """Wait for the plant to end; its exit code.
+
+        Parameters
+        ----------
+        timeout
+            Longest wait [s]; ``None`` waits for ever.
+
+        Raises
+        ------
+        subprocess.TimeoutExpired
+            The plant still runs after ``timeout``.
+        """
+        if not self._done.wait(timeout):
+            raise subprocess.TimeoutExpired(f"plant {self.job}", timeout)
+        return self.returncode  # type: ignore[return-value]
+
+    def _signal(self, sig: int) -> None:
+        self._started.wait(10.0)
+        if self.pid is not None and self.returncode is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.pid, sig)
+
+    def terminate(self) -> None:
+        """Send SIGTERM to the plant."""
+        self._signal(signal.SIGTERM)
+
+    def kill(self) -> None:
+        """Send SIGKILL to the plant."""
+        self._signal(signal.SIGKILL)
+
+
+class PlantPool:
+    """The controller's side of a pool process (see the module docstring); a context manager
+    that ends the pool on exit.
+
+    Parameters
+    ----------
+    env
+        Environment of the pool process (default this one's).
+    """
+
+    def __init__(self, env: dict[str, str] | None = None):
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "robustwf.plant", "--pool"],
+            env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1,
+        )
+        self._handles: dict[str, PlantHandle] = {}
+        self._lock = threading.Lock()
+        self._count = 0
+        self._reader = threading.Thread(target=self._read, name="plant-pool", daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self._proc.stdout:  # type: ignore[union-attr]
+            parts = line.split()
+            if len(parts) != 3:
+                continue
+            kind, job, value = parts
+            with self._lock:
+                handle = self._handles.get(job)
+            if handle is None:
+                continue
+            if kind == "started":
+                handle.pid = int(value)
+                handle._started.set()
+            elif kind == "exit":
+                handle._finish(int(value))
+        self._proc.wait()
+        code = self._proc.returncode if self._proc.returncode else -1
+        with self._lock:
+            pending = [h for h in self._handles.values() if h.returncode is None]
+        for handle in pending:  # the pool died: so did (or will) its plants
+            handle._finish(code)
+
+    def start(self, args_path: str | Path, log_path: str | Path) -> PlantHandle:
+        """Start a plant run on the pickled keywords in ``args_path``.
+
+        Parameters
+        ----------
+        args_path
+            Pickle of the keywords of :func:`robustwf.plant.driver.run_plant`.
+        log_path
+            File for the plant's console output.
+        """
+        with self._lock:
+            self._count += 1
+            handle = PlantHandle(str(self._count))
+            self._handles[handle.job] = handle
+        try:
+            self._proc.stdin.write(f"{handle.job}\t{args_path}\t{log_path}\n")  # type: ignore
+            self._proc.stdin.flush()  # type: ignore[union-attr]
+        except (BrokenPipeError, OSError):
+            handle._finish(self._proc.poll() or -1)
+        return handle
+
+    def close(self) -> None:
+        """Close the pool's input and wait for it to end (killed after 30 s)."""
+        with contextlib.suppress(OSError):
+            self._proc.stdin.close()  # type: ignore[union-attr]
+        try:
+            self._proc.wait(30.0)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.wait()
+        self._reader.join(5.0)
+
+    def __enter__(self) -> PlantPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
