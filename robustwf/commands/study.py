@@ -44,8 +44,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "a LocalCluster on this machine")
     p.add_argument("--workers", type=int,
                    help="LocalCluster worker processes (default: one per core)")
-    p.add_argument("--threads", type=int, default=1,
-                   help="threads per LocalCluster worker (default 1)")
+    p.add_argument("--threads", type=int, default=2,
+                   help="threads per LocalCluster worker, i.e. cases at a time per worker "
+                        "(default 2: a closed-loop case keeps a core only half busy)")
     p.add_argument("--no-retry-failed", action="store_true",
                    help="keep the recorded errors of failed cases instead of running them again")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")

@@ -34,7 +34,10 @@ import threading
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["PlantHandle", "PlantPool", "pool_supported", "serve_pool"]
+__all__ = ["PlantHandle", "PlantPool", "pool_supported", "serve_pool", "shared_pool"]
+
+_shared: PlantPool | None = None
+_shared_lock = threading.Lock()
 
 
 def pool_supported() -> bool:
@@ -266,12 +269,17 @@ class PlantPool:
             self._count += 1
             handle = PlantHandle(str(self._count))
             self._handles[handle.job] = handle
-        try:
-            self._proc.stdin.write(f"{handle.job}\t{args_path}\t{log_path}\n")  # type: ignore
-            self._proc.stdin.flush()  # type: ignore[union-attr]
-        except (BrokenPipeError, OSError):
-            handle._finish(self._proc.poll() or -1)
+            try:
+                self._proc.stdin.write(f"{handle.job}\t{args_path}\t{log_path}\n")  # type: ignore
+                self._proc.stdin.flush()  # type: ignore[union-attr]
+            except (BrokenPipeError, OSError, ValueError):
+                handle._finish(self._proc.poll() or -1)
         return handle
+
+    @property
+    def alive(self) -> bool:
+        """Whether the pool process still runs and takes requests."""
+        return self._proc.poll() is None and not self._proc.stdin.closed  # type: ignore
 
     def close(self) -> None:
         """Close the pool's input and wait for it to end (killed after 30 s)."""
@@ -289,3 +297,30 @@ class PlantPool:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def shared_pool(env: dict[str, str] | None = None) -> PlantPool:
+    """This process's long-lived pool (started on first use, restarted if it died, closed at
+    exit): a study's worker runs case after case through it, paying the plant side's imports
+    once.
+
+    Parameters
+    ----------
+    env
+        Environment of the pool process when one is started.
+    """
+    global _shared
+    with _shared_lock:
+        if _shared is None or not _shared.alive:
+            import atexit
+
+            if _shared is None:
+                atexit.register(_close_shared)
+            _shared = PlantPool(env)
+        return _shared
+
+
+def _close_shared() -> None:
+    with contextlib.suppress(Exception):
+        if _shared is not None:
+            _shared.close()

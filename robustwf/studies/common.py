@@ -201,7 +201,7 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
     settings = ControllerSettings.from_case(c, variant=variant,
                                             **{**(controller or {}), "seed": int(seed)})
     run = run_closed_loop(c, variant, run_settings, settings, out_dir=None,
-                          timeout_s=timeout_s, plant_options=physics)
+                          timeout_s=timeout_s, plant_options=physics, pool=_pool())
     n_u = len(run.updates) if n_expected_updates is None else int(n_expected_updates)
     if len(run.updates) > n_u:
         raise InputError("n_expected_updates", f"at least the {len(run.updates)} updates of "
@@ -233,6 +233,16 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
     if time_series:
         out["farm_power_W"] = run.plant["true_power_W"].sum("turbine").values
     return out
+
+
+def _pool() -> Any:
+    """The process's shared plant pool (:func:`robustwf.plant.pool.shared_pool`), so that a
+    worker's cases after the first skip the plant side's imports; ``None`` without
+    :func:`os.fork`."""
+    from robustwf.closed_loop import _plant_env
+    from robustwf.plant.pool import pool_supported, shared_pool
+
+    return shared_pool(_plant_env()) if pool_supported() else None
 
 
 def mean_ci(da: xr.DataArray, dim: str, level: float = 0.95) -> xr.Dataset:

@@ -589,7 +589,7 @@ def _client(scheduler: Any, n_workers: int | None, threads_per_worker: int,
 def run_study(study: Study, out: str | Path, scheduler: Any = None,
               progress: bool | Callable[[StudyProgress], None] = True,
               retry_failed: bool = True, n_workers: int | None = None,
-              threads_per_worker: int = 1, processes: bool = True) -> StudyResult:
+              threads_per_worker: int = 2, processes: bool = True) -> StudyResult:
     """Run the cases of ``study`` that are not stored yet, then gather every case.
 
     Parameters
@@ -607,9 +607,11 @@ def run_study(study: Study, out: str | Path, scheduler: Any = None,
     retry_failed
         Run again the cases stored as failed (default); ``False`` keeps their errors.
     n_workers, threads_per_worker, processes
-        The LocalCluster's workers (default one per core), threads per worker and whether the
-        workers are processes (``False``: threads of this process). Ignored for an existing
-        cluster.
+        The LocalCluster's workers (default one per core), threads per worker (default 2: a
+        closed-loop case keeps a core only about half busy, its plant and its controller
+        waiting for each other in lockstep, so two cases per core keep the cores busy) and
+        whether the workers are processes (``False``: threads of this process). Ignored for
+        an existing cluster.
 
     Returns
     -------
