@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robustwf.datafiles import data_path
-from robustwf.errors import ConfigError, check_finite, check_positive
+from robustwf.errors import ConfigError, InputError, check_finite, check_positive
 
 __all__ = [
     "Turbine",
@@ -85,15 +85,16 @@ class PitchTable:
     cp: np.ndarray  # shape (n_pitch, n_wind_speed)
     ct: np.ndarray
 
-    @property
+    @functools.cached_property
     def cp_ratio(self) -> np.ndarray:
         """``min(Cp(pitch, u) / Cp(0, u), 1)`` on the grid [-]: derating never adds power
         (above rated the FLORISSE_M table's ratio exceeds 1)."""
         return np.minimum(self.cp / self.cp[0], 1.0)
 
-    @property
+    @functools.cached_property
     def ct_ratio(self) -> np.ndarray:
-        """``min(Ct(pitch, u) / Ct(0, u), 1)`` on the grid [-]."""
+        """``min(Ct(pitch, u) / Ct(0, u), 1)`` on the grid [-] (computed once, like
+        :attr:`cp_ratio`)."""
         return np.minimum(self.ct / self.ct[0], 1.0)
 
     def ratios(self, pitch: ArrayLike, wind_speed: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -110,22 +111,45 @@ class PitchTable:
         wind_speed
             Wind speed [m/s].
         """
+        return self.ratio(pitch, wind_speed, "cp"), self.ratio(pitch, wind_speed, "ct")
+
+    def ratio(self, pitch: ArrayLike, wind_speed: ArrayLike, which: str) -> np.ndarray:
+        """One derating ratio of :meth:`ratios` [-]: of power (``"cp"``) or thrust (``"ct"``).
+
+        Parameters
+        ----------
+        pitch
+            Blade pitch [deg].
+        wind_speed
+            Wind speed [m/s].
+        which
+            ``"cp"`` or ``"ct"``.
+
+        Raises
+        ------
+        InputError
+            ``which`` is neither.
+        """
+        if which not in ("cp", "ct"):
+            raise InputError("which", "'cp' or 'ct'", which)
         p = np.clip(np.asarray(pitch, dtype=float), self.pitch_deg[0], self.pitch_deg[-1])
         u = np.clip(np.asarray(wind_speed, dtype=float), self.wind_speed[0], self.wind_speed[-1])
         p, u = np.broadcast_arrays(p, u)
         i, y0 = _cell(self.pitch_deg, p)
         j, y1 = _cell(self.wind_speed, u)
-        cp_ratio, ct_ratio = self._ratio_tables
-        return _bilinear(cp_ratio, i, j, y0, y1), _bilinear(ct_ratio, i, j, y0, y1)
+        flat = self._ratio_tables[0 if which == "cp" else 1]
+        k = i * self.wind_speed.size + j
+        return _bilinear(flat, k, self.wind_speed.size, y0, y1)
 
     @functools.cached_property
     def _ratio_tables(self) -> tuple[np.ndarray, np.ndarray]:
-        """:attr:`cp_ratio` and :attr:`ct_ratio`, computed once."""
-        return self.cp_ratio, self.ct_ratio
+        """:attr:`cp_ratio` and :attr:`ct_ratio`, flattened (row-major), computed once."""
+        return self.cp_ratio.ravel(), self.ct_ratio.ravel()
 
     def __getstate__(self) -> dict[str, Any]:
         """The fields only: the cached tables are rebuilt after unpickling."""
-        return {k: v for k, v in self.__dict__.items() if k != "_ratio_tables"}
+        cached = ("cp_ratio", "ct_ratio", "_ratio_tables")
+        return {k: v for k, v in self.__dict__.items() if k not in cached}
 
 
 def _cell(grid: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -137,11 +161,12 @@ def _cell(grid: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return i, (x - lo) / (grid[i + 1] - lo)
 
 
-def _bilinear(table: np.ndarray, i: np.ndarray, j: np.ndarray, y0: np.ndarray, y1: np.ndarray
+def _bilinear(flat: np.ndarray, k: np.ndarray, row: int, y0: np.ndarray, y1: np.ndarray
               ) -> np.ndarray:
-    """Bilinear interpolation in ``table`` in the order of scipy's ``evaluate_linear_2d``."""
-    return (table[i, j] * (1 - y0) * (1 - y1) + table[i, j + 1] * (1 - y0) * y1
-            + table[i + 1, j] * y0 * (1 - y1) + table[i + 1, j + 1] * y0 * y1)
+    """Bilinear interpolation in a row-major table ``flat`` (rows of ``row`` values; ``k`` the
+    flat index of each cell's lower corner), in the order of scipy's ``evaluate_linear_2d``."""
+    return (flat.take(k) * (1 - y0) * (1 - y1) + flat.take(k + 1) * (1 - y0) * y1
+            + flat.take(k + row) * y0 * (1 - y1) + flat.take(k + row + 1) * y0 * y1)
 
 
 @dataclass(frozen=True)
@@ -255,7 +280,7 @@ def power(
     )
     p = _interp(u_eff, turbine.wind_speed, turbine.power, 0.0)
     if turbine.pitch_table is not None and np.any(np.asarray(pitch) != 0):
-        p = p * turbine.pitch_table.ratios(pitch, u)[0]
+        p = p * turbine.pitch_table.ratio(pitch, u, "cp")
     return p
 
 
@@ -278,7 +303,7 @@ def thrust_coefficient(
     u = np.asarray(rotor_speed, dtype=float)
     ct = np.clip(_interp(u, turbine.wind_speed, turbine.ct, 1e-4), 1e-4, 0.9999)
     if turbine.pitch_table is not None and np.any(np.asarray(pitch) != 0):
-        ct = np.clip(ct * turbine.pitch_table.ratios(pitch, u)[1], 1e-4, 0.9999)
+        ct = np.clip(ct * turbine.pitch_table.ratio(pitch, u, "ct"), 1e-4, 0.9999)
     return ct * np.cos(np.deg2rad(np.asarray(yaw, dtype=float)))
 
 

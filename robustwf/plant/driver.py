@@ -43,7 +43,8 @@ class WireClient(Protocol):
         time_s
             Simulation time [s].
         values_tm
-            Per turbine: generator power [W], torque / density, thrust / density, (T, 3).
+            Per turbine: generator power [W], torque / density, thrust / density, (T, 3);
+            the driver reuses the array for the next step, so keep a copy, not the array.
         """
 
     def __enter__(self) -> WireClient:
@@ -85,7 +86,8 @@ def drive(
     plant
         The plant (entered).
     client
-        The wire client (connected).
+        The wire client (connected); it must use the values it is given before it returns
+        (they are written into one array, step after step).
     settings
         The run settings (number of steps, first time stamp).
     progress
@@ -99,11 +101,17 @@ def drive(
     rows: list[dict[str, np.ndarray]] = []
     n = settings.n_steps
     every = max(n // 20, 1)
+    values = None  # (T, 3), allocated once: the client encodes it before the next step
+    start_s = settings.start_time_s
     for k in range(n):
         m = plant.step()
         rows.append(m)
-        values = np.column_stack([m["power_W"], m["torque_per_rho"], m["thrust_per_rho"]])
-        reply = client.exchange(settings.start_time_s + float(m["time_s"]), values)
+        if values is None:
+            values = np.empty((np.size(m["power_W"]), 3))
+        values[:, 0] = m["power_W"]
+        values[:, 1] = m["torque_per_rho"]
+        values[:, 2] = m["thrust_per_rho"]
+        reply = client.exchange(start_s + float(m["time_s"]), values)
         plant.apply(reply[:, 0], reply[:, 1])
         if progress is not None and (k + 1) % every == 0:
             progress((k + 1) / n)

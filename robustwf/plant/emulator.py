@@ -186,6 +186,10 @@ class PlantEmulator(PlantBase):
         self.delay_steps_ij = np.rint(np.maximum(dx_ij, 0.0) / speed / s.dt_s).astype(int)
         self.history = int(self.delay_steps_ij.max()) + 1
         self._yaw_hist = np.zeros((self.history, n_t))
+        # per-step constants, built once
+        self._diag = np.arange(n_t)
+        self._ti_t = np.full(n_t, s.turbulence_intensity)
+        self._ti_t.flags.writeable = False
 
     def time_series_attrs(self) -> dict[str, Any]:
         """``plant`` and the physics as ``emulator_<field>`` attributes."""
@@ -213,15 +217,15 @@ class PlantEmulator(PlantBase):
         self._yaw_hist[k % self.history] = yaw_t
         lag = np.minimum(self.delay_steps_ij, k)  # (i, j): steps turbine i's wake takes to j
         rows = (k - lag) % self.history
-        yaw_ji = self._yaw_hist[rows.T, np.arange(n_t)[None, :]]  # scenario j sees yaw_i(t - lag)
-        diag = np.arange(n_t)
+        diag = self._diag
+        yaw_ji = self._yaw_hist[rows.T, diag[None, :]]  # scenario j sees yaw_i(t - lag)
         yaw_ji[diag, diag] = yaw_t
         yaw_ji = np.clip(yaw_ji, -89.0, 89.0)
 
         inflow = Inflow(
             wind_speed=wind_t,
             wind_direction=dir_t,
-            turbulence_intensity=np.full(n_t, s.turbulence_intensity),
+            turbulence_intensity=self._ti_t,
             air_density=s.air_density,
             shear_exponent=s.shear_exponent,
         )
