@@ -34,6 +34,12 @@ Profiling helpers (the numbers behind the findings in RESULTS_startup.md)::
 
     python benchmarks/startup.py imports robustwf.cli robustwf.commands.evaluate
     python benchmarks/startup.py kernels
+
+The main job alone, trees and ``--jobs`` settings alternately, each run's table checked against
+a reference ``--json`` output::
+
+    python benchmarks/startup.py main-job --variant base=/tmp/base --variant new=. \
+        --variant new-seq=.=1 --runs 3 --reference /work/baseline/acc2019.json
 """
 
 from __future__ import annotations
@@ -324,6 +330,55 @@ def kernels(args: argparse.Namespace) -> None:
         print(out.stdout.strip())
 
 
+def main_job(args: argparse.Namespace) -> None:
+    """The ``main-job`` command: ``robustwf run acc2019 --out DIR --no-figures --json`` per
+    variant (``LABEL=PATH`` tree, plus ``--jobs N`` where given as ``LABEL=PATH=N``), run
+    alternately; prints wall and CPU min / median / max and whether each run's mean farm power
+    per window equals ``--reference`` (a ``--json`` output) digit for digit."""
+    import json
+
+    reference = json.loads(Path(args.reference).read_text()) if args.reference else None
+    variants = []
+    for spec in args.variant:
+        label, path, *jobs = spec.split("=")
+        extra = ["--jobs", jobs[0]] if jobs else []
+        variants.append((label, Path(path).resolve(), extra, [], [], []))
+    loads = [load_average()]
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.runs):
+            for label, path, extra, walls, cpus, same in variants:
+                out = Path(tmp) / f"run-{label}"
+                argv = robustwf_argv() + ["run", "acc2019", "--out", str(out), "--no-figures",
+                                          "--json", *extra]
+                with tempfile.TemporaryFile() as stdout:
+                    start = time.perf_counter()
+                    proc = subprocess.Popen(argv, env=tree_env(path), stdout=stdout,
+                                            stderr=subprocess.DEVNULL)
+                    _, status, usage = os.wait4(proc.pid, 0)
+                    walls.append(time.perf_counter() - start)
+                    cpus.append(usage.ru_utime + usage.ru_stime)
+                    if os.waitstatus_to_exitcode(status) != 0:
+                        raise RuntimeError(f"robustwf run ({label}) failed")
+                    stdout.seek(0)
+                    result = json.loads(stdout.read())
+                if reference is not None:
+                    same.append(all(
+                        result["controllers"][n]["mean_farm_power_W"] == c["mean_farm_power_W"]
+                        for n, c in reference["controllers"].items()))
+            print(f"round {r + 1}/{args.runs} done (load {load_average()})", file=sys.stderr)
+    loads.append(load_average())
+    print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, "
+          f"1-minute load {loads[0]} at the start, {loads[1]} at the end\n")
+    print("| variant | runs | wall min [s] | median [s] | max [s] | CPU median [s] | "
+          "= reference |")
+    print("|---|---|---|---|---|---|---|")
+    for label, _path, extra, walls, cpus, same in variants:
+        equal = ("-" if reference is None else "yes" if all(same) else "NO")
+        print(f"| {label} {' '.join(extra)} | {len(walls)} | {min(walls):.1f} | "
+              f"{statistics.median(walls):.1f} | {max(walls):.1f} | "
+              f"{statistics.median(cpus):.1f} | {equal} |")
+
+
 def main() -> None:
     """Parse the arguments and run the chosen command (``time`` by default)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -347,8 +402,14 @@ def main() -> None:
     k.add_argument("--pythonpath", default=str(ROOT))
     k.add_argument("--runs", type=int, default=3)
     k.set_defaults(func=kernels)
+    m = sub.add_parser("main-job", help="alternate timings of `robustwf run acc2019`")
+    m.add_argument("--variant", action="append", required=True,
+                   help="LABEL=PATH or LABEL=PATH=JOBS (repeatable)")
+    m.add_argument("--runs", type=int, default=3)
+    m.add_argument("--reference", help="a `robustwf run acc2019 --json` output to compare with")
+    m.set_defaults(func=main_job)
     argv = sys.argv[1:]
-    if not argv or argv[0] not in ("time", "imports", "kernels", "-h", "--help"):
+    if not argv or argv[0] not in ("time", "imports", "kernels", "main-job", "-h", "--help"):
         argv = ["time", *argv]
     args = parser.parse_args(argv)
     args.func(args)
