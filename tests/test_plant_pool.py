@@ -81,3 +81,14 @@ def test_the_pool_process_ends_when_its_input_closes():
                             env=_plant_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE)
     out, _ = proc.communicate(b"", timeout=60)
     assert proc.returncode == 0 and out == b""
+
+
+def test_the_shared_pool_is_reused_and_replaced_once_closed():
+    from robustwf.plant.pool import shared_pool
+
+    first = shared_pool(_plant_env())
+    assert shared_pool() is first and first.alive
+    first.close()
+    assert not first.alive
+    second = shared_pool(_plant_env())
+    assert second is not first and second.alive
