@@ -22,10 +22,9 @@ import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
-import xarray as xr
 
 from robustwf.cases import Case
 from robustwf.control import VARIANTS, ControllerSettings, UpdateRecord, WindFarmController
@@ -34,6 +33,11 @@ from robustwf.link.server import LinkServer
 from robustwf.plant.base import RunSettings
 from robustwf.plant.registry import PLANTS, PlantEntry, get_plant
 
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from robustwf.plant.pool import PlantPool
+
 __all__ = [
     "WINDOWS",
     "PAPER_TABLE_MW",
@@ -41,6 +45,7 @@ __all__ = [
     "run_closed_loop",
     "run_benchmark",
     "window_means",
+    "default_jobs",
     "PLANTS",
 ]
 
@@ -63,27 +68,38 @@ PAPER_TABLE_MW = {
 }
 
 
-def _start_plant(args_path: Path, log_path: Path, **kwargs: Any) -> subprocess.Popen:
+def _plant_env() -> dict[str, str]:
+    """The environment of a plant process: this one's, with this robustwf's folder leading
+    ``PYTHONPATH``."""
+    import robustwf
+
+    env = dict(os.environ)
+    root = str(Path(robustwf.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    return env
+
+
+def _start_plant(args_path: Path, log_path: Path, pool: PlantPool | None = None,
+                 **kwargs: Any) -> Any:
     """Start ``python -m robustwf.plant`` on the keywords of
     :func:`robustwf.plant.driver.run_plant`, pickled to ``args_path``.
 
     A fresh interpreter (not :mod:`multiprocessing`), so that a closed loop also runs inside a
     daemonic process such as a dask worker; it imports this robustwf (its folder leads
-    ``PYTHONPATH``) and writes its console output to ``log_path``.
+    ``PYTHONPATH``) and writes its console output to ``log_path``. With a ``pool`` the plant
+    is a child forked by the pool's process instead (:mod:`robustwf.plant.pool`), which has
+    already imported the plant side.
     """
-    import robustwf
-
     args_path.write_bytes(pickle.dumps(kwargs))
-    env = dict(os.environ)
-    root = str(Path(robustwf.__file__).resolve().parent.parent)
-    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    if pool is not None:
+        return pool.start(args_path, log_path)
     with open(log_path, "wb") as log:
         return subprocess.Popen([sys.executable, "-m", "robustwf.plant", str(args_path)],
-                                env=env, stdin=subprocess.DEVNULL, stdout=log,
+                                env=_plant_env(), stdin=subprocess.DEVNULL, stdout=log,
                                 stderr=subprocess.STDOUT)
 
 
-def _stop(proc: subprocess.Popen | None) -> None:
+def _stop(proc: Any) -> None:
     """Terminate the plant process if it still runs (killed after 10 s)."""
     if proc is not None and proc.poll() is None:
         proc.terminate()
@@ -168,6 +184,7 @@ def run_closed_loop(
     progress: Callable[[str, float], None] | None = None,
     timeout_s: float = 600.0,
     plant_options: Any = None,
+    pool: PlantPool | None = None,
 ) -> ClosedLoopRun:
     """Run one controller variant in closed loop over a loopback ZeroMQ link.
 
@@ -201,6 +218,9 @@ def run_closed_loop(
         (:class:`~robustwf.plant.emulator.EmulatorPhysics`,
         :class:`~robustwf.plant.foxes_plant.FoxesSettings`); default its defaults (or the
         physics of an ``EmulatorSettings``).
+    pool
+        A :class:`~robustwf.plant.pool.PlantPool` to fork the plant from (its imports are paid
+        once for many runs); ``None`` starts a plant process of its own.
     """
     import tempfile
 
@@ -240,7 +260,7 @@ def run_closed_loop(
     log_path = folder / f".{variant}_plant.log"
     proc = None
     try:
-        proc = _start_plant(args_path, log_path, plant=entry, address=server.endpoint,
+        proc = _start_plant(args_path, log_path, pool, plant=entry, address=server.endpoint,
                             farm=case.farm, settings=run_settings, plant_settings=own,
                             out=str(plant_path))
         n_total = run_settings.n_steps
@@ -269,6 +289,8 @@ def run_closed_loop(
         log_path.unlink(missing_ok=True)
         server.stop()
         thread.join(30.0)
+    import xarray as xr
+
     stats = server.statistics()
     with xr.open_dataset(plant_path, engine="h5netcdf") as ds:
         plant_ds = ds.load()
@@ -309,6 +331,57 @@ def _print_progress(variant: str, fraction: float) -> None:
     sys.stderr.flush()
 
 
+class _JointProgress:
+    """Progress of runs that go on at the same time: on a terminal one line with every run's
+    percentage, rewritten in place; otherwise a line per run every 25 % (logs, CI).
+
+    Parameters
+    ----------
+    variants
+        The runs, in the order shown.
+    """
+
+    def __init__(self, variants: tuple[str, ...]):
+        self._fractions = dict.fromkeys(variants, 0.0)
+        self._quarters = dict.fromkeys(variants, 0)
+        self._lock = threading.Lock()
+        self._tty = sys.stderr.isatty()
+
+    def __call__(self, variant: str, fraction: float) -> None:
+        """Report one run's fraction done.
+
+        Parameters
+        ----------
+        variant
+            The run.
+        fraction
+            Its fraction done [-].
+        """
+        with self._lock:
+            self._fractions[variant] = fraction
+            if not self._tty:
+                quarter = int(fraction * 4)
+                if self._quarters[variant] != quarter:
+                    self._quarters[variant] = quarter
+                    sys.stderr.write(f"{variant:>12}: {100 * fraction:5.1f} %\n")
+                return
+            line = "  ".join(f"{v} {100 * f:5.1f} %" for v, f in self._fractions.items())
+            done = all(f >= 1.0 for f in self._fractions.values())
+            sys.stderr.write(f"\r{line}" + ("\n" if done else ""))
+            sys.stderr.flush()
+
+
+def default_jobs() -> int:
+    """Runs of :func:`run_benchmark` at the same time by default: ``min(4, 2 x cores)``.
+
+    A closed loop in lockstep keeps about one core half busy (the plant waits for the
+    controller's reply, the controller for the next request), so two runs per core fill the
+    cores: on 2 cores the four controllers of ``robustwf run acc2019`` took 32 s with 2 at a
+    time and 21 s with 4 (benchmarks/RESULTS_startup.md).
+    """
+    return max(1, min(4, 2 * (os.cpu_count() or 1)))
+
+
 def run_benchmark(
     case: Case,
     variants: tuple[str, ...] = VARIANTS,
@@ -318,8 +391,15 @@ def run_benchmark(
     plant: str | PlantEntry = "emulator",
     show_progress: bool = True,
     plant_options: Any = None,
+    jobs: int | None = None,
 ) -> dict[str, ClosedLoopRun]:
     """Run several controller variants on the same seeded inflow.
+
+    With ``jobs`` > 1 up to ``jobs`` variants run at the same time, each with its own link
+    server (a thread of this process) and plant process; every run is seeded alike and
+    answered in lockstep, so the results equal those of ``jobs=1`` (one after another). The
+    plants are forked from one :class:`~robustwf.plant.pool.PlantPool` where the platform
+    allows, so the plant side's imports are paid once.
 
     Parameters
     ----------
@@ -339,23 +419,45 @@ def run_benchmark(
         Show each run's progress on standard error.
     plant_options
         The plant's own settings, as for :func:`run_closed_loop`.
+    jobs
+        Variants run at the same time (default :func:`default_jobs`: ``min(4, 2 x cores)``);
+        1 runs them one after another.
 
     Returns
     -------
     dict
-        The run of each variant.
+        The run of each variant, in the order of ``variants``.
+
+    Raises
+    ------
+    InputError
+        ``jobs`` is not a positive integer.
     """
-    runs = {}
-    for variant in variants:
-        settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
-        runs[variant] = run_closed_loop(
-            case,
-            variant,
-            emulator,
-            settings,
-            out_dir,
-            plant,
-            _print_progress if show_progress else None,
-            plant_options=plant_options,
-        )
-    return runs
+    jobs = default_jobs() if jobs is None else jobs
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise InputError("jobs", "a positive integer", jobs)
+    variants = tuple(variants)
+    concurrent = jobs > 1 and len(variants) > 1
+    if not show_progress:
+        progress = None
+    else:
+        progress = _JointProgress(variants) if concurrent else _print_progress
+
+    from robustwf.plant.pool import PlantPool, pool_supported
+
+    with contextlib.ExitStack() as stack:
+        pool = stack.enter_context(PlantPool(_plant_env())) if pool_supported() else None
+
+        def one(variant: str) -> ClosedLoopRun:
+            settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
+            return run_closed_loop(case, variant, emulator, settings, out_dir, plant, progress,
+                                   plant_options=plant_options, pool=pool)
+
+        if not concurrent:
+            return {variant: one(variant) for variant in variants}
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=min(jobs, len(variants)),
+                                thread_name_prefix="closed-loop") as executor:
+            futures = {variant: executor.submit(one, variant) for variant in variants}
+            return {variant: futures[variant].result() for variant in variants}

@@ -33,10 +33,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
-import xarray as xr
 
 from robustwf.conventions import yaw_from_heading
 from robustwf.errors import ConfigError, InputError
@@ -46,6 +45,9 @@ from robustwf.plant.inflow import InflowRealisation
 from robustwf.plant.outputs import plant_time_series, rotor_loads, turbine_outputs, yaw_actuator
 from robustwf.solver import Controls, Inflow, RotorGrid, evaluate
 from robustwf.wake.models import get_model
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = [
     "EmulatorPhysics",
@@ -184,6 +186,10 @@ class PlantEmulator(PlantBase):
         self.delay_steps_ij = np.rint(np.maximum(dx_ij, 0.0) / speed / s.dt_s).astype(int)
         self.history = int(self.delay_steps_ij.max()) + 1
         self._yaw_hist = np.zeros((self.history, n_t))
+        # per-step constants, built once
+        self._diag = np.arange(n_t)
+        self._ti_t = np.full(n_t, s.turbulence_intensity)
+        self._ti_t.flags.writeable = False
 
     def time_series_attrs(self) -> dict[str, Any]:
         """``plant`` and the physics as ``emulator_<field>`` attributes."""
@@ -211,15 +217,15 @@ class PlantEmulator(PlantBase):
         self._yaw_hist[k % self.history] = yaw_t
         lag = np.minimum(self.delay_steps_ij, k)  # (i, j): steps turbine i's wake takes to j
         rows = (k - lag) % self.history
-        yaw_ji = self._yaw_hist[rows.T, np.arange(n_t)[None, :]]  # scenario j sees yaw_i(t - lag)
-        diag = np.arange(n_t)
+        diag = self._diag
+        yaw_ji = self._yaw_hist[rows.T, diag[None, :]]  # scenario j sees yaw_i(t - lag)
         yaw_ji[diag, diag] = yaw_t
         yaw_ji = np.clip(yaw_ji, -89.0, 89.0)
 
         inflow = Inflow(
             wind_speed=wind_t,
             wind_direction=dir_t,
-            turbulence_intensity=np.full(n_t, s.turbulence_intensity),
+            turbulence_intensity=self._ti_t,
             air_density=s.air_density,
             shear_exponent=s.shear_exponent,
         )

@@ -10,12 +10,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import xarray as xr
-
 from robustwf.errors import InputError
 
 if TYPE_CHECKING:
+    import numpy as np
+    import xarray as xr
+
     from robustwf.cases import Case
 
 __all__ = [
@@ -188,6 +188,8 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
         (update, turbine) [deg]; ``run_wall_s`` [s]; with ``time_series`` also
         ``farm_power_W`` (time,) [W].
     """
+    import numpy as np
+
     from robustwf.closed_loop import run_closed_loop, window_means
     from robustwf.control import ControllerSettings
     from robustwf.estimation.base import controller_settings
@@ -199,7 +201,7 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
     settings = ControllerSettings.from_case(c, variant=variant,
                                             **{**(controller or {}), "seed": int(seed)})
     run = run_closed_loop(c, variant, run_settings, settings, out_dir=None,
-                          timeout_s=timeout_s, plant_options=physics)
+                          timeout_s=timeout_s, plant_options=physics, pool=_pool())
     n_u = len(run.updates) if n_expected_updates is None else int(n_expected_updates)
     if len(run.updates) > n_u:
         raise InputError("n_expected_updates", f"at least the {len(run.updates)} updates of "
@@ -233,6 +235,16 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
     return out
 
 
+def _pool() -> Any:
+    """The process's shared plant pool (:func:`robustwf.plant.pool.shared_pool`), so that a
+    worker's cases after the first skip the plant side's imports; ``None`` without
+    :func:`os.fork`."""
+    from robustwf.closed_loop import _plant_env
+    from robustwf.plant.pool import pool_supported, shared_pool
+
+    return shared_pool(_plant_env()) if pool_supported() else None
+
+
 def mean_ci(da: xr.DataArray, dim: str, level: float = 0.95) -> xr.Dataset:
     """Mean over ``dim`` with a Student-t confidence interval of the mean.
 
@@ -251,6 +263,8 @@ def mean_ci(da: xr.DataArray, dim: str, level: float = 0.95) -> xr.Dataset:
         ``mean``, ``ci_low``, ``ci_high``, ``std`` (sample standard deviation) and ``n``
         (samples used); the interval is NaN with fewer than two samples.
     """
+    import numpy as np
+    import xarray as xr
     from scipy import stats
 
     if not 0 < level < 1:
