@@ -36,9 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robustwf.errors import InputError
+from robustwf.errors import InputError, check_count
 from robustwf.optimization.problem import YawProblem
-from robustwf.optimization.settings import FastSolverSettings, check_count
+from robustwf.optimization.settings import FastSolverSettings
 
 __all__ = ["SolverOutput", "refine", "solve_fast", "sweep"]
 
