@@ -17,8 +17,10 @@ from robustwf.errors import InputError
 from robustwf.farm import Farm
 from robustwf.solver import (
     Controls,
+    CubatureGrid,
     FarmResult,
     Inflow,
+    PolarGrid,
     RotorGrid,
     _param_matrix,
     evaluate,
@@ -38,7 +40,7 @@ def sample_points(
     controls: Controls | None = None,
     model: str | WakeModel | None = None,
     params: ArrayLike | None = None,
-    rotor_grid: RotorGrid | None = None,
+    rotor_grid: RotorGrid | CubatureGrid | PolarGrid | None = None,
     result: FarmResult | None = None,
 ) -> np.ndarray:
     """Streamwise wind speed [m/s] at points (x, y, z) [m] of the farm frame, shape (S, N).

@@ -15,7 +15,6 @@ the root sum of squares of ``deficit * u_initial`` (Katic et al. 1986).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -26,8 +25,18 @@ from robustwf.errors import InputError
 from robustwf.farm import Farm
 from robustwf.turbine import power as turbine_power
 from robustwf.wake.models import WakeModel, get_model
+from robustwf.wake.rotor_grids import CubatureGrid, PolarGrid, RotorGrid
 
-__all__ = ["Inflow", "Controls", "RotorGrid", "FarmResult", "evaluate", "rotate_to_wind_frame"]
+__all__ = [
+    "Inflow",
+    "Controls",
+    "RotorGrid",
+    "CubatureGrid",
+    "PolarGrid",
+    "FarmResult",
+    "evaluate",
+    "rotate_to_wind_frame",
+]
 
 
 def _as_1d(name: str, value: ArrayLike) -> np.ndarray:
@@ -117,53 +126,14 @@ class Controls:
 
 
 @dataclass(frozen=True)
-class RotorGrid:
-    """Square grid of ``n x n`` rotor points spanning ``+-radius_ratio * R``.
-
-    The defaults are FLORIS's ``TurbineGrid`` (n = 3, radius_ratio = 0.5).
-
-    Parameters
-    ----------
-    n
-        Points per side.
-    radius_ratio
-        Half-width of the grid as a fraction of the rotor radius R.
-    """
-
-    n: int = 3
-    radius_ratio: float = 0.5
-
-    def offsets(self, diameter: float) -> tuple[np.ndarray, np.ndarray]:
-        """Lateral and vertical offsets of the P = n*n points [m], each shape (P,).
-
-        Parameters
-        ----------
-        diameter
-            Rotor diameter [m].
-        """
-        if not (isinstance(self.n, (int, np.integer)) and self.n >= 1):
-            raise InputError("rotor_grid.n", "a positive integer", self.n)
-        return _square_grid(int(self.n), float(self.radius_ratio), float(diameter))
-
-
-@lru_cache(maxsize=64)
-def _square_grid(n: int, radius_ratio: float, diameter: float) -> tuple[np.ndarray, np.ndarray]:
-    half = radius_ratio * diameter / 2.0
-    line = np.zeros(1) if n == 1 else np.linspace(-half, half, n)
-    dy, dz = np.meshgrid(line, line, indexing="ij")
-    dy.flags.writeable = False
-    dz.flags.writeable = False
-    return dy.ravel(), dz.ravel()
-
-
-@dataclass(frozen=True)
 class FarmResult:
     """Result of :func:`evaluate`; turbine arrays are (S, T) in the farm's turbine order.
 
     Parameters
     ----------
     rotor_speed
-        Rotor-averaged (cubic mean) speed [m/s].
+        Rotor-averaged speed of the power [m/s]: the cubic mean over the rotor grid with its
+        power weights (:meth:`robustwf.wake.rotor_grids.RotorGrid.averaging`).
     turbulence_intensity
         Turbine (rotor) turbulence intensity [-].
     thrust_coefficient
@@ -179,7 +149,9 @@ class FarmResult:
     model
         The wake model's name.
     extra
-        Further outputs by name, empty unless a caller adds some.
+        Further outputs by name: ``thrust_speed`` (S, T) [m/s], the rotor average the thrust
+        table was read at, where the grid's thrust average differs from its power average
+        (``CubatureGrid(average="floris")``); otherwise empty unless a caller adds some.
     """
 
     rotor_speed: np.ndarray
@@ -333,7 +305,7 @@ def evaluate(
     inflow: Inflow | None = None,
     controls: Controls | None = None,
     model: str | WakeModel | None = None,
-    rotor_grid: RotorGrid | None = None,
+    rotor_grid: RotorGrid | CubatureGrid | PolarGrid | None = None,
     params: ArrayLike | None = None,
 ) -> FarmResult:
     """Evaluate the steady-state surrogate for every scenario.
@@ -352,7 +324,8 @@ def evaluate(
         A wake model or the name of a registered formulation (``"bastankhah2016"``, default;
         ``"floris-gauss"``; :func:`robustwf.wake.registry.names`).
     rotor_grid
-        Rotor points for rotor averaging (default 3 x 3 within +-D/4).
+        Rotor points and weights for rotor averaging (:mod:`robustwf.wake.rotor_grids`;
+        default the 3 x 3 square within +-D/4).
     params
         Optional wake parameters per scenario, shape (S, N) with N the formulation's
         ``n_params`` (10 for both shipped ones), in the order of
@@ -380,6 +353,7 @@ def evaluate(
     order = np.argsort(xr_st, axis=1, kind="stable")
 
     dy_p, dz_p = rotor_grid.offsets(diameter)
+    w_ct_p, ct_cubic, w_pw_p = rotor_grid.averaging()
     z_ref = hub if inflow.reference_height is None else inflow.reference_height
     profile_p = ((hub + dz_p) / z_ref) ** inflow.shear_exponent
     u_init_sp = u_s[:, None] * profile_p[None, :]
@@ -389,7 +363,7 @@ def evaluate(
         pitch_grid, pws_grid, ct_ratio = np.zeros(1), np.zeros(1), np.ones((1, 1))
     else:
         pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
-    out = [np.empty((n_s, n_t)) for _ in range(4)]
+    out = [np.empty((n_s, n_t)) for _ in range(5)]
     formulation = model.formulation
     formulation.pieces.sweep(
         np.array(params_sn, order="C"),
@@ -401,6 +375,9 @@ def evaluate(
         u_init_sp,
         dy_p,
         dz_p,
+        w_ct_p,
+        bool(ct_cubic),
+        w_pw_p,
         ti_s,
         float(diameter),
         float(formulation.ti_range),
@@ -411,7 +388,7 @@ def evaluate(
         np.ascontiguousarray(ct_ratio),
         *out,
     )
-    rotor_speed, ct_st, ai_st, ti_st = out
+    rotor_speed, thrust_speed, ct_st, ai_st, ti_st = out
     power_st = turbine_power(turbine, rotor_speed, yaw_st, pitch_st, inflow.air_density)
 
     return FarmResult(
@@ -426,4 +403,5 @@ def evaluate(
         wind_direction=wd_s,
         ambient_ti=ti_s,
         model=model.name,
+        extra={} if ct_cubic and w_ct_p is w_pw_p else {"thrust_speed": thrust_speed},
     )

@@ -176,7 +176,7 @@ class PlantEmulator(PlantBase):
         self.physics = physics
         s, ph = settings, physics
         self.model = get_model(ph.model, ph.params)
-        self.rotor_grid = RotorGrid(ph.rotor_points, ph.rotor_radius_ratio)
+        self.rotor_grid = RotorGrid(ph.rotor_points, ph.rotor_radius_ratio, allow_outside_disc=True)
         n_t = farm.n_turbines
         xw_t = self.wind_frame_x_t
         dx_ij = xw_t[None, :] - xw_t[:, None]  # x_j - x_i

@@ -10,8 +10,8 @@ the sources of :mod:`robustwf.wake` and of the modules defining the pieces, so t
 formulation is compiled again instead of loaded stale.
 
 The sweep solves all S scenarios in one call. For each scenario the turbines arrive sorted from
-upstream to downstream; for k = 0 .. T-1 the k-th turbine's rotor speed (cubic mean over P
-rotor points) is final, its thrust and induction follow, and its wake -- deficit and added
+upstream to downstream; for k = 0 .. T-1 the k-th turbine's rotor speed (weighted cubic mean
+over P rotor points) is final, its thrust and induction follow, and its wake -- deficit and added
 turbulence -- is applied to every turbine after it; the deficits combine as the formulation
 says (the Katic root sum of squares of ``deficit * u_initial`` for both registered ones).
 """
@@ -98,6 +98,9 @@ def _sweep(
     u_init_sp,
     dy_p,
     dz_p,
+    w_ct_p,
+    ct_cubic,
+    w_pw_p,
     ti_s,
     diameter,
     ti_range,
@@ -107,6 +110,7 @@ def _sweep(
     pws_grid,
     ct_ratio,
     rotor_speed,
+    thrust_speed,
     ct_out,
     ai_out,
     ti_out,
@@ -130,6 +134,10 @@ def _sweep(
         Free-stream speed at the rotor points [m/s], (S, P).
     dy_p, dz_p
         Rotor-point offsets from the hub [m], (P,).
+    w_ct_p, ct_cubic, w_pw_p
+        Rotor averaging (:meth:`robustwf.wake.rotor_grids.RotorGrid.averaging`): weights of the
+        thrust average (P,), whether it is a cubic mean (else arithmetic), and weights of the
+        cubic mean of the power (P,) [-].
     ti_s
         Ambient turbulence intensity [-], (S,).
     diameter
@@ -140,14 +148,19 @@ def _sweep(
         The thrust table, as for :func:`ct_lookup`.
     pitch_grid, pws_grid, ct_ratio
         The Ct derating table, as for :func:`ct_lookup`.
-    rotor_speed, ct_out, ai_out, ti_out
-        Outputs, (S, T): rotor speed [m/s], thrust coefficient, axial induction and
-        turbulence intensity [-].
+    rotor_speed, thrust_speed, ct_out, ai_out, ti_out
+        Outputs, (S, T): rotor speed of the power and of the thrust [m/s], thrust coefficient,
+        axial induction and turbulence intensity [-].
     """
     n_s, n_t = x_st.shape
     n_p = dy_p.size
     n_q = n_p if pieces.per_point_ti else 1
     lateral = pieces.ti_lateral_reach * diameter
+    wsum_ct = 0.0
+    wsum_pw = 0.0
+    for p in range(n_p):
+        wsum_ct += w_ct_p[p]
+        wsum_pw += w_pw_p[p]
     wake = np.empty((n_t, n_p))
     ti = np.empty((n_t, n_q))
     for s in range(n_s):
@@ -158,17 +171,22 @@ def _sweep(
         for k in range(n_t):
             ik = order[s, k]
             acc = 0.0
+            acc_ct = 0.0
             for p in range(n_p):
                 u = u_init_sp[s, p] - pieces.combined_deficit(wake[k, p])
-                acc += u * u * u
-            rs = np.cbrt(acc / n_p)
+                u3 = u * u * u
+                acc += w_pw_p[p] * u3
+                acc_ct += w_ct_p[p] * (u3 if ct_cubic else u)
+            rs = np.cbrt(acc / wsum_pw)
+            rs_ct = np.cbrt(acc_ct / wsum_ct) if ct_cubic else acc_ct / wsum_ct
             yaw = yaw_st[s, ik]
             ct, ai = pieces.thrust(
-                ct_lookup(rs, yaw, pitch_st[s, ik], ws_tab, ct_tab, pitch_grid, pws_grid,
+                ct_lookup(rs_ct, yaw, pitch_st[s, ik], ws_tab, ct_tab, pitch_grid, pws_grid,
                           ct_ratio),
                 yaw,
             )
             rotor_speed[s, ik] = rs
+            thrust_speed[s, ik] = rs_ct
             ct_out[s, ik] = ct
             ai_out[s, ik] = ai
             tsum = 0.0
@@ -328,9 +346,10 @@ def _specialise(template: Callable, p: Pieces) -> Callable:
 def make_sweep(p: Pieces) -> Callable:
     """The compiled sweep of :func:`robustwf.solver.evaluate` for one set of pieces.
 
-    Called as ``sweep(params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p, ti_s,
-    diameter, ti_range, ws_tab, ct_tab, pitch_grid, pws_grid, ct_ratio, rotor_speed, ct_out,
-    ai_out, ti_out)``; it solves every scenario in place (the four outputs, (S, T)).
+    Called as ``sweep(params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p,
+    w_ct_p, ct_cubic, w_pw_p, ti_s, diameter, ti_range, ws_tab, ct_tab, pitch_grid, pws_grid,
+    ct_ratio, rotor_speed, thrust_speed, ct_out, ai_out, ti_out)``; it solves every scenario in
+    place (the five outputs, (S, T)).
 
     Parameters
     ----------
