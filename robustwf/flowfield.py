@@ -81,6 +81,8 @@ def sample_points(
         np.ascontiguousarray(result.yaw),
         result.thrust_coefficient,
         result.turbulence_intensity,
+        np.ascontiguousarray(result.extra.get("effective_yaw", result.yaw)),
+        result.extra.get("deflection_ti", result.turbulence_intensity),
         xq,
         yq,
         zp,

@@ -151,7 +151,10 @@ class FarmResult:
     extra
         Further outputs by name: ``thrust_speed`` (S, T) [m/s], the rotor average the thrust
         table was read at, where the grid's thrust average differs from its power average
-        (``CubatureGrid(average="floris")``); otherwise empty unless a caller adds some.
+        (``CubatureGrid(average="floris")``); for a formulation with transverse velocities
+        (``floris-gch``) ``effective_yaw`` [deg] and ``deflection_ti`` [-], (S, T), the steered
+        yaw and the TI before yaw-added mixing its deflection used; otherwise empty unless a
+        caller adds some.
     """
 
     rotor_speed: np.ndarray
@@ -300,6 +303,16 @@ def _param_matrix(model: WakeModel, n_s: int, params: ArrayLike | None) -> np.nd
     return np.broadcast_to(arr, (n_s, n_par))
 
 
+def _floris_hub_x(farm: Farm, wind_direction: np.ndarray, n_p: int) -> tuple[np.ndarray, ...]:
+    """Wind-frame x [m] of the rotors as FLORIS 4.7 computes them, (S, T) each: rotated by
+    ``(wd - 270) % 360`` deg, and as the mean of the P equal x of a rotor's points (which may
+    round differently); the transverse velocities' ``dx >= 0`` test depends on those bits."""
+    theta = np.radians((wind_direction - 270.0) % 360.0)[:, None]
+    xc, yc = (farm.x.min() + farm.x.max()) / 2.0, (farm.y.min() + farm.y.max()) / 2.0
+    xf = (farm.x[None, :] - xc) * np.cos(theta) - (farm.y[None, :] - yc) * np.sin(theta) + xc
+    return xf, np.repeat(xf[:, :, None], n_p, axis=2).mean(axis=2)
+
+
 def evaluate(
     farm: Farm,
     inflow: Inflow | None = None,
@@ -350,20 +363,27 @@ def evaluate(
     diameter, hub = turbine.rotor_diameter, turbine.hub_height
 
     xr_st, yr_st = rotate_to_wind_frame(farm.x, farm.y, wd_s)
-    order = np.argsort(xr_st, axis=1, kind="stable")
-
     dy_p, dz_p = rotor_grid.offsets(diameter)
+    xf_st, xm_st = _floris_hub_x(farm, wd_s, dy_p.size)
+    if model.formulation.pieces.transverse:
+        # turbines side by side see each other's transverse field in FLORIS's order only
+        order = np.argsort(xf_st, axis=1)
+    else:
+        order = np.argsort(xr_st, axis=1, kind="stable")
     w_ct_p, ct_cubic, w_pw_p = rotor_grid.averaging()
     z_ref = hub if inflow.reference_height is None else inflow.reference_height
+    shear = float(inflow.shear_exponent)
     profile_p = ((hub + dz_p) / z_ref) ** inflow.shear_exponent
     u_init_sp = u_s[:, None] * profile_p[None, :]
+    # FLORIS's dudz_initial: U alpha (1/z_ref)**alpha z**(alpha - 1)
+    dudz_sp = u_s[:, None] * (shear * (1.0 / z_ref) ** shear * (hub + dz_p) ** (shear - 1.0))
 
     pt = turbine.pitch_table
     if pt is None:
         pitch_grid, pws_grid, ct_ratio = np.zeros(1), np.zeros(1), np.ones((1, 1))
     else:
         pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
-    out = [np.empty((n_s, n_t)) for _ in range(5)]
+    out = [np.empty((n_s, n_t)) for _ in range(7)]
     formulation = model.formulation
     formulation.pieces.sweep(
         np.array(params_sn, order="C"),
@@ -386,9 +406,17 @@ def evaluate(
         pitch_grid,
         pws_grid,
         np.ascontiguousarray(ct_ratio),
+        dudz_sp,
+        float(hub),
+        shear,
+        xf_st,
+        xm_st,
         *out,
     )
-    rotor_speed, thrust_speed, ct_st, ai_st, ti_st = out
+    rotor_speed, thrust_speed, ct_st, ai_st, ti_st, yaw_eff_st, ti_pre_st = out
+    extra = {} if ct_cubic and w_ct_p is w_pw_p else {"thrust_speed": thrust_speed}
+    if formulation.pieces.transverse:
+        extra.update(effective_yaw=yaw_eff_st, deflection_ti=ti_pre_st)
     power_st = turbine_power(turbine, rotor_speed, yaw_st, pitch_st, inflow.air_density)
 
     return FarmResult(
@@ -403,5 +431,5 @@ def evaluate(
         wind_direction=wd_s,
         ambient_ti=ti_s,
         model=model.name,
-        extra={} if ct_cubic and w_ct_p is w_pw_p else {"thrust_speed": thrust_speed},
+        extra=extra,
     )

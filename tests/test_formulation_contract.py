@@ -150,7 +150,14 @@ def test_a_lone_turbine_sees_the_free_stream(formulation, ws):
     r = evaluate(Farm([0.0], [0.0], T5), Inflow(ws, 270.0, 0.07, shear_exponent=0.0),
                  model=model_of(formulation))
     assert r.rotor_speed[0, 0] == pytest.approx(ws, rel=1e-14)
-    assert r.turbulence_intensity[0, 0] == pytest.approx(0.07, rel=1e-14)
+    if formulation.pieces.transverse:
+        # FLORIS's GCH: the rotor's own vortices add yaw-added mixing to its TI (none without
+        # the mixing)
+        mixing = formulation.selected.get("yaw_added_recovery", "on") == "on"
+        assert (r.turbulence_intensity[0, 0] > 0.07) == mixing
+        assert r.turbulence_intensity[0, 0] >= 0.07
+    else:
+        assert r.turbulence_intensity[0, 0] == pytest.approx(0.07, rel=1e-14)
     assert r.model == formulation.name
 
 
@@ -194,14 +201,20 @@ def test_centre_line_deficit_decays_downstream(formulation, yaw):
 
 @EVERY
 def test_mirrored_layout_and_yaw_mirror_the_result(formulation):
-    m = model_of(formulation, without_offsets(formulation))
+    """Exact without transverse velocities; with them (GCH) the wake-rotation vortex turns one
+    way whatever the yaw, so the test removes it (a huge tip-speed ratio) and allows for FLORIS's
+    0.001 m offset of the vortex axes."""
+    params, rtol = without_offsets(formulation), 1e-12
+    if formulation.pieces.transverse:
+        params, rtol = replace(params, tip_speed_ratio=1e12), 1e-6
+    m = model_of(formulation, params)
     x, y = np.array([0.0, 700.0, 1400.0, 1450.0]), np.array([0.0, 90.0, -50.0, 300.0])
     inflow = Inflow([8.0, 11.0], 270.0, [0.06, 0.1])
     yaw = np.array([[25.0, -10.0, 0.0, 5.0], [-15.0, 20.0, 10.0, 0.0]])
     a = evaluate(Farm(x, y, T5), inflow, Controls(yaw), model=m)
     b = evaluate(Farm(x, -y, T5), inflow, Controls(-yaw), model=m)
-    np.testing.assert_allclose(b.power, a.power, rtol=1e-12)
-    np.testing.assert_allclose(b.turbulence_intensity, a.turbulence_intensity, rtol=1e-12)
+    np.testing.assert_allclose(b.power, a.power, rtol=rtol)
+    np.testing.assert_allclose(b.turbulence_intensity, a.turbulence_intensity, rtol=rtol)
 
 
 @EVERY

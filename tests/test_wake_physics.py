@@ -305,7 +305,7 @@ def test_parameter_sets_hold_their_sources_values():
         assert lo <= getattr(BP, name) <= hi, name
     for sets in PARAMETER_SETS.values():
         for p in sets.values():
-            assert WakeParams.from_dict(p.to_dict()) == p
+            assert type(p).from_dict(p.to_dict()) == p
 
 
 def test_with_overrides_replaces_and_rejects_unknown_keys():

@@ -33,6 +33,27 @@ piece                     call and result
 ``in_wake_deficit``       speed deficit [m/s] above which a rotor point counts as a hit
 ========================  ==================================================================
 
+Transverse velocities (``transverse=True``, FLORIS's Gauss-Curl hybrid): the sweep then keeps
+the lateral and vertical velocities ``v, w`` [m/s] at every rotor point, and four more pieces act
+(``u_rotor`` is the unweighted cubic mean of the source's rotor points, ``u_inf`` the mean free
+stream over the rotor points, ``z`` a height above ground [m]):
+
+========================  ==================================================================
+``transverse_source``     ``(prm, yaw, ct, ai, u_rotor, u_inf, diameter, hub, shear) -> tsrc``:
+                          the vortex strengths of a source
+``transverse_velocity``   ``(tsrc, dx, dy, z, hub, diameter, u_inf, dudz) -> (v, w)`` [m/s]
+                          induced by a source at a point ``dx >= 0`` downstream (0 upstream)
+``steering_velocity``     ``(tsrc, dy, z, hub, diameter) -> (v_top, v_bottom, v_core)`` at one
+                          point of the source's own rotor [m/s]
+``added_yaw``             ``(v_mean, v_top, v_bottom, v_core) -> deg``: secondary steering
+                          from rotor means; the deflection uses ``yaw + added_yaw``
+``mixing``                ``(u_rotor, ti_point0, v_mean, w_mean) -> dI`` [-]: added to the
+                          source's TI (every point) before its velocity deficit
+========================  ==================================================================
+
+With ``transverse=True`` the deflection gets the steered yaw and the TI before mixing, the
+deficit the yaw and the TI after it, and the reported TI is the one after mixing.
+
 The kernels receive the parameters of a scenario as a tuple (``prm[i]`` is the i-th field of the
 formulation's parameter type), so that the pieces take only scalars and inline fully.
 """
@@ -79,6 +100,11 @@ class Pieces:
     n_params
         Length of the parameter vector; filled in by :class:`Formulation` from its parameter
         type.
+    transverse
+        Keep transverse velocities and use the five pieces below (see the module docstring).
+    transverse_source, transverse_velocity, steering_velocity, added_yaw, mixing
+        Compiled functions of the transverse velocities, secondary steering and yaw-added
+        mixing; ``None`` unless ``transverse``.
     """
 
     label: str
@@ -95,10 +121,22 @@ class Pieces:
     ti_lateral_reach: float
     in_wake_deficit: float = 0.05
     n_params: int | None = None
+    transverse: bool = False
+    transverse_source: Callable | None = None
+    transverse_velocity: Callable | None = None
+    steering_velocity: Callable | None = None
+    added_yaw: Callable | None = None
+    mixing: Callable | None = None
 
     def __post_init__(self) -> None:
         if not re.fullmatch(r"[A-Za-z0-9_.=-]+", self.label):
             raise ConfigError("pieces.label", "letters, digits, '_', '-', '=' or '.'", self.label)
+        object.__setattr__(self, "transverse", bool(self.transverse))
+        if self.transverse:
+            for name in _TRANSVERSE_PIECES:
+                if getattr(self, name) is None:
+                    raise ConfigError(f"pieces.{name}", "a compiled function (transverse=True)",
+                                      None)
         object.__setattr__(self, "per_point_ti", bool(self.per_point_ti))
         object.__setattr__(self, "ti_lateral_reach", float(self.ti_lateral_reach))
         object.__setattr__(self, "in_wake_deficit", float(self.in_wake_deficit))
@@ -118,12 +156,13 @@ class Pieces:
         return make_sample(self)
 
     def namespace(self) -> dict[str, Any]:
-        """The pieces by name, as the kernels see them."""
-        return {
-            f.name: getattr(self, f.name)
-            for f in fields(self)
-            if f.name not in ("label", "n_params")
-        }
+        """The pieces by name, as the kernels see them (the transverse ones only if used)."""
+        skip = {"label", "n_params"} | (set() if self.transverse else set(_TRANSVERSE_PIECES))
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
+
+
+_TRANSVERSE_PIECES = ("transverse_source", "transverse_velocity", "steering_velocity",
+                      "added_yaw", "mixing")
 
 
 @lru_cache(maxsize=None)

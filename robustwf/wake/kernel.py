@@ -109,11 +109,18 @@ def _sweep(
     pitch_grid,
     pws_grid,
     ct_ratio,
+    dudz_sp,
+    hub_height,
+    shear,
+    xf_st,
+    xm_st,
     rotor_speed,
     thrust_speed,
     ct_out,
     ai_out,
     ti_out,
+    yaw_eff_out,
+    ti_pre_out,
 ):
     """Solve every scenario in place.
 
@@ -148,9 +155,16 @@ def _sweep(
         The thrust table, as for :func:`ct_lookup`.
     pitch_grid, pws_grid, ct_ratio
         The Ct derating table, as for :func:`ct_lookup`.
+    dudz_sp, hub_height, shear, xf_st, xm_st
+        Free-stream shear ``du/dz`` at the rotor points [1/s], (S, P), hub height [m], shear
+        exponent [-], and the wind-frame x [m] of each rotor as FLORIS rotates it and as the mean
+        of its points, (S, T) (used by formulations with transverse velocities only).
     rotor_speed, thrust_speed, ct_out, ai_out, ti_out
         Outputs, (S, T): rotor speed of the power and of the thrust [m/s], thrust coefficient,
         axial induction and turbulence intensity [-].
+    yaw_eff_out, ti_pre_out
+        Outputs, (S, T): the yaw [deg] and rotor-mean TI [-] the deflection used (the yaw and
+        the TI here; they differ with secondary steering and yaw-added mixing).
     """
     n_s, n_t = x_st.shape
     n_p = dy_p.size
@@ -194,6 +208,8 @@ def _sweep(
                 tsum += ti[k, q]
             ti_rotor = tsum / n_q
             ti_out[s, ik] = ti_rotor
+            yaw_eff_out[s, ik] = yaw
+            ti_pre_out[s, ik] = ti_rotor
             for j in range(k + 1, n_t):
                 ij = order[s, j]
                 dx = x_st[s, ij] - x_st[s, ik]
@@ -235,6 +251,8 @@ def _sample(
     yaw_st,
     ct_st,
     ti_st,
+    yaw_defl_st,
+    ti_defl_st,
     xp_sn,
     yp_sn,
     zp_n,
@@ -257,6 +275,9 @@ def _sample(
     yaw_st, ct_st, ti_st
         The solved turbine states, (S, T): yaw [deg], thrust coefficient [-] and rotor-mean
         turbulence intensity [-].
+    yaw_defl_st, ti_defl_st
+        The yaw [deg] and rotor-mean TI [-] of the deflection, (S, T) (``yaw_eff_out`` and
+        ``ti_pre_out`` of the sweep).
     xp_sn, yp_sn
         Wind-frame point positions [m], (S, N).
     zp_n
@@ -278,14 +299,16 @@ def _sample(
             u_out[s, n] = 0.0
         for t in range(n_t):
             yaw, ct, ti = yaw_st[s, t], ct_st[s, t], ti_st[s, t]
+            yaw_d, ti_d = yaw_defl_st[s, t], ti_defl_st[s, t]
             src = pieces.source(prm, yaw, ct, ti, diameter)
+            src_d = pieces.source(prm, yaw_d, ct, ti_d, diameter)
             for n in range(n_n):
                 dx = xp_sn[s, n] - x_st[s, t]
                 if dx <= 0.1:
                     continue
                 dy = yp_sn[s, n] - y_st[s, t]
                 dz = zp_n[n] - hub_height
-                delta = pieces.deflection(prm, src, dx, yaw, ct, ti, diameter)
+                delta = pieces.deflection(prm, src_d, dx, yaw_d, ct, ti_d, diameter)
                 dfc = pieces.deficit(prm, src, dx, dy - delta, dz, yaw, ct, ti, diameter)
                 u_out[s, n] = pieces.add_deficit(u_out[s, n], dfc * u_init_sn[s, n])
         for n in range(n_n):
@@ -348,14 +371,20 @@ def make_sweep(p: Pieces) -> Callable:
 
     Called as ``sweep(params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p,
     w_ct_p, ct_cubic, w_pw_p, ti_s, diameter, ti_range, ws_tab, ct_tab, pitch_grid, pws_grid,
-    ct_ratio, rotor_speed, thrust_speed, ct_out, ai_out, ti_out)``; it solves every scenario in
-    place (the five outputs, (S, T)).
+    ct_ratio, dudz_sp, hub_height, shear, xf_st, xm_st, rotor_speed, thrust_speed, ct_out, ai_out,
+    ti_out, yaw_eff_out, ti_pre_out)``; it solves every scenario in place (the seven outputs,
+    (S, T)).
+    Pieces with ``transverse=True`` get the template of :mod:`robustwf.wake.kernel_transverse`.
 
     Parameters
     ----------
     p
         The formulation's pieces (``formulation.pieces``).
     """
+    if p.transverse:
+        from robustwf.wake.kernel_transverse import _sweep_transverse
+
+        return _specialise(_sweep_transverse, p)
     return _specialise(_sweep, p)
 
 
@@ -363,9 +392,9 @@ def make_sweep(p: Pieces) -> Callable:
 def make_sample(p: Pieces) -> Callable:
     """The compiled flow sampling of :mod:`robustwf.flowfield` for one set of pieces.
 
-    Called as ``sample(params, x_st, y_st, yaw_st, ct_st, ti_st, xp_sn, yp_sn, zp_n,
-    u_init_sn, hub_height, diameter, u_out)``; it writes the streamwise speed [m/s] at N points
-    per scenario into ``u_out`` (S, N).
+    Called as ``sample(params, x_st, y_st, yaw_st, ct_st, ti_st, yaw_defl_st, ti_defl_st,
+    xp_sn, yp_sn, zp_n, u_init_sn, hub_height, diameter, u_out)``; it writes the streamwise
+    speed [m/s] at N points per scenario into ``u_out`` (S, N).
 
     Parameters
     ----------

@@ -19,6 +19,7 @@ __all__ = ["FORMULATION_MODULES", "names", "get_formulation", "formulations"]
 FORMULATION_MODULES: dict[str, str] = {
     "bastankhah2016": "robustwf.wake.formulations.bastankhah2016",
     "floris-gauss": "robustwf.wake.formulations.floris_gauss",
+    "floris-gch": "robustwf.wake.formulations.floris_gch",
 }
 
 
