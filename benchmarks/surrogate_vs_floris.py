@@ -1,7 +1,9 @@
 """Speed of the surrogate against FLORIS 4.7 on the same problems (project issue 2).
 
 The benchmark runs for every registered formulation that names a FLORIS peer
-(``Formulation.floris_peer``; today ``floris-gauss``). Both sides solve the same steady-state
+(``Formulation.floris_peer``; today ``floris-gauss`` and ``floris-gch``, FLORIS's Gauss-Curl
+hybrid with secondary steering, yaw-added recovery and transverse velocities on), or for those
+named with ``--model``. Both sides solve the same steady-state
 problem: the robustwf formulation and a FLORIS 4.7 ``FlorisModel`` whose ``wake`` section is the
 peer's (for ``floris-gauss``: ``gauss`` velocity and deflection, ``crespo_hernandez``
 turbulence and ``sosfs`` combination; secondary steering, yaw-added recovery, transverse
@@ -27,6 +29,7 @@ Run (from the repository root)::
 
     python benchmarks/surrogate_vs_floris.py              # writes benchmarks/RESULTS_surrogate.md
     python benchmarks/surrogate_vs_floris.py --no-write   # only prints
+    python benchmarks/surrogate_vs_floris.py --model floris-gch --output benchmarks/RESULTS_gch.md
 """
 
 from __future__ import annotations
@@ -241,14 +244,17 @@ def section(timings: list[Timing], name: str) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7, help="timeit repeats per measurement")
-    parser.add_argument("--no-write", action="store_true", help=f"do not write {RESULTS.name}")
+    parser.add_argument("--no-write", action="store_true", help="do not write the results file")
+    parser.add_argument("--output", type=Path, default=RESULTS, help="results file to write")
+    parser.add_argument("--model", action="append", default=None,
+                        help="only this formulation (repeatable; default: every FLORIS peer)")
     args = parser.parse_args(argv)
     command = " ".join(["python", "benchmarks/surrogate_vs_floris.py",
                         *map(shlex.quote, sys.argv[1:] if argv is None else argv)])
 
     timings = []
     for formulation in formulations():
-        if formulation.floris_peer is None:
+        if formulation.floris_peer is None or (args.model and formulation.name not in args.model):
             continue
         fm = floris_model(formulation.floris_peer)
         for case in cases():
@@ -259,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
     text = report(timings, machine(), command)
     print(text)
     if not args.no_write:
-        RESULTS.write_text(text)
+        args.output.write_text(text)
     return 0 if all(t.max_rel_diff < 1e-4 for t in timings) else 1
 
 

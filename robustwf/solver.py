@@ -6,9 +6,10 @@ arrays are shaped (S, T) in the farm's turbine order.
 
 Algorithm (FLORIS's sequential solver, vectorised over scenarios): the layout is rotated into
 each scenario's wind frame (flow along +x) and the turbines sorted from upstream to downstream
-per scenario; then for k = 0 .. T-1 the k-th most upstream turbine's rotor speed (cubic mean
-over its rotor points) is final, its thrust and induction follow, and its wake (deficit and
-added turbulence) is applied to the rotor points of every turbine after it. Deficits combine as
+per scenario; then for k = 0 .. T-1 the k-th most upstream turbine's rotor speed (weighted
+cubic mean over its rotor points, :mod:`robustwf.wake.rotor_grids`) is final, its thrust and
+induction follow, and its wake (deficit and added turbulence, and transverse velocities for
+``floris-gch``) is applied to the rotor points of every turbine after it. Deficits combine as
 the root sum of squares of ``deficit * u_initial`` (Katic et al. 1986).
 """
 

@@ -3,7 +3,9 @@
 A wake model is a frozen bundle of a parameter set and a formulation
 (:class:`~robustwf.wake.formulation.Formulation`, from :mod:`robustwf.wake.registry`); it holds
 no equations. :class:`FormulationModel` serves every registered formulation;
-:class:`Bastankhah2016` and :class:`FlorisGauss` are the named models of the two shipped ones.
+:class:`Bastankhah2016` and :class:`FlorisGauss` are the named models of the first two shipped
+ones (``floris-gch``, FLORIS's Gauss-Curl hybrid, is ``floris-gauss`` with transverse velocities,
+secondary steering and yaw-added recovery; :mod:`robustwf.wake.formulations.floris_gch`).
 
 Differences between the formulations (all deliberate, each from its source):
 
