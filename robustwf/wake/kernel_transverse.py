@@ -188,14 +188,21 @@ def _sweep_transverse(
                 if dx <= 0.1:
                     continue
                 hits = 0
-                delta = 0.0
-                src = pieces.source(prm, yaw, ct, ti[k, 0], diameter)
+                t_d = ti_pre[0]
+                src_d = pieces.source(prm, yaw_eff, ct, t_d, diameter)
+                delta = pieces.deflection(prm, src_d, dx, yaw_eff, ct, t_d, diameter)
+                t_v = ti[k, 0]
+                src = pieces.source(prm, yaw, ct, t_v, diameter)
                 for p in range(n_p):
-                    src_d = pieces.source(prm, yaw_eff, ct, ti_pre[p], diameter)
-                    delta = pieces.deflection(prm, src_d, dx, yaw_eff, ct, ti_pre[p], diameter)
-                    src = pieces.source(prm, yaw, ct, ti[k, p], diameter)
+                    if ti_pre[p] != t_d:  # the TI varies over the rotor: recompute
+                        t_d = ti_pre[p]
+                        src_d = pieces.source(prm, yaw_eff, ct, t_d, diameter)
+                        delta = pieces.deflection(prm, src_d, dx, yaw_eff, ct, t_d, diameter)
+                    if ti[k, p] != t_v:
+                        t_v = ti[k, p]
+                        src = pieces.source(prm, yaw, ct, t_v, diameter)
                     dfc = pieces.deficit(prm, src, dx, dyc + dy_p[p] - delta, dz_p[p], yaw, ct,
-                                         ti[k, p], diameter)
+                                         t_v, diameter)
                     vel = dfc * u_init_sp[s, p]
                     wake[j, p] = pieces.add_deficit(wake[j, p], vel)
                     if vel > pieces.in_wake_deficit:
