@@ -6,16 +6,16 @@ arrays are shaped (S, T) in the farm's turbine order.
 
 Algorithm (FLORIS's sequential solver, vectorised over scenarios): the layout is rotated into
 each scenario's wind frame (flow along +x) and the turbines sorted from upstream to downstream
-per scenario; then for k = 0 .. T-1 the k-th most upstream turbine's rotor speed (cubic mean
-over its rotor points) is final, its thrust and induction follow, and its wake (deficit and
-added turbulence) is applied to the rotor points of every turbine after it. Deficits combine as
+per scenario; then for k = 0 .. T-1 the k-th most upstream turbine's rotor speed (weighted
+cubic mean over its rotor points, :mod:`robustwf.wake.rotor_grids`) is final, its thrust and
+induction follow, and its wake (deficit and added turbulence, and transverse velocities for
+``floris-gch``) is applied to the rotor points of every turbine after it. Deficits combine as
 the root sum of squares of ``deficit * u_initial`` (Katic et al. 1986).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -26,8 +26,18 @@ from robustwf.errors import InputError
 from robustwf.farm import Farm
 from robustwf.turbine import power as turbine_power
 from robustwf.wake.models import WakeModel, get_model
+from robustwf.wake.rotor_grids import CubatureGrid, PolarGrid, RotorGrid
 
-__all__ = ["Inflow", "Controls", "RotorGrid", "FarmResult", "evaluate", "rotate_to_wind_frame"]
+__all__ = [
+    "Inflow",
+    "Controls",
+    "RotorGrid",
+    "CubatureGrid",
+    "PolarGrid",
+    "FarmResult",
+    "evaluate",
+    "rotate_to_wind_frame",
+]
 
 
 def _as_1d(name: str, value: ArrayLike) -> np.ndarray:
@@ -117,53 +127,14 @@ class Controls:
 
 
 @dataclass(frozen=True)
-class RotorGrid:
-    """Square grid of ``n x n`` rotor points spanning ``+-radius_ratio * R``.
-
-    The defaults are FLORIS's ``TurbineGrid`` (n = 3, radius_ratio = 0.5).
-
-    Parameters
-    ----------
-    n
-        Points per side.
-    radius_ratio
-        Half-width of the grid as a fraction of the rotor radius R.
-    """
-
-    n: int = 3
-    radius_ratio: float = 0.5
-
-    def offsets(self, diameter: float) -> tuple[np.ndarray, np.ndarray]:
-        """Lateral and vertical offsets of the P = n*n points [m], each shape (P,).
-
-        Parameters
-        ----------
-        diameter
-            Rotor diameter [m].
-        """
-        if not (isinstance(self.n, (int, np.integer)) and self.n >= 1):
-            raise InputError("rotor_grid.n", "a positive integer", self.n)
-        return _square_grid(int(self.n), float(self.radius_ratio), float(diameter))
-
-
-@lru_cache(maxsize=64)
-def _square_grid(n: int, radius_ratio: float, diameter: float) -> tuple[np.ndarray, np.ndarray]:
-    half = radius_ratio * diameter / 2.0
-    line = np.zeros(1) if n == 1 else np.linspace(-half, half, n)
-    dy, dz = np.meshgrid(line, line, indexing="ij")
-    dy.flags.writeable = False
-    dz.flags.writeable = False
-    return dy.ravel(), dz.ravel()
-
-
-@dataclass(frozen=True)
 class FarmResult:
     """Result of :func:`evaluate`; turbine arrays are (S, T) in the farm's turbine order.
 
     Parameters
     ----------
     rotor_speed
-        Rotor-averaged (cubic mean) speed [m/s].
+        Rotor-averaged speed of the power [m/s]: the cubic mean over the rotor grid with its
+        power weights (:meth:`robustwf.wake.rotor_grids.RotorGrid.averaging`).
     turbulence_intensity
         Turbine (rotor) turbulence intensity [-].
     thrust_coefficient
@@ -179,7 +150,12 @@ class FarmResult:
     model
         The wake model's name.
     extra
-        Further outputs by name, empty unless a caller adds some.
+        Further outputs by name: ``thrust_speed`` (S, T) [m/s], the rotor average the thrust
+        table was read at, where the grid's thrust average differs from its power average
+        (``CubatureGrid(average="floris")``); for a formulation with transverse velocities
+        (``floris-gch``) ``effective_yaw`` [deg] and ``deflection_ti`` [-], (S, T), the steered
+        yaw and the TI before yaw-added mixing its deflection used; otherwise empty unless a
+        caller adds some.
     """
 
     rotor_speed: np.ndarray
@@ -328,12 +304,22 @@ def _param_matrix(model: WakeModel, n_s: int, params: ArrayLike | None) -> np.nd
     return np.broadcast_to(arr, (n_s, n_par))
 
 
+def _floris_hub_x(farm: Farm, wind_direction: np.ndarray, n_p: int) -> tuple[np.ndarray, ...]:
+    """Wind-frame x [m] of the rotors as FLORIS 4.7 computes them, (S, T) each: rotated by
+    ``(wd - 270) % 360`` deg, and as the mean of the P equal x of a rotor's points (which may
+    round differently); the transverse velocities' ``dx >= 0`` test depends on those bits."""
+    theta = np.radians((wind_direction - 270.0) % 360.0)[:, None]
+    xc, yc = (farm.x.min() + farm.x.max()) / 2.0, (farm.y.min() + farm.y.max()) / 2.0
+    xf = (farm.x[None, :] - xc) * np.cos(theta) - (farm.y[None, :] - yc) * np.sin(theta) + xc
+    return xf, np.repeat(xf[:, :, None], n_p, axis=2).mean(axis=2)
+
+
 def evaluate(
     farm: Farm,
     inflow: Inflow | None = None,
     controls: Controls | None = None,
     model: str | WakeModel | None = None,
-    rotor_grid: RotorGrid | None = None,
+    rotor_grid: RotorGrid | CubatureGrid | PolarGrid | None = None,
     params: ArrayLike | None = None,
 ) -> FarmResult:
     """Evaluate the steady-state surrogate for every scenario.
@@ -352,7 +338,8 @@ def evaluate(
         A wake model or the name of a registered formulation (``"bastankhah2016"``, default;
         ``"floris-gauss"``; :func:`robustwf.wake.registry.names`).
     rotor_grid
-        Rotor points for rotor averaging (default 3 x 3 within +-D/4).
+        Rotor points and weights for rotor averaging (:mod:`robustwf.wake.rotor_grids`;
+        default the 3 x 3 square within +-D/4).
     params
         Optional wake parameters per scenario, shape (S, N) with N the formulation's
         ``n_params`` (10 for both shipped ones), in the order of
@@ -377,19 +364,27 @@ def evaluate(
     diameter, hub = turbine.rotor_diameter, turbine.hub_height
 
     xr_st, yr_st = rotate_to_wind_frame(farm.x, farm.y, wd_s)
-    order = np.argsort(xr_st, axis=1, kind="stable")
-
     dy_p, dz_p = rotor_grid.offsets(diameter)
+    xf_st, xm_st = _floris_hub_x(farm, wd_s, dy_p.size)
+    if model.formulation.pieces.transverse:
+        # turbines side by side see each other's transverse field in FLORIS's order only
+        order = np.argsort(xf_st, axis=1)
+    else:
+        order = np.argsort(xr_st, axis=1, kind="stable")
+    w_ct_p, ct_cubic, w_pw_p = rotor_grid.averaging()
     z_ref = hub if inflow.reference_height is None else inflow.reference_height
+    shear = float(inflow.shear_exponent)
     profile_p = ((hub + dz_p) / z_ref) ** inflow.shear_exponent
     u_init_sp = u_s[:, None] * profile_p[None, :]
+    # FLORIS's dudz_initial: U alpha (1/z_ref)**alpha z**(alpha - 1)
+    dudz_sp = u_s[:, None] * (shear * (1.0 / z_ref) ** shear * (hub + dz_p) ** (shear - 1.0))
 
     pt = turbine.pitch_table
     if pt is None:
         pitch_grid, pws_grid, ct_ratio = np.zeros(1), np.zeros(1), np.ones((1, 1))
     else:
         pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
-    out = [np.empty((n_s, n_t)) for _ in range(4)]
+    out = [np.empty((n_s, n_t)) for _ in range(7)]
     formulation = model.formulation
     formulation.pieces.sweep(
         np.array(params_sn, order="C"),
@@ -401,6 +396,9 @@ def evaluate(
         u_init_sp,
         dy_p,
         dz_p,
+        w_ct_p,
+        bool(ct_cubic),
+        w_pw_p,
         ti_s,
         float(diameter),
         float(formulation.ti_range),
@@ -409,9 +407,17 @@ def evaluate(
         pitch_grid,
         pws_grid,
         np.ascontiguousarray(ct_ratio),
+        dudz_sp,
+        float(hub),
+        shear,
+        xf_st,
+        xm_st,
         *out,
     )
-    rotor_speed, ct_st, ai_st, ti_st = out
+    rotor_speed, thrust_speed, ct_st, ai_st, ti_st, yaw_eff_st, ti_pre_st = out
+    extra = {} if ct_cubic and w_ct_p is w_pw_p else {"thrust_speed": thrust_speed}
+    if formulation.pieces.transverse:
+        extra.update(effective_yaw=yaw_eff_st, deflection_ti=ti_pre_st)
     power_st = turbine_power(turbine, rotor_speed, yaw_st, pitch_st, inflow.air_density)
 
     return FarmResult(
@@ -426,4 +432,5 @@ def evaluate(
         wind_direction=wd_s,
         ambient_ti=ti_s,
         model=model.name,
+        extra=extra,
     )
