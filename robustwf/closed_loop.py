@@ -30,9 +30,9 @@ import xarray as xr
 from robustwf.cases import Case
 from robustwf.control import VARIANTS, ControllerSettings, UpdateRecord, WindFarmController
 from robustwf.errors import InputError, LinkError
-from robustwf.link.server import LinkServer
 from robustwf.plant.base import RunSettings
 from robustwf.plant.registry import PLANTS, PlantEntry, get_plant
+from robustwf.plant.wires import WireEntry, get_wire
 
 __all__ = [
     "WINDOWS",
@@ -168,6 +168,7 @@ def run_closed_loop(
     progress: Callable[[str, float], None] | None = None,
     timeout_s: float = 600.0,
     plant_options: Any = None,
+    link: str | WireEntry = "sowfa",
 ) -> ClosedLoopRun:
     """Run one controller variant in closed loop over a loopback ZeroMQ link.
 
@@ -201,6 +202,11 @@ def run_closed_loop(
         (:class:`~robustwf.plant.emulator.EmulatorPhysics`,
         :class:`~robustwf.plant.foxes_plant.FoxesSettings`); default its defaults (or the
         physics of an ``EmulatorSettings``).
+    link
+        The wire, a key of :data:`robustwf.plant.wires.WIRES` (``"sowfa"``, ``"rosco"``) or an
+        entry: the server class and the plant's client. ``statistics["end_of_run"]`` says how
+        the server's run ended (``"all_finished"`` for ROSCO's last calls, else
+        ``"stopped"``).
     """
     import tempfile
 
@@ -209,6 +215,7 @@ def run_closed_loop(
     from robustwf.plant.driver import split_settings
 
     entry = get_plant(plant)
+    wire = get_wire(link)
     entry.check_available()  # a clear message here, not a traceback from the plant process
     run_settings, own = split_settings(entry, emulator, plant_options)
     settings = controller or ControllerSettings.from_case(case, variant=variant)
@@ -224,7 +231,7 @@ def run_closed_loop(
         folder.mkdir(parents=True, exist_ok=True)
     plant_path = folder / f"{variant}_plant.nc"
     link_path = folder / f"{variant}_link.nc" if out_dir is not None else None
-    server = LinkServer(
+    server = wire.server_class()(
         ctrl,
         case.n_turbines,
         bind="tcp://127.0.0.1:0",
@@ -242,8 +249,8 @@ def run_closed_loop(
     try:
         proc = _start_plant(args_path, log_path, plant=entry, address=server.endpoint,
                             farm=case.farm, settings=run_settings, plant_settings=own,
-                            out=str(plant_path))
-        n_total = run_settings.n_steps
+                            out=str(plant_path), connect=wire.connect_function())
+        n_total = run_settings.n_steps * wire.requests_per_step(case.n_turbines)
         while proc.poll() is None:
             with contextlib.suppress(subprocess.TimeoutExpired):
                 proc.wait(0.5)
@@ -282,7 +289,8 @@ def run_closed_loop(
         plant=plant_ds,
         updates=list(ctrl.updates),
         n_exchanges=int(stats.n_replies),
-        statistics={k: v for k, v in vars(stats).items() if not k.startswith("_")},
+        statistics={**{k: v for k, v in vars(stats).items() if not k.startswith("_")},
+                    "end_of_run": server.end_reason},
         wall_s=time.perf_counter() - start,
         paths=paths,
     )
@@ -318,6 +326,7 @@ def run_benchmark(
     plant: str | PlantEntry = "emulator",
     show_progress: bool = True,
     plant_options: Any = None,
+    link: str | WireEntry = "sowfa",
 ) -> dict[str, ClosedLoopRun]:
     """Run several controller variants on the same seeded inflow.
 
@@ -339,6 +348,8 @@ def run_benchmark(
         Show each run's progress on standard error.
     plant_options
         The plant's own settings, as for :func:`run_closed_loop`.
+    link
+        The wire (``"sowfa"``, ``"rosco"``), as for :func:`run_closed_loop`.
 
     Returns
     -------
@@ -357,5 +368,6 @@ def run_benchmark(
             plant,
             _print_progress if show_progress else None,
             plant_options=plant_options,
+            link=link,
         )
     return runs

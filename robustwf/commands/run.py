@@ -23,8 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "run",
         help="run the closed-loop benchmark on a plant over the ZeroMQ link",
         description="Run the paper's four controllers (greedy, open-loop, closed-loop "
-        "deterministic, closed-loop robust) against the plant over the real SOWFA "
-        "link, on the same seeded inflow, and print the paper's comparison table.",
+        "deterministic, closed-loop robust) against the plant over the real ZeroMQ "
+        "link (SOWFA's wire, or ROSCO's with --link rosco), on the same seeded inflow, and "
+        "print the paper's comparison table.",
     )
     p.add_argument("case", nargs="?", default="acc2019", help="case name or YAML file")
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
@@ -49,6 +50,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="emulator",
         help="the plant (default: the built-in emulator): "
         + "; ".join(f"{name}: {entry.summary}" for name, entry in sorted(PLANTS.items())),
+    )
+    from robustwf.plant.wires import WIRES
+
+    p.add_argument(
+        "--link",
+        choices=sorted(WIRES),
+        default="sowfa",
+        help="the wire between plant and controller (default: SOWFA's): "
+        + "; ".join(f"{name}: {entry.summary}" for name, entry in sorted(WIRES.items())),
     )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -114,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
         args.plant,
         show_progress=not args.json,
         plant_options=physics,
+        link=args.link,
     )
     wall = time.perf_counter() - start
     figures = {}
@@ -125,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
         payload = {
             "case": case.name,
             "plant": args.plant,
+            "link": args.link,
             "wall_s": wall,
             "windows_s": [list(w) for w in WINDOWS],
             "controllers": {
@@ -155,7 +167,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(payload)
         return 0
     print(
-        f"\nClosed-loop benchmark '{case.name}' on the {args.plant} plant "
+        f"\nClosed-loop benchmark '{case.name}' on the {args.plant} plant over the "
+        f"{args.link} wire "
         f"({emulator.duration_s:.0f} s, dt {emulator.dt_s} s, seed {emulator.seed}); "
         f"wall time {wall:.1f} s"
     )

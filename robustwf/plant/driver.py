@@ -83,7 +83,9 @@ def drive(
     plant
         The plant (entered).
     client
-        The wire client (connected).
+        The wire client (connected): a :class:`~robustwf.plant.wires.PlantWire` (plant outputs
+        out, headings and pitch back), or one with ``exchange(time_s, values_tm)``, sent the
+        SOWFA values (:class:`~robustwf.plant.wires.ValuesWire`).
     settings
         The run settings (number of steps, first time stamp).
     progress
@@ -94,15 +96,17 @@ def drive(
     list of dict
         What :meth:`Plant.step` returned at each step.
     """
+    from robustwf.plant.wires import plant_wire
+
     rows: list[dict[str, np.ndarray]] = []
     n = settings.n_steps
     every = max(n // 20, 1)
+    wire = plant_wire(client)
     for k in range(n):
         m = plant.step()
         rows.append(m)
-        values = np.column_stack([m["power_W"], m["torque_per_rho"], m["thrust_per_rho"]])
-        reply = client.exchange(settings.start_time_s + float(m["time_s"]), values)
-        plant.apply(reply[:, 0], reply[:, 1])
+        t = settings.start_time_s + float(m["time_s"])
+        plant.apply(*wire.exchange_outputs(t, m, last=k == n - 1))
         if progress is not None and (k + 1) % every == 0:
             progress((k + 1) / n)
     return rows
@@ -150,7 +154,9 @@ def run_plant(
     progress
         Called with the fraction done, about every 5 % of the run.
     connect
-        Makes the wire client (:func:`sowfa_client`).
+        Makes the wire client (:func:`sowfa_client`; the ``connect`` of a
+        :data:`~robustwf.plant.wires.WIRES` entry, e.g.
+        :func:`~robustwf.plant.wires.rosco_client`).
 
     Returns
     -------
