@@ -34,12 +34,13 @@ from robustwf.cli import build_parser
 from robustwf.closed_loop import run_closed_loop
 from robustwf.control import ControllerSettings
 from robustwf.conventions import heading_from_rosco, wind_direction_from_rosco
-from robustwf.errors import InputError
+from robustwf.errors import ConfigError, InputError
 from robustwf.link import HoldController, LinkServer, Setpoints, SowfaStandIn
 from robustwf.link.rosco_protocol import ROSCO_MEASUREMENT_FIELDS
 from robustwf.link.rosco_server import RoscoServer
 from robustwf.plant.base import RunSettings
 from robustwf.plant.driver import sowfa_client
+from robustwf.plant.registry import PLANTS
 from robustwf.plant.wires import (
     WIRES,
     RoscoWire,
@@ -235,3 +236,21 @@ def test_closed_loop_estimates_and_optimises_the_same_up_to_the_number_format(cl
     np.testing.assert_allclose(b.yaw_deg, a.yaw_deg, rtol=0, atol=1e-3)
     np.testing.assert_allclose(b.pitch_deg, a.pitch_deg, rtol=0, atol=1e-3)
     assert np.any(np.abs(a.yaw_deg) > 1.0)
+
+
+@pytest.mark.parametrize("plant", sorted(PLANTS))
+def test_every_plant_runs_over_rosco_and_ends_the_run(plant):
+    entry = PLANTS[plant]
+    try:
+        entry.check_available()
+    except ConfigError as err:
+        pytest.skip(f"plant {plant!r} cannot run here: {err}")
+    own = entry.settings_class()(**({"spinup_s": 0.0} if plant == "foxes" else {}))
+    run = RunSettings(duration_s=5.0, **STEADY)
+    result = run_closed_loop(load_case(ROW3), "greedy", run, plant=plant, plant_options=own,
+                             timeout_s=300.0, link="rosco")
+    assert result.statistics["end_of_run"] == "all_finished"
+    assert result.n_exchanges == 3 * run.n_steps
+    assert result.plant.attrs["plant"] == plant
+    np.testing.assert_allclose(result.plant["heading_deg"].values, 270.0, atol=1e-9)
+    assert np.all(result.plant["true_power_W"].values > 0)
