@@ -26,6 +26,7 @@ from robustwf.io import write_netcdf
 from robustwf.plant.base import Plant, RunSettings
 from robustwf.plant.outputs import plant_time_series
 from robustwf.plant.registry import PlantEntry, get_plant
+from robustwf.plant.wire_clients import plant_wire
 
 __all__ = ["WireClient", "drive", "run_plant", "sowfa_client", "split_settings"]
 
@@ -83,9 +84,9 @@ def drive(
     plant
         The plant (entered).
     client
-        The wire client (connected): a :class:`~robustwf.plant.wires.PlantWire` (plant outputs
-        out, headings and pitch back), or one with ``exchange(time_s, values_tm)``, sent the
-        SOWFA values (:class:`~robustwf.plant.wires.ValuesWire`).
+        The wire client (connected): a :class:`~robustwf.plant.wire_clients.PlantWire`
+        (plant outputs out, headings and pitch back), or one with ``exchange(time_s,
+        values_tm)``, sent the SOWFA values (:class:`~robustwf.plant.wire_clients.ValuesWire`).
     settings
         The run settings (number of steps, first time stamp).
     progress
@@ -96,8 +97,6 @@ def drive(
     list of dict
         What :meth:`Plant.step` returned at each step.
     """
-    from robustwf.plant.wires import plant_wire
-
     rows: list[dict[str, np.ndarray]] = []
     n = settings.n_steps
     every = max(n // 20, 1)
@@ -156,7 +155,7 @@ def run_plant(
     connect
         Makes the wire client (:func:`sowfa_client`; the ``connect`` of a
         :data:`~robustwf.plant.wires.WIRES` entry, e.g.
-        :func:`~robustwf.plant.wires.rosco_client`).
+        :func:`~robustwf.plant.wire_clients.rosco_client`).
 
     Returns
     -------

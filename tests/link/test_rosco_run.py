@@ -41,14 +41,8 @@ from robustwf.link.rosco_server import RoscoServer
 from robustwf.plant.base import RunSettings
 from robustwf.plant.driver import sowfa_client
 from robustwf.plant.registry import PLANTS
-from robustwf.plant.wires import (
-    WIRES,
-    RoscoWire,
-    ValuesWire,
-    get_wire,
-    rosco_client,
-    rosco_measurements,
-)
+from robustwf.plant.wire_clients import RoscoWire, ValuesWire, rosco_client, rosco_measurements
+from robustwf.plant.wires import WIRES, get_wire
 
 ROW3 = {
     "name": "row3",
