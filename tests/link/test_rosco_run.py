@@ -23,7 +23,11 @@ Over real loopback sockets, the same seed and controller. What must agree, and h
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -57,6 +61,8 @@ ROW3 = {
 
 #: steady direction: the plant's direction reading is 270 deg at every turbine and step
 STEADY = {"seed": 6, "direction_std": 0.0, "direction_heterogeneity": 0.0}
+
+ROOT = Path(__file__).resolve().parents[2]
 
 COLUMN = {name: k for k, name in enumerate(ROSCO_MEASUREMENT_FIELDS)}
 
@@ -248,3 +254,11 @@ def test_every_plant_runs_over_rosco_and_ends_the_run(plant):
     assert result.plant.attrs["plant"] == plant
     np.testing.assert_allclose(result.plant["heading_deg"].values, 270.0, atol=1e-9)
     assert np.all(result.plant["true_power_W"].values > 0)
+
+
+def test_the_wire_registry_imports_neither_the_link_nor_zmq():
+    code = ("import sys; import robustwf.plant.wires; "
+            "print(sorted(m for m in ('zmq', 'xarray', 'robustwf.link') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.stdout.strip() == "[]"
