@@ -29,9 +29,9 @@ import numpy as np
 from robustwf.cases import Case
 from robustwf.control import VARIANTS, ControllerSettings, UpdateRecord, WindFarmController
 from robustwf.errors import InputError, LinkError
-from robustwf.link.server import LinkServer
 from robustwf.plant.base import RunSettings
 from robustwf.plant.registry import PLANTS, PlantEntry, get_plant
+from robustwf.plant.wires import WireEntry, get_wire
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -185,6 +185,7 @@ def run_closed_loop(
     timeout_s: float = 600.0,
     plant_options: Any = None,
     pool: PlantPool | None = None,
+    link: str | WireEntry = "sowfa",
 ) -> ClosedLoopRun:
     """Run one controller variant in closed loop over a loopback ZeroMQ link.
 
@@ -221,6 +222,11 @@ def run_closed_loop(
     pool
         A :class:`~robustwf.plant.pool.PlantPool` to fork the plant from (its imports are paid
         once for many runs); ``None`` starts a plant process of its own.
+    link
+        The wire, a key of :data:`robustwf.plant.wires.WIRES` (``"sowfa"``, ``"rosco"``) or an
+        entry: the server class and the plant's client. ``statistics["end_of_run"]`` says how
+        the server's run ended (``"all_finished"`` for ROSCO's last calls, else
+        ``"stopped"``).
     """
     import tempfile
 
@@ -229,6 +235,7 @@ def run_closed_loop(
     from robustwf.plant.driver import split_settings
 
     entry = get_plant(plant)
+    wire = get_wire(link)
     entry.check_available()  # a clear message here, not a traceback from the plant process
     run_settings, own = split_settings(entry, emulator, plant_options)
     settings = controller or ControllerSettings.from_case(case, variant=variant)
@@ -244,7 +251,7 @@ def run_closed_loop(
         folder.mkdir(parents=True, exist_ok=True)
     plant_path = folder / f"{variant}_plant.nc"
     link_path = folder / f"{variant}_link.nc" if out_dir is not None else None
-    server = LinkServer(
+    server = wire.server_class()(
         ctrl,
         case.n_turbines,
         bind="tcp://127.0.0.1:0",
@@ -262,8 +269,8 @@ def run_closed_loop(
     try:
         proc = _start_plant(args_path, log_path, pool, plant=entry, address=server.endpoint,
                             farm=case.farm, settings=run_settings, plant_settings=own,
-                            out=str(plant_path))
-        n_total = run_settings.n_steps
+                            out=str(plant_path), connect=wire.connect_function())
+        n_total = run_settings.n_steps * wire.requests_per_step(case.n_turbines)
         while proc.poll() is None:
             with contextlib.suppress(subprocess.TimeoutExpired):
                 proc.wait(0.5)
@@ -304,7 +311,8 @@ def run_closed_loop(
         plant=plant_ds,
         updates=list(ctrl.updates),
         n_exchanges=int(stats.n_replies),
-        statistics={k: v for k, v in vars(stats).items() if not k.startswith("_")},
+        statistics={**{k: v for k, v in vars(stats).items() if not k.startswith("_")},
+                    "end_of_run": server.end_reason},
         wall_s=time.perf_counter() - start,
         paths=paths,
     )
@@ -392,6 +400,7 @@ def run_benchmark(
     show_progress: bool = True,
     plant_options: Any = None,
     jobs: int | None = None,
+    link: str | WireEntry = "sowfa",
 ) -> dict[str, ClosedLoopRun]:
     """Run several controller variants on the same seeded inflow.
 
@@ -422,6 +431,8 @@ def run_benchmark(
     jobs
         Variants run at the same time (default :func:`default_jobs`: ``min(4, 2 x cores)``);
         1 runs them one after another.
+    link
+        The wire (``"sowfa"``, ``"rosco"``), as for :func:`run_closed_loop`.
 
     Returns
     -------
@@ -451,7 +462,7 @@ def run_benchmark(
         def one(variant: str) -> ClosedLoopRun:
             settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
             return run_closed_loop(case, variant, emulator, settings, out_dir, plant, progress,
-                                   plant_options=plant_options, pool=pool)
+                                   plant_options=plant_options, pool=pool, link=link)
 
         if not concurrent:
             return {variant: one(variant) for variant in variants}

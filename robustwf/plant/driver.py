@@ -25,6 +25,7 @@ from robustwf.io import write_netcdf
 from robustwf.plant.base import Plant, RunSettings
 from robustwf.plant.outputs import plant_time_series
 from robustwf.plant.registry import PlantEntry, get_plant
+from robustwf.plant.wire_clients import plant_wire
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -86,8 +87,10 @@ def drive(
     plant
         The plant (entered).
     client
-        The wire client (connected); it must use the values it is given before it returns
-        (they are written into one array, step after step).
+        The wire client (connected): a :class:`~robustwf.plant.wire_clients.PlantWire`
+        (plant outputs out, headings and pitch back), or one with ``exchange(time_s,
+        values_tm)``, sent the SOWFA values (:class:`~robustwf.plant.wire_clients.ValuesWire`;
+        it must use them before it returns: they are written into one array, step after step).
     settings
         The run settings (number of steps, first time stamp).
     progress
@@ -101,18 +104,12 @@ def drive(
     rows: list[dict[str, np.ndarray]] = []
     n = settings.n_steps
     every = max(n // 20, 1)
-    values = None  # (T, 3), allocated once: the client encodes it before the next step
-    start_s = settings.start_time_s
+    wire = plant_wire(client)
     for k in range(n):
         m = plant.step()
         rows.append(m)
-        if values is None:
-            values = np.empty((np.size(m["power_W"]), 3))
-        values[:, 0] = m["power_W"]
-        values[:, 1] = m["torque_per_rho"]
-        values[:, 2] = m["thrust_per_rho"]
-        reply = client.exchange(start_s + float(m["time_s"]), values)
-        plant.apply(reply[:, 0], reply[:, 1])
+        t = settings.start_time_s + float(m["time_s"])
+        plant.apply(*wire.exchange_outputs(t, m, last=k == n - 1))
         if progress is not None and (k + 1) % every == 0:
             progress((k + 1) / n)
     return rows
@@ -160,7 +157,9 @@ def run_plant(
     progress
         Called with the fraction done, about every 5 % of the run.
     connect
-        Makes the wire client (:func:`sowfa_client`).
+        Makes the wire client (:func:`sowfa_client`; the ``connect`` of a
+        :data:`~robustwf.plant.wires.WIRES` entry, e.g.
+        :func:`~robustwf.plant.wire_clients.rosco_client`).
 
     Returns
     -------
