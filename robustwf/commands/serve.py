@@ -160,14 +160,30 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         "--record",
         default=None,
         metavar="FILE.nc",
-        help="record every exchange to this NetCDF file",
+        help="record every exchange to this NetCDF file (refused if it exists, unless "
+        "--overwrite or --append)",
+    )
+    existing = parser.add_mutually_exclusive_group()
+    existing.add_argument(
+        "--overwrite",
+        action="store_const",
+        const="overwrite",
+        dest="record_mode",
+        help="replace an existing --record file",
+    )
+    existing.add_argument(
+        "--append",
+        action="store_const",
+        const="append",
+        dest="record_mode",
+        help="continue an existing --record file (same layout and farm)",
     )
     parser.add_argument(
         "--flush-interval",
         type=float,
         default=2.0,
         metavar="S",
-        help="seconds between rewrites of the recording (default 2)",
+        help="seconds between appends to the recording (default 2)",
     )
     parser.add_argument(
         "--idle-timeout",
@@ -361,12 +377,16 @@ def _server(args: argparse.Namespace, n_turbines: int, controller: Any) -> LinkS
     """The link server of ``args.protocol`` (default ``sowfa`` if the namespace lacks it)."""
     protocol = getattr(args, "protocol", "sowfa")
     bind, max_bytes = _DEFAULTS[protocol]
+    record_mode = getattr(args, "record_mode", None)
+    if record_mode is not None and args.record is None:
+        raise ConfigError(f"--{record_mode}", "--record FILE.nc as well", "no --record")
     common = dict(
         bind=bind if isinstance(args.bind, _DefaultBind) else args.bind,
         budget_s=args.budget,
         idle_timeout_s=args.idle_timeout,
         first_request_timeout_s=args.first_request_timeout,
         record=args.record,
+        record_mode=record_mode or "new",
         flush_interval_s=args.flush_interval,
         security=_security(args),
         max_message_bytes=max_bytes

@@ -252,6 +252,7 @@ class RejectReason(enum.IntEnum):
     UNKNOWN_ID = 8
     DUPLICATE_ID = 9
     BAD_STATUS = 10
+    TIME_OUT_OF_RANGE = 11
 
 
 class RequestError(ProtocolError):

@@ -1,13 +1,20 @@
-"""Recording every exchange of the link to a NetCDF time series that survives a kill.
+"""Recording every exchange of the link to a NetCDF time series, appended as it goes.
 
-The recorder keeps rows in memory and a background thread rewrites the whole file every
-``flush_interval_s``: it writes ``NAME.part`` in the same folder, ``fsync``s it and renames it
-over ``NAME`` with :func:`os.replace`. A reader therefore always finds either the previous or
-the new complete file, never a truncated one, and killing the process loses at most the last
-flush interval. The attribute ``complete`` is ``0`` in every periodic write and ``1`` only in
-the final one written by :meth:`ExchangeRecorder.close`; ``end_reason`` says why it closed.
+The file is created when the recorder starts, with an unlimited ``step`` dimension. The recorder
+keeps only the rows not yet written in memory; a background thread appends them every
+``flush_interval_s`` (open, resize, write the new rows, close, ``fsync``), so both memory and
+the cost of one flush depend on the rows since the last flush, not on the length of the run.
+Between flushes the file is closed and consistent: killing the process loses at most the last
+flush interval (a kill during the few milliseconds of a flush may damage that last write). The
+attribute ``complete`` is ``0`` until :meth:`ExchangeRecorder.close` sets it to ``1``;
+``end_reason`` says why it closed. A partial recording never looks complete.
 
-Layout of the file (engine ``h5netcdf``), dimensions ``step`` (one per request) and
+The recorder refuses, before anything is served: a folder, a file in a missing folder, a file
+that cannot be created, an existing file unless ``mode`` is ``"overwrite"`` or ``"append"``
+(appending needs a recording of the same layout and farm), and a file another recorder is
+writing (an exclusive ``fcntl`` lock on ``NAME.lock``, removed at close).
+
+Layout of the file (engine ``h5netcdf``), dimensions ``step`` (one per request, unlimited) and
 ``turbine``:
 
 ``wall_time`` (step) [s since 1970-01-01 UTC], ``time`` (step) simulation time [s] (NaN if
@@ -26,24 +33,26 @@ was.
 from __future__ import annotations
 
 import datetime as _dt
+import fcntl
 import logging
 import os
 import threading
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import h5netcdf
 import numpy as np
 import xarray as xr
 
 from robustwf.conventions import compass_from_yaw
-from robustwf.errors import InputError
-from robustwf.io import write_netcdf
+from robustwf.errors import InputError, check_range
 from robustwf.link.controller import Setpoints
 from robustwf.link.protocol import FieldLayout, RejectReason, get_layout
 
-__all__ = ["ExchangeRecord", "ExchangeRecorder", "open_record"]
+__all__ = ["RECORD_MODES", "ExchangeRecord", "ExchangeRecorder", "open_record"]
 
 logger = logging.getLogger(__name__)
 
@@ -98,9 +107,45 @@ class ExchangeRecord:
 
 _FLAG_VARS = ("held", "controller_late", "controller_error")
 
+#: Recorder modes: refuse an existing file, replace it, or continue it.
+RECORD_MODES = ("new", "overwrite", "append")
+
+# Rows per HDF5 chunk along ``step``.
+_CHUNK_ROWS = 4096
+# Tries of the final write when a reader holds the file (HDF5 file locking).
+_CLOSE_TRIES = 20
+_CLOSE_RETRY_S = 0.05
+
+
+def _lock(path: Path) -> int:
+    """Hold an exclusive lock on ``path.lock`` for this recorder (raises :class:`InputError`)."""
+    lock_path = path.with_name(path.name + ".lock")
+    try:
+        fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise InputError("record", "a writable file path", f"{path} ({err.strerror})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        if os.fstat(fd).st_ino != os.stat(lock_path).st_ino:
+            raise BlockingIOError  # the lock file was removed by its previous holder meanwhile
+    except OSError:
+        os.close(fd)
+        raise InputError(
+            "record", "a file no other recorder is writing", f"{path} (locked by {lock_path})"
+        ) from None
+    return fd
+
+
+def _unlock(path: Path, fd: int) -> None:
+    try:
+        os.unlink(path.with_name(path.name + ".lock"))
+    except OSError:
+        pass
+    os.close(fd)
+
 
 class ExchangeRecorder:
-    """Collects :class:`ExchangeRecord` rows and writes them atomically, periodically.
+    """Collects :class:`ExchangeRecord` rows and appends them to the file periodically.
 
     Parameters
     ----------
@@ -111,12 +156,21 @@ class ExchangeRecorder:
     n_turbines
         Number of turbines.
     flush_interval_s
-        Seconds between periodic rewrites [s].
+        Seconds between periodic appends [s]; finite.
     attrs
         Extra global attributes (strings or numbers).
     per_turbine
         Whether every row is one turbine's call (ROSCO): adds ``caller_turbine`` and
         ``i_status``.
+    mode
+        What to do with an existing file: ``"new"`` refuses it, ``"overwrite"`` replaces it,
+        ``"append"`` continues it (same layout, farm and ``per_turbine``).
+
+    Raises
+    ------
+    InputError
+        For an unusable path, an existing file in mode ``"new"``, a file another recorder
+        holds, an incompatible file to append to, or invalid settings.
     """
 
     def __init__(
@@ -128,34 +182,52 @@ class ExchangeRecorder:
         flush_interval_s: float = 2.0,
         attrs: Mapping[str, Any] | None = None,
         per_turbine: bool = False,
+        mode: str = "new",
     ):
         self.per_turbine = bool(per_turbine)
         self.path = Path(path)
+        if mode not in RECORD_MODES:
+            raise InputError("record mode", " or ".join(repr(m) for m in RECORD_MODES), mode)
         if not self.path.parent.is_dir():
             raise InputError("record", "a file in an existing folder", str(self.path))
-        if not (isinstance(flush_interval_s, (int, float)) and flush_interval_s > 0):
-            raise InputError("flush_interval_s", "a positive number of seconds", flush_interval_s)
+        if self.path.is_dir():
+            raise InputError("record", "a file name, not a folder", str(self.path))
+        self.flush_interval_s = check_range(
+            "flush_interval_s", flush_interval_s, 0.0, threading.TIMEOUT_MAX, closed="right",
+            unit="s",
+        )
         self.layout = get_layout(layout)
         self.n_turbines = int(n_turbines)
-        self.flush_interval_s = float(flush_interval_s)
         self.attrs = dict(attrs or {})
+        self.mode = mode
         self._created = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         self._rows: list[ExchangeRecord] = []
-        self._n_converted = 0
-        self._chunks: dict[str, list[np.ndarray]] = {}
+        self._rows_lock = threading.Lock()
+        self._n_written = 0
+        self._has_torque = False
         self._write_lock = threading.Lock()
         self._wake = threading.Event()
         self._closing = False
         self._closed = False
         self.n_writes = 0
         self.n_write_errors = 0
-        self._write(complete=False, end_reason="")
+        self._lock_fd = _lock(self.path)
+        try:
+            self._start_file()
+        except BaseException:
+            _unlock(self.path, self._lock_fd)
+            raise
         self._thread = threading.Thread(
             target=self._run, name="robustwf-link-recorder", daemon=True
         )
         self._thread.start()
 
     def __len__(self) -> int:
+        return self._n_written + len(self._rows)
+
+    @property
+    def n_pending(self) -> int:
+        """Rows appended but not yet written to the file."""
         return len(self._rows)
 
     def append(self, record: ExchangeRecord) -> None:
@@ -168,14 +240,15 @@ class ExchangeRecorder:
         """
         if self._closed:
             raise InputError("record", "an open recorder", "closed")
-        self._rows.append(record)
+        with self._rows_lock:
+            self._rows.append(record)
 
     def flush(self) -> None:
-        """Write the file now (still marked ``complete = 0``)."""
+        """Append the pending rows to the file now (still marked ``complete = 0``)."""
         self._write(complete=False, end_reason="")
 
     def close(self, end_reason: str = "closed") -> None:
-        """Stop the background writer and write the final file with ``complete = 1``.
+        """Stop the background writer, append what is left and mark the file ``complete = 1``.
 
         Parameters
         ----------
@@ -187,156 +260,40 @@ class ExchangeRecorder:
         self._closing = True
         self._wake.set()
         self._thread.join()
-        self._write(complete=True, end_reason=end_reason)
+        for attempt in range(_CLOSE_TRIES):
+            if self._write(complete=True, end_reason=end_reason, quiet=attempt < _CLOSE_TRIES - 1):
+                break
+            if not self.path.parent.is_dir():
+                self._write(complete=True, end_reason=end_reason)
+                break
+            time.sleep(_CLOSE_RETRY_S)
         self._closed = True
+        _unlock(self.path, self._lock_fd)
 
     def _run(self) -> None:
-        written = 0
         while not self._closing:
             self._wake.wait(self.flush_interval_s)
             if self._closing:
                 break
-            n = len(self._rows)
-            if n != written:
+            if self._rows:
                 self._write(complete=False, end_reason="")
-                written = n
 
-    def _write(self, *, complete: bool, end_reason: str) -> None:
-        with self._write_lock:
-            try:
-                dataset = self._dataset(complete=complete, end_reason=end_reason)
-                write_netcdf(dataset, self.path, make_parents=False)
-                self.n_writes += 1
-            except Exception:
-                self.n_write_errors += 1
-                logger.exception("recording to %s failed; the previous file is kept", self.path)
+    # ------------------------------------------------------------------ the file
+    def _start_file(self) -> None:
+        try:
+            if self.mode == "append" and self.path.exists():
+                self._continue_file()
+            else:
+                self._create_file()
+        except InputError:
+            raise
+        except (OSError, ValueError) as err:
+            raise InputError(
+                "record", "a NetCDF file this process can write", f"{self.path} ({err})"
+            ) from None
 
-    def _convert_new_rows(self) -> None:
-        n = len(self._rows)
-        rows = self._rows[self._n_converted : n]
-        if not rows:
-            return
+    def _global_attrs(self, n: int, complete: bool, end_reason: str) -> dict[str, Any]:
         lay = self.layout
-        nan_tm = np.full((self.n_turbines, lay.n_inputs), np.nan)
-        values = np.stack([nan_tm if r.values_tm is None else r.values_tm for r in rows])
-        nan_t = np.full(self.n_turbines, np.nan)
-        new = {
-            "wall_time": np.array([r.wall_time_s for r in rows]),
-            "time": np.array([r.time_s for r in rows]),
-            "values": values,
-            "setpoint_yaw_deg": np.stack([r.setpoints.yaw_deg for r in rows]),
-            "setpoint_pitch_deg": np.stack([r.setpoints.pitch_deg for r in rows]),
-            "setpoint_generator_torque_Nm": np.stack(
-                [
-                    nan_t
-                    if r.setpoints.generator_torque_Nm is None
-                    else r.setpoints.generator_torque_Nm
-                    for r in rows
-                ]
-            ),
-            "setpoint_wind_direction_deg": np.array([r.setpoints.wind_direction_deg for r in rows]),
-            "held": np.array([r.held for r in rows], dtype=np.int8),
-            "rejected": np.array([r.rejected for r in rows], dtype=np.int8),
-            "controller_late": np.array([r.controller_late for r in rows], dtype=np.int8),
-            "controller_error": np.array([r.controller_error for r in rows], dtype=np.int8),
-            "latency_s": np.array([r.latency_s for r in rows]),
-            "request_bytes": np.array([r.request_bytes for r in rows], dtype=np.int32),
-            "turbine": np.array([r.turbine for r in rows], dtype=np.int32),
-            "i_status": np.array([r.status for r in rows], dtype=np.int8),
-        }
-        for key, arr in new.items():
-            self._chunks.setdefault(key, []).append(arr)
-        self._n_converted = n
-
-    def _column(self, key: str, shape_tail: tuple[int, ...], dtype: Any) -> np.ndarray:
-        chunks = self._chunks.get(key)
-        if not chunks:
-            return np.zeros((0, *shape_tail), dtype=dtype)
-        return np.concatenate(chunks)
-
-    def _dataset(self, *, complete: bool, end_reason: str) -> xr.Dataset:
-        self._convert_new_rows()
-        lay = self.layout
-        n_t = self.n_turbines
-        col = self._column
-        dims_kt = ("step", "turbine")
-        values = col("values", (n_t, lay.n_inputs), float)
-        yaw = col("setpoint_yaw_deg", (n_t,), float)
-        wind = col("setpoint_wind_direction_deg", (), float)
-        torque = col("setpoint_generator_torque_Nm", (n_t,), float)
-        data: dict[str, Any] = {
-            "wall_time": (
-                "step",
-                col("wall_time", (), float),
-                {"units": "s", "long_name": "request arrival, seconds since 1970-01-01 UTC"},
-            ),
-            "time": (
-                "step",
-                col("time", (), float),
-                {"units": "s", "long_name": "simulation time"},
-            ),
-        }
-        for j, name in enumerate(lay.inputs):
-            data[f"measured_{name}"] = (
-                dims_kt,
-                values[:, :, j],
-                {"units": lay.unit_of(name), "long_name": f"request field {name}"},
-            )
-        data["setpoint_yaw_deg"] = (
-            dims_kt,
-            yaw,
-            {"units": "deg", "long_name": "yaw misalignment setpoint, surrogate (FLORIS) sign"},
-        )
-        data["setpoint_yaw_compass_deg"] = (
-            dims_kt,
-            compass_from_yaw(yaw, wind[:, None]) if yaw.size else yaw,
-            {"units": "deg", "long_name": "nacelle yaw setpoint sent to SOWFA, compass"},
-        )
-        data["setpoint_pitch_deg"] = (
-            dims_kt,
-            col("setpoint_pitch_deg", (n_t,), float),
-            {"units": "deg", "long_name": "blade pitch setpoint"},
-        )
-        if "generator_torque_Nm" in lay.outputs or np.isfinite(torque).any():
-            data["setpoint_generator_torque_Nm"] = (
-                dims_kt,
-                torque,
-                {"units": "N m", "long_name": "generator torque setpoint"},
-            )
-        data["setpoint_wind_direction_deg"] = (
-            "step",
-            wind,
-            {"units": "deg", "long_name": "reference wind direction of the compass conversion"},
-        )
-        for name in _FLAG_VARS:
-            data[name] = ("step", col(name, (), np.int8), {"units": "1", "flag_values": [0, 1]})
-        data["rejected"] = (
-            "step",
-            col("rejected", (), np.int8),
-            {
-                "units": "1",
-                "flag_values": [int(r) for r in RejectReason],
-                "flag_meanings": " ".join(r.name.lower() for r in RejectReason),
-            },
-        )
-        data["latency_s"] = (
-            "step",
-            col("latency_s", (), float),
-            {"units": "s", "long_name": "request received to reply ready"},
-        )
-        data["request_bytes"] = ("step", col("request_bytes", (), np.int32), {"units": "bytes"})
-        if self.per_turbine:
-            data["caller_turbine"] = (
-                "step",
-                col("turbine", (), np.int32),
-                {"units": "1", "long_name": "index of the calling turbine (-1: unknown)"},
-            )
-            data["i_status"] = (
-                "step",
-                col("i_status", (), np.int8),
-                {"units": "1", "long_name": "ROSCO iStatus (0 first, 1 running, -1 last call)"},
-            )
-        n = data["time"][1].shape[0]
         attrs: dict[str, Any] = {
             "title": f"robustwf {self.attrs.get('protocol', 'SOWFA')} link exchanges",
             "complete": int(complete),
@@ -345,15 +302,224 @@ class ExchangeRecorder:
             "layout": lay.name,
             "layout_inputs": " ".join(lay.inputs),
             "layout_outputs": " ".join(lay.outputs),
-            "n_turbines": n_t,
+            "n_turbines": self.n_turbines,
             "created_utc": self._created,
         }
         attrs.update({k: v for k, v in self.attrs.items() if k not in attrs})
-        return xr.Dataset(
-            data,
-            coords={"step": np.arange(n, dtype=np.int64), "turbine": np.arange(n_t)},
-            attrs=attrs,
+        return attrs
+
+    def _variables(self) -> list[tuple[str, tuple[str, ...], Any, dict[str, Any]]]:
+        """``(name, dims, dtype, attrs)`` of every per-step variable but the torque."""
+        lay = self.layout
+        kt = ("step", "turbine")
+        flags = {"units": "1", "flag_values": np.array([0, 1], dtype=np.int64)}
+        out: list[tuple[str, tuple[str, ...], Any, dict[str, Any]]] = [
+            (
+                "wall_time",
+                ("step",),
+                np.float64,
+                {"units": "s", "long_name": "request arrival, seconds since 1970-01-01 UTC"},
+            ),
+            ("time", ("step",), np.float64, {"units": "s", "long_name": "simulation time"}),
+        ]
+        for name in lay.inputs:
+            out.append(
+                (
+                    f"measured_{name}",
+                    kt,
+                    np.float64,
+                    {"units": lay.unit_of(name), "long_name": f"request field {name}"},
+                )
+            )
+        out += [
+            (
+                "setpoint_yaw_deg",
+                kt,
+                np.float64,
+                {"units": "deg", "long_name": "yaw misalignment setpoint, surrogate (FLORIS) sign"},
+            ),
+            (
+                "setpoint_yaw_compass_deg",
+                kt,
+                np.float64,
+                {"units": "deg", "long_name": "nacelle yaw setpoint sent to SOWFA, compass"},
+            ),
+            (
+                "setpoint_pitch_deg",
+                kt,
+                np.float64,
+                {"units": "deg", "long_name": "blade pitch setpoint"},
+            ),
+            (
+                "setpoint_wind_direction_deg",
+                ("step",),
+                np.float64,
+                {"units": "deg", "long_name": "reference wind direction of the compass conversion"},
+            ),
+        ]
+        out += [(name, ("step",), np.int8, flags) for name in _FLAG_VARS]
+        out += [
+            (
+                "rejected",
+                ("step",),
+                np.int8,
+                {
+                    "units": "1",
+                    "flag_values": np.array([int(r) for r in RejectReason], dtype=np.int64),
+                    "flag_meanings": " ".join(r.name.lower() for r in RejectReason),
+                },
+            ),
+            (
+                "latency_s",
+                ("step",),
+                np.float64,
+                {"units": "s", "long_name": "request received to reply ready"},
+            ),
+            ("request_bytes", ("step",), np.int32, {"units": "bytes"}),
+        ]
+        if self.per_turbine:
+            out += [
+                (
+                    "caller_turbine",
+                    ("step",),
+                    np.int32,
+                    {"units": "1", "long_name": "index of the calling turbine (-1: unknown)"},
+                ),
+                (
+                    "i_status",
+                    ("step",),
+                    np.int8,
+                    {"units": "1", "long_name": "ROSCO iStatus (0 first, 1 running, -1 last call)"},
+                ),
+            ]
+        return out
+
+    @staticmethod
+    def _new_variable(
+        f: h5netcdf.File, name: str, dims: tuple[str, ...], dtype: Any, attrs: Mapping[str, Any]
+    ) -> None:
+        chunks = (_CHUNK_ROWS, f.dimensions["turbine"].size) if len(dims) == 2 else (_CHUNK_ROWS,)
+        fill = np.nan if np.dtype(dtype).kind == "f" else None
+        var = f.create_variable(name, dims, dtype, chunks=chunks, fillvalue=fill)
+        for key, value in attrs.items():
+            var.attrs[key] = value
+
+    def _create_file(self) -> None:
+        with h5netcdf.File(self.path, "w") as f:
+            f.dimensions = {"step": None, "turbine": self.n_turbines}
+            f.create_variable("step", ("step",), np.int64, chunks=(_CHUNK_ROWS,))
+            f.create_variable("turbine", ("turbine",), np.int64)[:] = np.arange(self.n_turbines)
+            for name, dims, dtype, attrs in self._variables():
+                self._new_variable(f, name, dims, dtype, attrs)
+            if "generator_torque_Nm" in self.layout.outputs:
+                self._new_torque(f)
+            f.attrs.update(self._global_attrs(0, False, ""))
+        self._sync()
+
+    def _continue_file(self) -> None:
+        with h5netcdf.File(self.path, "a") as f:
+            found = {k: f.attrs.get(k) for k in ("layout_inputs", "n_turbines")}
+            want = {"layout_inputs": " ".join(self.layout.inputs), "n_turbines": self.n_turbines}
+            names = {name for name, *_ in self._variables()}
+            if (
+                f.dimensions.get("step") is None
+                or not f.dimensions["step"].isunlimited()
+                or found != want
+                or not names <= set(f.variables)
+                or self.per_turbine != ("caller_turbine" in f.variables)
+            ):
+                raise InputError(
+                    "record",
+                    f"a recording to append to, written by this recorder for {want}",
+                    f"{self.path} ({found})",
+                )
+            self._n_written = int(f.dimensions["step"].size)
+            self._has_torque = "setpoint_generator_torque_Nm" in f.variables
+            self._created = str(f.attrs.get("created_utc", self._created))
+            f.attrs.update(self._global_attrs(self._n_written, False, ""))
+        self._sync()
+
+    def _new_torque(self, f: h5netcdf.File) -> None:
+        self._new_variable(
+            f,
+            "setpoint_generator_torque_Nm",
+            ("step", "turbine"),
+            np.float64,
+            {"units": "N m", "long_name": "generator torque setpoint"},
         )
+        self._has_torque = True
+
+    def _sync(self) -> None:
+        fd = os.open(self.path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+    def _write(self, *, complete: bool, end_reason: str, quiet: bool = False) -> bool:
+        with self._write_lock:
+            with self._rows_lock:
+                rows, self._rows = self._rows, []
+            try:
+                with h5netcdf.File(self.path, "a") as f:
+                    if rows:
+                        self._append_rows(f, rows)
+                    n = self._n_written + len(rows)
+                    f.attrs.update(self._global_attrs(n, complete, end_reason))
+                self._sync()
+            except Exception:
+                with self._rows_lock:
+                    self._rows[:0] = rows
+                if not quiet:
+                    self.n_write_errors += 1
+                    logger.exception(
+                        "recording to %s failed; %d rows kept for the next try",
+                        self.path,
+                        len(self._rows),
+                    )
+                return False
+            self._n_written += len(rows)
+            self.n_writes += 1
+            return True
+
+    def _append_rows(self, f: h5netcdf.File, rows: list[ExchangeRecord]) -> None:
+        lay = self.layout
+        n0 = self._n_written
+        n1 = n0 + len(rows)
+        nan_tm = np.full((self.n_turbines, lay.n_inputs), np.nan)
+        nan_t = np.full(self.n_turbines, np.nan)
+        values = np.stack([nan_tm if r.values_tm is None else r.values_tm for r in rows])
+        yaw = np.stack([r.setpoints.yaw_deg for r in rows])
+        wind = np.array([r.setpoints.wind_direction_deg for r in rows])
+        torques = [r.setpoints.generator_torque_Nm for r in rows]
+        torque = np.stack([nan_t if t is None else t for t in torques])
+        columns: dict[str, np.ndarray] = {
+            "step": np.arange(n0, n1, dtype=np.int64),
+            "wall_time": np.array([r.wall_time_s for r in rows]),
+            "time": np.array([r.time_s for r in rows]),
+            "setpoint_yaw_deg": yaw,
+            "setpoint_yaw_compass_deg": compass_from_yaw(yaw, wind[:, None]),
+            "setpoint_pitch_deg": np.stack([r.setpoints.pitch_deg for r in rows]),
+            "setpoint_wind_direction_deg": wind,
+            "held": np.array([r.held for r in rows], dtype=np.int8),
+            "rejected": np.array([r.rejected for r in rows], dtype=np.int8),
+            "controller_late": np.array([r.controller_late for r in rows], dtype=np.int8),
+            "controller_error": np.array([r.controller_error for r in rows], dtype=np.int8),
+            "latency_s": np.array([r.latency_s for r in rows]),
+            "request_bytes": np.array([r.request_bytes for r in rows], dtype=np.int32),
+        }
+        for j, name in enumerate(lay.inputs):
+            columns[f"measured_{name}"] = values[:, :, j]
+        if self.per_turbine:
+            columns["caller_turbine"] = np.array([r.turbine for r in rows], dtype=np.int32)
+            columns["i_status"] = np.array([r.status for r in rows], dtype=np.int8)
+        if not self._has_torque and np.isfinite(torque).any():
+            self._new_torque(f)
+        if self._has_torque:
+            columns["setpoint_generator_torque_Nm"] = torque
+        f.resize_dimension("step", n1)
+        for name, column in columns.items():
+            f.variables[name][n0:n1] = column
 
 
 def open_record(path: str | os.PathLike[str]) -> xr.Dataset:

@@ -96,7 +96,9 @@ class RoscoServer(LinkServer):
         Endpoint to bind (default loopback port 5555); port ``0`` picks a free one.
     lost_after_steps
         A turbine missing from this many newer steps is taken as stopped.
-    budget_s, idle_timeout_s, first_request_timeout_s, record, flush_interval_s, security
+    budget_s, idle_timeout_s, first_request_timeout_s
+        As for :class:`~robustwf.link.server.LinkServer`.
+    record, record_mode, flush_interval_s, security
         As for :class:`~robustwf.link.server.LinkServer`.
     max_request_bytes
         Longest request [bytes] the decoder accepts (ROSCO sends 357).
@@ -130,6 +132,7 @@ class RoscoServer(LinkServer):
         idle_timeout_s: float = 600.0,
         first_request_timeout_s: float | None = None,
         record: Any = None,
+        record_mode: str = "new",
         flush_interval_s: float = 2.0,
         security: Any = None,
         max_request_bytes: int = ROSCO_MESSAGE_BYTES,
@@ -174,6 +177,7 @@ class RoscoServer(LinkServer):
             idle_timeout_s=idle_timeout_s,
             first_request_timeout_s=first_request_timeout_s,
             record=record,
+            record_mode=record_mode,
             flush_interval_s=flush_interval_s,
             security=security,
             max_request_bytes=max_request_bytes,
@@ -271,6 +275,7 @@ class RoscoServer(LinkServer):
                 request.zmq_id,
             )
         t = request.time_s
+        self._check_time(t, None)
         last = self._last_time[index]
         if request.status == 0:
             if last is not None:

@@ -22,6 +22,7 @@ from zmq.auth.thread import ThreadAuthenticator
 from robustwf.errors import InputError, LinkError
 
 __all__ = [
+    "MAX_PORT",
     "ZAP_DOMAIN",
     "SecurityConfig",
     "apply_security",
@@ -32,6 +33,13 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+#: Largest TCP port.
+MAX_PORT = 65535
+
+# Refused CURVE keys logged at WARNING before the log switches to every N-th.
+_LOG_FIRST = 10
+_LOG_EVERY = 1000
 
 #: ZAP domain set on the server socket (needed for the allow-list to apply to NULL clients).
 ZAP_DOMAIN = "robustwf"
@@ -116,7 +124,9 @@ def endpoint_host(endpoint: str) -> tuple[str, str]:
     """Split a ZeroMQ endpoint into ``(transport, host)``.
 
     ``"tcp://127.0.0.1:1876"`` gives ``("tcp", "127.0.0.1")``; ``"tcp://[::1]:5"`` gives
-    ``("tcp", "::1")``; ``"ipc:///tmp/x"`` gives ``("ipc", "/tmp/x")``.
+    ``("tcp", "::1")``; ``"ipc:///tmp/x"`` gives ``("ipc", "/tmp/x")``. A TCP port must be
+    ``1`` to ``65535``, or ``0`` or ``*`` for any free port (ZeroMQ itself would bind
+    ``70000`` as port ``4464``).
 
     Parameters
     ----------
@@ -131,13 +141,19 @@ def endpoint_host(endpoint: str) -> tuple[str, str]:
     if transport != "tcp":
         return transport, rest
     if rest.startswith("["):
-        host, sep, _ = rest[1:].partition("]")
-        if not sep:
+        host, sep, tail = rest[1:].partition("]")
+        if not sep or not tail.startswith(":"):
             raise LinkError(f"bind: malformed IPv6 endpoint {endpoint!r}")
-        return transport, host
-    host, sep, port = rest.rpartition(":")
-    if not sep or not host or not port:
-        raise LinkError(f"bind: expected 'tcp://HOST:PORT', got {endpoint!r}")
+        port = tail[1:]
+    else:
+        host, sep, port = rest.rpartition(":")
+        if not sep or not host or not port:
+            raise LinkError(f"bind: expected 'tcp://HOST:PORT', got {endpoint!r}")
+    if port != "*" and not (port.isascii() and port.isdigit() and int(port) <= MAX_PORT):
+        raise LinkError(
+            f"bind: port: expected 1 to {MAX_PORT} (0 or * for any free port), "
+            f"received {port!r} in {endpoint!r}"
+        )
     return transport, host
 
 
@@ -191,11 +207,18 @@ class _ClientKeys:
 
     def __init__(self, keys: Iterable[bytes]):
         self._keys = frozenset(keys)
+        self.n_refused = 0
 
     def callback(self, domain: str, key: bytes) -> bool:
         allowed = key in self._keys
         if not allowed:
-            logger.warning("CURVE client key not in the allowed set: %r", key)
+            self.n_refused += 1
+            if self.n_refused <= _LOG_FIRST:
+                logger.warning("CURVE client key not in the allowed set: %r", key)
+            elif self.n_refused % _LOG_EVERY == 0:
+                logger.warning(
+                    "%d CURVE client keys refused so far; latest: %r", self.n_refused, key
+                )
         return allowed
 
 

@@ -14,8 +14,13 @@ Guarantees
   shuts down cleanly: sockets closed with linger 0, authenticator stopped, recording written
   with ``complete = 1``.
 
-A request whose time is earlier than the last accepted one is rejected, except the first one
-after a new client completed its handshake (a restarted SOWFA run starts its clock anew).
+**Time is checked per client session** (one ZeroMQ connection, told apart by its socket's file
+descriptor, ``ZMQ_SRCFD``): a request earlier than its session's last accepted time is rejected
+as ``time_backwards``; one whose time is beyond ``max_time_s`` in magnitude, or that jumps more
+than ``max_time_jump_s`` past its session's last accepted time, is rejected as
+``time_out_of_range``. A rejected time never becomes the session's reference, and one client
+cannot make another's requests look out of order: a restarted SOWFA run (a new connection)
+starts its clock anew, and a stray client sending ``t = 1e38`` is refused on its own.
 
 Messages longer than ``max_message_bytes`` are refused by ZeroMQ itself (``ZMQ_MAXMSGSIZE``):
 the connection is dropped without a reply and the server never sees them; ``n_disconnections``
@@ -63,7 +68,14 @@ from robustwf.link.protocol import _decode as _decode_request
 from robustwf.link.recorder import ExchangeRecord, ExchangeRecorder
 from robustwf.link.security import SecurityConfig, apply_security, check_bind, endpoint_host
 
-__all__ = ["DEFAULT_BIND", "DEFAULT_MAX_MESSAGE_BYTES", "LinkServer", "LinkStatistics"]
+__all__ = [
+    "DEFAULT_BIND",
+    "DEFAULT_MAX_MESSAGE_BYTES",
+    "DEFAULT_MAX_TIME_JUMP_S",
+    "DEFAULT_MAX_TIME_S",
+    "LinkServer",
+    "LinkStatistics",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -75,6 +87,7 @@ DEFAULT_MAX_MESSAGE_BYTES = 10240
 
 _MONITOR_EVENTS = (
     zmq.EVENT_HANDSHAKE_SUCCEEDED
+    | zmq.EVENT_ACCEPTED
     | zmq.EVENT_HANDSHAKE_FAILED_AUTH
     | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
     | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL
@@ -84,6 +97,30 @@ _MONITOR_EVENTS = (
 # Rejections of one kind logged at WARNING before the log switches to every N-th.
 _LOG_FIRST = 10
 _LOG_EVERY = 1000
+
+#: Default largest simulation time accepted [s] (in magnitude; about three years).
+DEFAULT_MAX_TIME_S = 1e8
+#: Default largest forward step of one client's simulation time [s].
+DEFAULT_MAX_TIME_JUMP_S = 3600.0
+
+
+def _log_limited(count: int, level: int, message: str, *args: Any) -> None:
+    """Log the first :data:`_LOG_FIRST` events of a kind (``count``), then every
+    :data:`_LOG_EVERY`-th.
+
+    Parameters
+    ----------
+    count
+        How many events of this kind so far, this one included.
+    level
+        Logging level.
+    message, *args
+        The log message and its arguments.
+    """
+    if count <= _LOG_FIRST:
+        logger.log(level, message, *args)
+    elif count % _LOG_EVERY == 0:
+        logger.log(level, "%d so far; latest: " + message, count, *args)
 
 
 @dataclass
@@ -222,8 +259,11 @@ class LinkServer:
         ``None`` means ``idle_timeout_s``.
     record
         NetCDF file to record every exchange to, or ``None``.
+    record_mode
+        What to do with an existing ``record``: ``"new"`` (default) refuses it,
+        ``"overwrite"`` replaces it, ``"append"`` continues it.
     flush_interval_s
-        Seconds [s] between periodic rewrites of the recording.
+        Seconds [s] between periodic appends to the recording; finite.
     security
         Allow-list and CURVE settings; default: none (loopback only).
     max_request_bytes
@@ -232,11 +272,16 @@ class LinkServer:
         ``ZMQ_MAXMSGSIZE`` [bytes]: longer messages are dropped by ZeroMQ with the connection.
     poll_interval_s
         Longest wait [s] before the loop checks :meth:`stop` and the idle timeout.
+    max_time_s
+        Largest simulation time [s] (in magnitude) a request may carry.
+    max_time_jump_s
+        Largest forward step [s] of a client session's simulation time.
 
     Raises
     ------
     InputError
-        For invalid settings or initial setpoints.
+        For invalid settings, initial setpoints or recording paths (an existing file with
+        ``record_mode="new"``, a folder, a file another server is recording to).
     LinkError
         If the socket cannot be set up (address in use, exposed bind without allow-list).
     """
@@ -252,11 +297,14 @@ class LinkServer:
         idle_timeout_s: float = 600.0,
         first_request_timeout_s: float | None = None,
         record: str | PathLike[str] | None = None,
+        record_mode: str = "new",
         flush_interval_s: float = 2.0,
         security: SecurityConfig | None = None,
         max_request_bytes: int = MAX_MESSAGE_BYTES,
         max_message_bytes: int = DEFAULT_MAX_MESSAGE_BYTES,
         poll_interval_s: float = 0.05,
+        max_time_s: float = DEFAULT_MAX_TIME_S,
+        max_time_jump_s: float = DEFAULT_MAX_TIME_JUMP_S,
     ):
         if not isinstance(controller, SupervisoryController):
             raise InputError(
@@ -277,6 +325,8 @@ class LinkServer:
             else check_positive("first_request_timeout_s", first_request_timeout_s, unit="s")
         )
         self.poll_interval_s = check_positive("poll_interval_s", poll_interval_s, unit="s")
+        self.max_time_s = check_positive("max_time_s", max_time_s, unit="s")
+        self.max_time_jump_s = check_positive("max_time_jump_s", max_time_jump_s, unit="s")
         self.security = security if security is not None else SecurityConfig()
         if not isinstance(self.security, SecurityConfig):
             raise InputError("security", "a SecurityConfig", security)
@@ -307,8 +357,9 @@ class LinkServer:
         self._closed = False
         self._thread: threading.Thread | None = None
         self._pending: Future | None = None
-        self._last_time_s: float | None = None
-        self._new_peer = False
+        # last accepted simulation time [s] per client session (socket fd; None: no socket)
+        self._session_times: dict[int | None, float] = {}
+        self._session: int | None = None
         self._reject_log_counts: dict[RejectReason, int] = {}
         self._end_of_run: str | None = None
         self.end_reason = ""
@@ -338,6 +389,7 @@ class LinkServer:
                     record,
                     self.layout,
                     self.n_turbines,
+                    mode=record_mode,
                     flush_interval_s=flush_interval_s,
                     attrs={
                         "endpoint": self.endpoint,
@@ -507,9 +559,11 @@ class LinkServer:
                 logger.exception("monitor socket failed")
                 return
             kind = event["event"]
-            if kind == zmq.EVENT_HANDSHAKE_SUCCEEDED:
+            if kind == zmq.EVENT_ACCEPTED:
+                # a new connection (its fd may be a closed one's): its clock starts afresh
+                self._session_times.pop(event["value"], None)
+            elif kind == zmq.EVENT_HANDSHAKE_SUCCEEDED:
                 self._stats.n_connections += 1
-                self._new_peer = True
                 logger.log(
                     self._connection_log_level,
                     "client connected (%d so far)",
@@ -517,18 +571,28 @@ class LinkServer:
                 )
             elif kind == zmq.EVENT_DISCONNECTED:
                 self._stats.n_disconnections += 1
+                self._session_times.pop(event["value"], None)
                 logger.log(self._connection_log_level, "client disconnected")
             elif kind == zmq.EVENT_HANDSHAKE_FAILED_AUTH:
                 self._stats.n_auth_failures += 1
-                if self._stats.n_auth_failures <= _LOG_FIRST:
-                    logger.warning("client refused by authentication (%s)", event["endpoint"])
+                _log_limited(
+                    self._stats.n_auth_failures,
+                    logging.WARNING,
+                    "client refused by authentication (%s)",
+                    event["endpoint"],
+                )
             else:
                 self._stats.n_handshake_failures += 1
-                logger.warning("client handshake failed: event %s", event)
+                _log_limited(
+                    self._stats.n_handshake_failures,
+                    logging.WARNING,
+                    "client handshake failed: event %s",
+                    event,
+                )
 
     def _serve_one(self) -> None:
         try:
-            frames = self._socket.recv_multipart(zmq.NOBLOCK)
+            parts = self._socket.recv_multipart(zmq.NOBLOCK, copy=False)
         except zmq.Again:
             return
         except zmq.ZMQError as err:
@@ -539,7 +603,8 @@ class LinkServer:
                 # held setpoints so the state machine can receive again.
                 self._send(self._fallback_reply())
             return
-        self._send(self.handle_request(frames))
+        session = parts[0].get(zmq.SRCFD) if parts else None
+        self._send(self.handle_request([p.bytes for p in parts], session=session))
 
     def _send(self, reply: bytes) -> None:
         # Counted before the send so that a client that has its reply also sees it counted.
@@ -551,7 +616,7 @@ class LinkServer:
             self._stats.n_send_errors += 1
             logger.exception("sending the reply failed")
 
-    def handle_request(self, frames: list[bytes]) -> bytes:
+    def handle_request(self, frames: list[bytes], session: int | None = None) -> bytes:
         """Process one request exactly as the serving loop does, without the socket.
 
         Decodes or rejects the request, runs the controller within the budget, records the
@@ -563,6 +628,10 @@ class LinkServer:
         ----------
         frames
             The message frames (SOWFA sends one).
+        session
+            The client session the request came from (the serving loop passes the
+            connection's file descriptor); its simulation time is checked against that
+            session's alone. ``None``: one session for every call without a socket.
 
         Returns
         -------
@@ -571,6 +640,7 @@ class LinkServer:
         """
         start = time.perf_counter()
         self._stats.n_requests += 1
+        self._session = session
         try:
             reply, partial = self._process(frames, start)
         except Exception:
@@ -714,23 +784,41 @@ class LinkServer:
     def _accept(self, request: Any) -> tuple[float, Measurements] | None:
         """Check a decoded request against the run; the step for the controller, if any."""
         time_s, values_tm = request
-        if self._last_time_s is not None and time_s < self._last_time_s and not self._new_peer:
-            raise RequestError(
-                RejectReason.TIME_BACKWARDS,
-                "time",
-                f"a time >= the last accepted one ({self._last_time_s:g} s)",
-                time_s,
-            )
-        if self._new_peer and self._last_time_s is not None and time_s < self._last_time_s:
-            logger.info("new client: simulation time restarts at %g s", time_s)
-        self._new_peer = False
-        self._last_time_s = time_s
+        self._check_time(time_s, self._session_times.get(self._session))
+        self._session_times[self._session] = time_s
         wind = self._held.setpoints.wind_direction_deg
         if self._yaw_input is None:
             # what measurements_from_values does for a layout without a nacelle-yaw field
             values_tm.setflags(write=False)
             return time_s, Measurements(time_s, self.layout, values_tm, None, wind)
         return time_s, measurements_from_values(time_s, values_tm, self.layout, wind)
+
+    def _check_time(self, time_s: float, last_s: float | None) -> None:
+        """Refuse an absurd time, or one out of order after the same client's ``last_s`` [s]."""
+        if not abs(time_s) <= self.max_time_s:
+            raise RequestError(
+                RejectReason.TIME_OUT_OF_RANGE,
+                "time",
+                f"a simulation time within +-{self.max_time_s:g} s",
+                time_s,
+            )
+        if last_s is None:
+            return
+        if time_s < last_s:
+            raise RequestError(
+                RejectReason.TIME_BACKWARDS,
+                "time",
+                f"a time >= this client's last accepted one ({last_s:g} s)",
+                time_s,
+            )
+        if time_s - last_s > self.max_time_jump_s:
+            raise RequestError(
+                RejectReason.TIME_OUT_OF_RANGE,
+                "time",
+                f"at most {self.max_time_jump_s:g} s after this client's last accepted time "
+                f"({last_s:g} s)",
+                time_s,
+            )
 
     def _record_values(self, request: Any) -> tuple[float, np.ndarray | None]:
         """Simulation time [s] and farm values of a request for the recording."""
