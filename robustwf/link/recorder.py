@@ -192,6 +192,13 @@ class ExchangeRecorder:
             raise InputError("record", "a file in an existing folder", str(self.path))
         if self.path.is_dir():
             raise InputError("record", "a file name, not a folder", str(self.path))
+        if mode == "new" and self.path.exists():
+            raise InputError(
+                "record",
+                "a file that does not exist yet (or overwrite / append it: --overwrite, "
+                "--append; record_mode=...)",
+                str(self.path),
+            )
         self.flush_interval_s = check_range(
             "flush_interval_s", flush_interval_s, 0.0, threading.TIMEOUT_MAX, closed="right",
             unit="s",
