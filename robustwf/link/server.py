@@ -227,6 +227,17 @@ class _Worker:
                 future.set_result(result)
 
 
+def _session_of(parts: list[zmq.Frame]) -> int | None:
+    """The client session of a received message: its connection's file descriptor.
+
+    ``None`` where the transport has none (``inproc://``): one session for all such clients.
+    """
+    try:
+        return int(parts[0].get(zmq.SRCFD)) if parts else None
+    except zmq.ZMQError:
+        return None
+
+
 def _wait(future: Future, timeout_s: float) -> None:
     """Wait at most ``timeout_s`` [s] for ``future`` (cheaper than ``concurrent.futures.wait``)."""
     try:
@@ -603,8 +614,7 @@ class LinkServer:
                 # held setpoints so the state machine can receive again.
                 self._send(self._fallback_reply())
             return
-        session = parts[0].get(zmq.SRCFD) if parts else None
-        self._send(self.handle_request([p.bytes for p in parts], session=session))
+        self._send(self.handle_request([p.bytes for p in parts], session=_session_of(parts)))
 
     def _send(self, reply: bytes) -> None:
         # Counted before the send so that a client that has its reply also sees it counted.

@@ -252,3 +252,23 @@ def test_serve_overwrite_and_append(tmp_path, capsys):
     assert main(serve_args("--record", str(path), "--append")) == 0
     assert open_record(path).attrs["end_reason"] == "idle_timeout"
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("transport", ["ipc", "inproc"])
+def test_sessions_over_ipc_and_inproc(tmp_path, transport, rng):
+    endpoint = f"ipc://{tmp_path}/link" if transport == "ipc" else "inproc://robustwf-faults"
+    server = LinkServer(GreedyController(N), N, bind=endpoint, poll_interval_s=0.01).start()
+    try:
+        socket = server._context.socket(zmq.REQ)
+        socket.linger = 0
+        socket.rcvtimeo = int(WAIT_S * 1000)
+        socket.connect(endpoint)
+        for t in (1.0, 2.0, 1.0):
+            socket.send(request(t, rng))
+            socket.recv()
+        socket.close(linger=0)
+    finally:
+        server.close()
+    stats = server.statistics()
+    assert stats.n_accepted == 2 and stats.n_rejected == {"time_backwards": 1}
+    assert stats.n_internal_errors == 0
