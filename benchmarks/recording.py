@@ -10,7 +10,7 @@ pending rows to the file every ``--flush-every`` exchanges (the periodic writer 
 the same every ``flush_interval_s``). Reports the process's peak resident memory
 (``ru_maxrss``), the resident memory at a few points of the run, and the wall time of the
 first and last flushes: with an appended recording both stay flat as the run grows. Prints a
-Markdown report (paste into ``benchmarks/RESULTS_link.md``).
+Markdown report (paste into ``benchmarks/RESULTS_recording.md``).
 """
 
 from __future__ import annotations
@@ -24,9 +24,10 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+import h5netcdf
 import numpy as np
 
-from robustwf.link import LinkServer, open_record
+from robustwf.link import LinkServer
 from robustwf.link.controller import GreedyController
 from robustwf.link.protocol import encode_request, get_layout
 
@@ -61,7 +62,8 @@ def run(n_exchanges: int, flush_every: int, n_turbines: int, folder: Path) -> di
     -------
     dict
         ``rss_mib`` (exchanges -> resident memory [MiB]), ``peak_rss_mib``, ``flush_s``
-        (wall time of every flush [s]), ``file_mib`` and ``n_recorded``.
+        (wall time of every flush [s]), ``file_mib``, ``n_recorded``, ``complete``,
+        ``n_write_errors`` and ``n_rejected``.
     """
     rng = np.random.default_rng(0)
     path = folder / "recording.nc"
@@ -94,10 +96,14 @@ def run(n_exchanges: int, flush_every: int, n_turbines: int, folder: Path) -> di
             rss[k] = _rss_mib()
     stats = server.statistics()
     server.close()
-    n_recorded = open_record(path).sizes["step"]
+    peak = _peak_rss_mib()  # before reading the file back, which loads it whole
+    with h5netcdf.File(path, "r") as f:
+        n_recorded = f.dimensions["step"].size
+        complete = int(f.attrs["complete"])
     return {
         "rss_mib": rss,
-        "peak_rss_mib": _peak_rss_mib(),
+        "peak_rss_mib": peak,
+        "complete": complete,
         "flush_s": flush_s,
         "file_mib": path.stat().st_size / 2**20,
         "n_recorded": n_recorded,
@@ -130,14 +136,20 @@ def main() -> None:
     for k, mib in out["rss_mib"].items():
         print(f"| {k:,} | {mib:.0f} |")
     print()
-    print(f"Peak resident memory (ru_maxrss): **{out['peak_rss_mib']:.0f} MiB**; recorded "
-          f"{out['n_recorded']:,} exchanges, file {out['file_mib']:.0f} MiB, "
+    print(f"Peak resident memory (ru_maxrss, before reading the file back): "
+          f"**{out['peak_rss_mib']:.0f} MiB**; recorded {out['n_recorded']:,} exchanges "
+          f"(complete = {out['complete']}), file {out['file_mib']:.0f} MiB, "
           f"{out['n_write_errors']} write errors, {out['n_rejected']} rejected requests.")
     print()
     print(f"Flush of {args.flush_every:,} rows [ms]: first {tenth} flushes median "
           f"{np.median(flush_ms[:tenth]):.1f} (max {flush_ms[:tenth].max():.1f}); last {tenth} "
           f"median {np.median(flush_ms[-tenth:]):.1f} (max {flush_ms[-tenth:].max():.1f}); "
           f"all {flush_ms.size} flushes median {np.median(flush_ms):.1f}.")
+    print()
+    print("| part of the run | median flush [ms] |")
+    print("|---|---:|")
+    for j, part in enumerate(np.array_split(flush_ms, 10)):
+        print(f"| {10 * j}-{10 * (j + 1)} % | {np.median(part):.1f} |")
 
 
 if __name__ == "__main__":
