@@ -272,3 +272,41 @@ def test_sessions_over_ipc_and_inproc(tmp_path, transport, rng):
     stats = server.statistics()
     assert stats.n_accepted == 2 and stats.n_rejected == {"time_backwards": 1}
     assert stats.n_internal_errors == 0
+
+
+def test_a_stale_lock_of_a_killed_recorder_does_not_block_a_restart(tmp_path):
+    path = tmp_path / "rec.nc"
+    crashed = ExchangeRecorder(path, "2019", N, flush_interval_s=3600.0)
+    crashed.append(row(0))
+    crashed.flush()
+    os.close(crashed._lock_fd)  # what the kernel does when the process dies
+    assert (tmp_path / "rec.nc.lock").exists()
+    restarted = ExchangeRecorder(path, "2019", N, mode="append")
+    restarted.append(row(1))
+    restarted.close()
+    ds = open_record(path)
+    assert ds.sizes["step"] == 2 and ds.attrs["complete"] == 1
+
+
+def test_rosco_a_turbine_sending_an_absurd_time_is_refused_and_not_poisoned(rng):
+    """Defect (ROSCO wire): t = 1e38 became the turbine's clock; all its later calls were
+    rejected."""
+    from robustwf.link.rosco_server import RoscoServer
+    from robustwf.link.rosco_standin import RoscoTurbineClient
+
+    server = RoscoServer(
+        GreedyController(N), N, bind="tcp://127.0.0.1:0", poll_interval_s=0.01, budget_s=5.0
+    ).start()
+    values = np.zeros(14)
+    values[1] = 2e6
+    try:
+        client = RoscoTurbineClient(server.endpoint, 2, timeout_s=WAIT_S)
+        client.call(0, 0.0, values)
+        client.call(1, 1e38, values)
+        client.call(1, 1.0, values)
+        client.call(1, 2.0, values)
+    finally:
+        server.close()
+    stats = server.statistics()
+    assert stats.n_rejected == {"time_out_of_range": 1}
+    assert stats.n_accepted == 3
