@@ -165,6 +165,10 @@ class ExchangeRecorder:
     mode
         What to do with an existing file: ``"new"`` refuses it, ``"overwrite"`` replaces it,
         ``"append"`` continues it (same layout, farm and ``per_turbine``).
+    max_pending
+        Most rows kept in memory while writes fail (a full disk, a vanished folder); beyond it
+        the oldest are dropped, logged as errors and counted in :attr:`n_dropped` (and the
+        file's ``n_dropped`` attribute), so memory stays bounded.
 
     Raises
     ------
@@ -183,6 +187,7 @@ class ExchangeRecorder:
         attrs: Mapping[str, Any] | None = None,
         per_turbine: bool = False,
         mode: str = "new",
+        max_pending: int = 200_000,
     ):
         self.per_turbine = bool(per_turbine)
         self.path = Path(path)
@@ -207,6 +212,10 @@ class ExchangeRecorder:
         self.n_turbines = int(n_turbines)
         self.attrs = dict(attrs or {})
         self.mode = mode
+        if isinstance(max_pending, bool) or not isinstance(max_pending, int) or max_pending < 1:
+            raise InputError("max_pending", "a positive integer [rows]", max_pending)
+        self.max_pending = max_pending
+        self.n_dropped = 0
         self._created = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         self._rows: list[ExchangeRecord] = []
         self._rows_lock = threading.Lock()
@@ -249,6 +258,21 @@ class ExchangeRecorder:
             raise InputError("record", "an open recorder", "closed")
         with self._rows_lock:
             self._rows.append(record)
+            if len(self._rows) > self.max_pending:
+                self._drop_oldest()
+
+    def _drop_oldest(self) -> None:
+        """Drop the oldest half of the pending rows (writes keep failing); caller holds the lock."""
+        n = len(self._rows) // 2
+        del self._rows[:n]
+        self.n_dropped += n
+        logger.error(
+            "recording to %s keeps failing: dropped the %d oldest unwritten exchanges "
+            "(%d so far)",
+            self.path,
+            n,
+            self.n_dropped,
+        )
 
     def flush(self) -> None:
         """Append the pending rows to the file now (still marked ``complete = 0``)."""
@@ -311,6 +335,7 @@ class ExchangeRecorder:
             "layout_outputs": " ".join(lay.outputs),
             "n_turbines": self.n_turbines,
             "created_utc": self._created,
+            "n_dropped": int(self.n_dropped),
         }
         attrs.update({k: v for k, v in self.attrs.items() if k not in attrs})
         return attrs
@@ -477,6 +502,8 @@ class ExchangeRecorder:
             except Exception:
                 with self._rows_lock:
                     self._rows[:0] = rows
+                    if len(self._rows) > self.max_pending:
+                        self._drop_oldest()
                 if not quiet:
                     self.n_write_errors += 1
                     logger.exception(

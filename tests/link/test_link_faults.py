@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 
 import numpy as np
 import pytest
@@ -310,3 +311,17 @@ def test_rosco_a_turbine_sending_an_absurd_time_is_refused_and_not_poisoned(rng)
     stats = server.statistics()
     assert stats.n_rejected == {"time_out_of_range": 1}
     assert stats.n_accepted == 3
+
+
+def test_failing_writes_keep_memory_bounded_and_say_what_was_dropped(tmp_path, caplog):
+    folder = tmp_path / "gone"
+    folder.mkdir()
+    recorder = ExchangeRecorder(folder / "x.nc", "2019", N, flush_interval_s=3600.0, max_pending=8)
+    shutil.rmtree(folder)
+    for k in range(30):
+        recorder.append(row(k))
+        assert recorder.n_pending <= 8
+    recorder.flush()
+    recorder.close()
+    assert recorder.n_dropped == 30 - recorder.n_pending > 0
+    assert "dropped the" in caplog.text
