@@ -258,6 +258,7 @@ def run_closed_loop(
         budget_s=timeout_s,
         idle_timeout_s=timeout_s,
         record=link_path,
+        record_mode="overwrite",  # a run's outputs replace those of an earlier run
         flush_interval_s=5.0,
     )
     thread = threading.Thread(target=server.serve_forever, name=f"link-{variant}", daemon=True)

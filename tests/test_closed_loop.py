@@ -185,3 +185,15 @@ def _closed_loop_in_child(folder, queue):
         queue.put(("ok", run.n_exchanges))
     except Exception as err:  # reported to the parent, which asserts on it
         queue.put(("failed", f"{type(err).__name__}: {err}"))
+
+
+def test_a_second_run_into_the_same_folder_replaces_the_first(small_run):
+    case, first, out = small_run
+    again = run_closed_loop(case, "robust", EmulatorSettings(duration_s=250.0, seed=5),
+                            out_dir=out)
+    np.testing.assert_array_equal(again.window_means_W(), first.window_means_W())
+    record = xr.open_dataset(out / "robust_link.nc")
+    try:
+        assert record.sizes["step"] == again.n_exchanges
+    finally:
+        record.close()
