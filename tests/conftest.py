@@ -1,5 +1,5 @@
-"""Shared fixtures of the surrogate tests: the NREL 5-MW turbine, the acc2019 case and a factory
-of FLORIS 4.7 models configured like ``model="floris-gauss"``.
+"""Shared fixtures: the NREL 5-MW turbine, the acc2019 case, the small row3 case spec of the
+closed-loop tests and a factory of FLORIS 4.7 models configured like ``model="floris-gauss"``.
 
 FLORIS is imported only by the tests that ask for :func:`floris_factory`, so the rest of the
 suite runs (and is fast) without it.
@@ -32,6 +32,46 @@ def acc2019() -> Case:
     from robustwf.cases import load_case
 
     return load_case("acc2019")
+
+
+@pytest.fixture(scope="session")
+def row3_spec() -> dict[str, Any]:
+    """The small case of the closed-loop tests as a spec for :func:`robustwf.cases.load_case`:
+    three NREL 5-MW turbines in a row 5 D apart (D = 126.4 m), 8 m/s from 270 deg, TI 0.06,
+    one controller update after 100 s. Tests build variants with ``{**row3_spec, ...}``."""
+    return {
+        "name": "row3",
+        "farm": {"x": [0.0, 632.0, 1264.0], "y": [0.0, 0.0, 0.0]},
+        "turbine": {"type": "nrel5mw", "rotor_diameter": 126.4},
+        "model": {"name": "bastankhah2016", "params": "paper"},
+        "inflow": {"wind_speed": 8.0, "wind_direction": 270.0, "turbulence_intensity": 0.06,
+                   "shear_exponent": 0.0},
+        "controller": {"control_period": 100.0, "first_update": 100.0,
+                       "estimation_window": 60.0, "estimator_weights": [3, 2, 1]},
+    }
+
+
+def _random_farm_case(seed: int) -> dict[str, np.ndarray]:
+    """2-9 turbines at least 2 D apart (D = 125.88 m) in a 2.5 km x 1.2 km box, 3 scenarios of
+    wind speed [m/s], direction [deg], TI [-] and yaw [deg] each, drawn from ``seed``."""
+    rng = np.random.default_rng(seed)
+    n_t = int(rng.integers(2, 10))
+    pts: list[np.ndarray] = []
+    while len(pts) < n_t:
+        p = rng.uniform([0.0, 0.0], [2500.0, 1200.0])
+        if all(np.hypot(*(p - q)) >= 2 * 125.88 for q in pts):
+            pts.append(p)
+    xy = np.array(pts)
+    return dict(x=xy[:, 0], y=xy[:, 1], ws=rng.uniform(4.0, 14.0, 3),
+                wd=rng.uniform(0.0, 360.0, 3), ti=rng.uniform(0.03, 0.2, 3),
+                yaw=rng.uniform(-30.0, 30.0, (3, n_t)))
+
+
+@pytest.fixture(scope="session")
+def random_farm_case() -> Callable[[int], dict[str, np.ndarray]]:
+    """``random_farm_case(seed)`` -> a random layout with inflows and yaws for the FLORIS
+    oracle tests (keys ``x``, ``y`` [m], ``ws``, ``wd``, ``ti``, ``yaw``)."""
+    return _random_farm_case
 
 
 @dataclass(frozen=True)

@@ -15,21 +15,10 @@ from robustwf.errors import ConfigError, InputError
 from robustwf.link.controller import measurements_from_values
 from robustwf.plant.emulator import EmulatorSettings
 
-SMALL_CASE = {
-    "name": "row3",
-    "farm": {"x": [0.0, 632.0, 1264.0], "y": [0.0, 0.0, 0.0]},
-    "turbine": {"type": "nrel5mw", "rotor_diameter": 126.4},
-    "model": {"name": "bastankhah2016", "params": "paper"},
-    "inflow": {"wind_speed": 8.0, "wind_direction": 270.0, "turbulence_intensity": 0.06,
-               "shear_exponent": 0.0},
-    "controller": {"control_period": 100.0, "first_update": 100.0, "estimation_window": 60.0,
-                   "estimator_weights": [3, 2, 1]},
-}
-
 
 @pytest.fixture(scope="module")
-def small_run(tmp_path_factory):
-    case = load_case(SMALL_CASE)
+def small_run(tmp_path_factory, row3_spec):
+    case = load_case(row3_spec)
     out = tmp_path_factory.mktemp("loop")
     run = run_closed_loop(case, "robust", EmulatorSettings(duration_s=250.0, seed=5), out_dir=out)
     return case, run, out
@@ -68,8 +57,8 @@ def test_window_means_cover_the_run(small_run):
     assert 1e6 < means[0] < 3 * 5e6
 
 
-def test_greedy_controller_never_yaws():
-    case = load_case(SMALL_CASE)
+def test_greedy_controller_never_yaws(row3_spec):
+    case = load_case(row3_spec)
     ctrl = WindFarmController(case, ControllerSettings.from_case(case, variant="greedy"))
     values = np.column_stack([np.full(3, 1.5e6), np.full(3, 1e5), np.full(3, 1e5)])
     for k in range(400):
@@ -113,8 +102,8 @@ def test_serve_builds_the_tutorial_controller_from_a_case():
     assert err.value.field == "--controller"
 
 
-def test_pitch_is_optimised_and_applied_when_the_case_bounds_it(tmp_path):
-    spec = {**SMALL_CASE, "controller": {**SMALL_CASE["controller"], "pitch_bounds": [0.0, 5.0]}}
+def test_pitch_is_optimised_and_applied_when_the_case_bounds_it(tmp_path, row3_spec):
+    spec = {**row3_spec, "controller": {**row3_spec["controller"], "pitch_bounds": [0.0, 5.0]}}
     case = load_case(spec)
     assert ControllerSettings.from_case(case).pitch_bounds == (0.0, 5.0)
     run = run_closed_loop(case, "robust", EmulatorSettings(duration_s=150.0, seed=5),
@@ -140,20 +129,20 @@ def test_without_pitch_bounds_pitch_stays_zero(small_run):
     ("pitch_bounds", [5.0, 0.0], "case.controller.pitch_bounds"),
     ("yaw_bounds", "wide", "case.controller.yaw_bounds"),
 ])
-def test_bad_controller_section_is_a_clear_error(key, value, field):
-    spec = {**SMALL_CASE, "controller": {**SMALL_CASE["controller"], key: value}}
+def test_bad_controller_section_is_a_clear_error(key, value, field, row3_spec):
+    spec = {**row3_spec, "controller": {**row3_spec["controller"], key: value}}
     with pytest.raises(ConfigError) as err:
         ControllerSettings.from_case(load_case(spec))
     assert err.value.field == field
 
 
-def test_a_failing_plant_process_is_a_link_error_with_its_last_output(tmp_path):
+def test_a_failing_plant_process_is_a_link_error_with_its_last_output(tmp_path, row3_spec):
     from robustwf.errors import LinkError
     from robustwf.plant.registry import PlantEntry
 
     broken = PlantEntry("broken", "robustwf.plant.emulator:NoSuchPlant",
                         "robustwf.plant.emulator:EmulatorPhysics")
-    case = load_case(SMALL_CASE)
+    case = load_case(row3_spec)
     with pytest.raises(LinkError) as err:
         run_closed_loop(case, "greedy", EmulatorSettings(duration_s=5.0), out_dir=tmp_path,
                         plant=broken)
@@ -162,25 +151,26 @@ def test_a_failing_plant_process_is_a_link_error_with_its_last_output(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
 
 
-def test_the_plant_process_starts_from_a_daemonic_process(tmp_path):
+def test_the_plant_process_starts_from_a_daemonic_process(tmp_path, row3_spec):
     """As inside a `dask worker`: multiprocessing may not start children there."""
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
     queue = ctx.Queue()
-    proc = ctx.Process(target=_closed_loop_in_child, args=(str(tmp_path), queue), daemon=True)
+    proc = ctx.Process(target=_closed_loop_in_child, args=(str(tmp_path), queue, row3_spec),
+                       daemon=True)
     proc.start()
     result = queue.get(timeout=300)
     proc.join(60)
     assert result == ("ok", 20), result
 
 
-def _closed_loop_in_child(folder, queue):
+def _closed_loop_in_child(folder, queue, row3_spec):
     import multiprocessing as mp
 
     try:
         assert mp.current_process().daemon
-        run = run_closed_loop(load_case(SMALL_CASE), "greedy",
+        run = run_closed_loop(load_case(row3_spec), "greedy",
                               EmulatorSettings(duration_s=10.0, seed=2), out_dir=folder)
         queue.put(("ok", run.n_exchanges))
     except Exception as err:  # reported to the parent, which asserts on it

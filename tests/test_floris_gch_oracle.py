@@ -105,21 +105,6 @@ def floris_gch(grid: str = "turbine_grid", n: int = 3, steering=True, recovery=T
     return floris.FlorisModel(d)
 
 
-def random_case(seed: int):
-    """2-9 turbines at least 2 D apart in a 2.5 km x 1.2 km box, 3 scenarios each."""
-    rng = np.random.default_rng(seed)
-    n_t = int(rng.integers(2, 10))
-    pts: list[np.ndarray] = []
-    while len(pts) < n_t:
-        p = rng.uniform([0.0, 0.0], [2500.0, 1200.0])
-        if all(np.hypot(*(p - q)) >= 2 * D for q in pts):
-            pts.append(p)
-    xy = np.array(pts)
-    return dict(x=xy[:, 0], y=xy[:, 1], ws=rng.uniform(4.0, 14.0, 3),
-                wd=rng.uniform(0.0, 360.0, 3), ti=rng.uniform(0.03, 0.2, 3),
-                yaw=rng.uniform(-30.0, 30.0, (3, n_t)))
-
-
 def compare(fm, c, grid, model="floris-gch"):
     fm.set(layout_x=c["x"], layout_y=c["y"], wind_speeds=c["ws"], wind_directions=c["wd"],
            turbulence_intensities=c["ti"], yaw_angles=c["yaw"])
@@ -140,26 +125,26 @@ def compare(fm, c, grid, model="floris-gch"):
 
 
 @pytest.mark.parametrize("seed", range(16))
-def test_random_layouts_yaws_and_inflows_turbine_grid(seed):
-    compare(floris_gch(), random_case(seed), RotorGrid(3))
+def test_random_layouts_yaws_and_inflows_turbine_grid(seed, random_farm_case):
+    compare(floris_gch(), random_farm_case(seed), RotorGrid(3))
 
 
 @pytest.mark.parametrize("n, seed", [(3, 20), (3, 21), (3, 22), (3, 23), (2, 24), (4, 25),
                                      (5, 26)])
-def test_random_layouts_yaws_and_inflows_cubature_grid(n, seed):
-    compare(floris_gch("turbine_cubature_grid", n), random_case(seed),
+def test_random_layouts_yaws_and_inflows_cubature_grid(n, seed, random_farm_case):
+    compare(floris_gch("turbine_cubature_grid", n), random_farm_case(seed),
             CubatureGrid(n, average="floris"))
 
 
 @pytest.mark.parametrize("steering, recovery", [("off", "on"), ("on", "off")])
-def test_options_are_floris_flags(steering, recovery):
+def test_options_are_floris_flags(steering, recovery, random_farm_case):
     from robustwf.wake.models import FormulationModel
 
     fm = floris_gch(steering=steering == "on", recovery=recovery == "on")
     model = FormulationModel(GCH.variant(secondary_steering=steering,
                                          yaw_added_recovery=recovery))
     for seed in (30, 31):
-        compare(fm, random_case(seed), RotorGrid(3), model)
+        compare(fm, random_farm_case(seed), RotorGrid(3), model)
 
 
 def test_aligned_rows_and_side_by_side_turbines():

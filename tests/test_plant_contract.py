@@ -24,18 +24,6 @@ SCALAR = ("time_s", "wind_speed", "wind_direction")
 #: cheaper own settings for the plants whose defaults take long to start (foxes' spin-up)
 QUICK = {"foxes": {"spinup_s": 0.0}}
 
-SMALL_CASE = {
-    "name": "row3",
-    "farm": {"x": [0.0, 632.0, 1264.0], "y": [0.0, 0.0, 0.0]},
-    "turbine": {"type": "nrel5mw", "rotor_diameter": 126.4},
-    "model": {"name": "bastankhah2016", "params": "paper"},
-    "inflow": {"wind_speed": 8.0, "wind_direction": 270.0, "turbulence_intensity": 0.06,
-               "shear_exponent": 0.0},
-    "controller": {"control_period": 100.0, "first_update": 100.0, "estimation_window": 60.0,
-                   "estimator_weights": [3, 2, 1]},
-}
-
-
 @pytest.fixture(params=sorted(PLANTS))
 def entry(request):
     entry = PLANTS[request.param]
@@ -139,8 +127,8 @@ def test_run_plant_connects_through_the_given_client(entry, row3, tmp_path):
     assert (tmp_path / "plant.nc").exists()
 
 
-def test_a_short_closed_loop_over_the_link(entry):
-    case = load_case(SMALL_CASE)
+def test_a_short_closed_loop_over_the_link(entry, row3_spec):
+    case = load_case(row3_spec)
     run = RunSettings(duration_s=20.0, seed=6)
     result = run_closed_loop(case, "greedy", run, plant=entry.name, plant_options=_own(entry),
                              timeout_s=300.0)

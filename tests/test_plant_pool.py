@@ -15,26 +15,14 @@ from robustwf.plant.pool import PlantPool, pool_supported
 
 pytestmark = pytest.mark.skipif(not pool_supported(), reason="the pool needs os.fork")
 
-SMALL_CASE = {
-    "name": "row3",
-    "farm": {"x": [0.0, 632.0, 1264.0], "y": [0.0, 0.0, 0.0]},
-    "turbine": {"type": "nrel5mw", "rotor_diameter": 126.4},
-    "model": {"name": "bastankhah2016", "params": "paper"},
-    "inflow": {"wind_speed": 8.0, "wind_direction": 270.0, "turbulence_intensity": 0.06,
-               "shear_exponent": 0.0},
-    "controller": {"control_period": 100.0, "first_update": 100.0, "estimation_window": 60.0,
-                   "estimator_weights": [3, 2, 1]},
-}
-
-
 @pytest.fixture(scope="module")
 def pool():
     with PlantPool(_plant_env()) as p:
         yield p
 
 
-def test_a_pooled_run_equals_a_run_in_its_own_process(pool, tmp_path):
-    case = load_case(SMALL_CASE)
+def test_a_pooled_run_equals_a_run_in_its_own_process(pool, tmp_path, row3_spec):
+    case = load_case(row3_spec)
     settings = EmulatorSettings(duration_s=150.0, seed=4)
     own = run_closed_loop(case, "robust", settings, out_dir=tmp_path / "own")
     pooled = run_closed_loop(case, "robust", settings, out_dir=tmp_path / "pool", pool=pool)
@@ -45,8 +33,8 @@ def test_a_pooled_run_equals_a_run_in_its_own_process(pool, tmp_path):
     np.testing.assert_array_equal(pooled.updates[0].yaw_deg, own.updates[0].yaw_deg)
 
 
-def test_one_pool_serves_several_runs_in_turn(pool, tmp_path):
-    case = load_case(SMALL_CASE)
+def test_one_pool_serves_several_runs_in_turn(pool, tmp_path, row3_spec):
+    case = load_case(row3_spec)
     runs = [run_closed_loop(case, "greedy", EmulatorSettings(duration_s=5.0, seed=s),
                             out_dir=tmp_path / str(s), pool=pool) for s in (1, 2)]
     assert [r.n_exchanges for r in runs] == [10, 10]
@@ -54,13 +42,13 @@ def test_one_pool_serves_several_runs_in_turn(pool, tmp_path):
                               runs[1].plant["wind_speed"].values)
 
 
-def test_a_failing_pooled_plant_is_a_link_error_with_its_last_output(pool, tmp_path):
+def test_a_failing_pooled_plant_is_a_link_error_with_its_last_output(pool, tmp_path, row3_spec):
     from robustwf.plant.registry import PlantEntry
 
     broken = PlantEntry("broken", "robustwf.plant.emulator:NoSuchPlant",
                         "robustwf.plant.emulator:EmulatorPhysics")
     with pytest.raises(LinkError) as err:
-        run_closed_loop(load_case(SMALL_CASE), "greedy", EmulatorSettings(duration_s=5.0),
+        run_closed_loop(load_case(row3_spec), "greedy", EmulatorSettings(duration_s=5.0),
                         out_dir=tmp_path, plant=broken, pool=pool)
     assert "exited with code 1" in str(err.value)
     assert "NoSuchPlant" in str(err.value)

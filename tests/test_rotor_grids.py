@@ -141,24 +141,10 @@ def floris_gauss_cubature(n: int):
     return floris.FlorisModel(d)
 
 
-def random_case(seed: int):
-    rng = np.random.default_rng(seed)
-    n_t = int(rng.integers(2, 10))
-    pts: list[np.ndarray] = []
-    while len(pts) < n_t:
-        p = rng.uniform([0.0, 0.0], [2500.0, 1200.0])
-        if all(np.hypot(*(p - q)) >= 2 * D for q in pts):
-            pts.append(p)
-    xy = np.array(pts)
-    return dict(x=xy[:, 0], y=xy[:, 1], ws=rng.uniform(4.0, 14.0, 3),
-                wd=rng.uniform(0.0, 360.0, 3), ti=rng.uniform(0.03, 0.2, 3),
-                yaw=rng.uniform(-30.0, 30.0, (3, n_t)))
-
-
 @pytest.mark.parametrize("n, seed", [(3, s) for s in range(8)] + [(2, 8), (4, 9), (5, 10),
                                                                  (7, 11), (10, 12)])
-def test_powers_equal_floris_turbine_cubature_grid(n, seed):
-    c = random_case(seed)
+def test_powers_equal_floris_turbine_cubature_grid(n, seed, random_farm_case):
+    c = random_farm_case(seed)
     fm = floris_gauss_cubature(n)
     fm.set(layout_x=c["x"], layout_y=c["y"], wind_speeds=c["ws"], wind_directions=c["wd"],
            turbulence_intensities=c["ti"], yaw_angles=c["yaw"])

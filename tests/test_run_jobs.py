@@ -11,21 +11,10 @@ from robustwf.control import VARIANTS
 from robustwf.errors import InputError
 from robustwf.plant.emulator import EmulatorSettings
 
-SMALL_CASE = {
-    "name": "row3",
-    "farm": {"x": [0.0, 632.0, 1264.0], "y": [0.0, 0.0, 0.0]},
-    "turbine": {"type": "nrel5mw", "rotor_diameter": 126.4},
-    "model": {"name": "bastankhah2016", "params": "paper"},
-    "inflow": {"wind_speed": 8.0, "wind_direction": 270.0, "turbulence_intensity": 0.06,
-               "shear_exponent": 0.0},
-    "controller": {"control_period": 100.0, "first_update": 100.0, "estimation_window": 60.0,
-                   "estimator_weights": [3, 2, 1]},
-}
-
 
 @pytest.fixture(scope="module")
-def both(tmp_path_factory):
-    case = load_case(SMALL_CASE)
+def both(tmp_path_factory, row3_spec):
+    case = load_case(row3_spec)
     settings = EmulatorSettings(duration_s=230.0, seed=3)
     runs = {}
     for jobs in (1, 4):
@@ -58,9 +47,9 @@ def test_the_controllers_differ_so_the_comparison_means_something(both):
 
 
 @pytest.mark.parametrize("jobs", [0, -2, 1.5, True])
-def test_bad_jobs_is_a_clear_error(jobs):
+def test_bad_jobs_is_a_clear_error(jobs, row3_spec):
     with pytest.raises(InputError, match="jobs"):
-        run_benchmark(load_case(SMALL_CASE), ("greedy",), jobs=jobs)
+        run_benchmark(load_case(row3_spec), ("greedy",), jobs=jobs)
 
 
 def test_cli_rejects_jobs_below_one(tmp_path, capsys):
