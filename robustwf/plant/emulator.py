@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, Any, Callable
 import numpy as np
 
 from robustwf.conventions import yaw_from_heading
-from robustwf.errors import ConfigError, InputError
+from robustwf.errors import InputError
 from robustwf.farm import Farm
 from robustwf.plant.base import PlantBase, RunSettings
 from robustwf.plant.inflow import InflowRealisation
@@ -291,18 +291,14 @@ def emulator_settings_from_case(sections: dict, **overrides: Any) -> EmulatorSet
         ``duration`` [s], ``dt`` [s]).
     **overrides
         Fields of :class:`EmulatorSettings`; ``None`` values are left out.
+
+    Raises
+    ------
+    ConfigError
+        A ``plant`` key that is not a field (field ``case.plant``).
+    InputError
+        An override that is not a field (field ``overrides``).
     """
-    known = {f.name for f in fields(EmulatorSettings)}
-    spec: dict = {}
-    sim = sections.get("simulation", {}) or {}
-    if "duration" in sim:
-        spec["duration_s"] = float(sim["duration"])
-    if "dt" in sim:
-        spec["dt_s"] = float(sim["dt"])
-    plant = dict(sections.get("plant", {}) or {})
-    unknown = set(plant) - known
-    if unknown:
-        raise ConfigError("case.plant", f"keys among {sorted(known)}", sorted(unknown))
-    spec.update(plant)
-    spec.update({k: v for k, v in overrides.items() if v is not None})
-    return EmulatorSettings(**spec)
+    from robustwf.plant.registry import plant_settings_from_case
+
+    return EmulatorSettings.join(*plant_settings_from_case(sections, "emulator", **overrides))
