@@ -16,6 +16,7 @@ Example
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -114,6 +115,9 @@ class SolverSettings:
 
     #: the solver's registry name
     name: ClassVar[str] = ""
+    #: the solver function, ``"module:function"`` called as ``function(problem, x0, settings)``
+    #: (imported when :meth:`solve` first runs)
+    runner: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.global_stage, (bool, np.bool_)):
@@ -132,7 +136,8 @@ class SolverSettings:
         object.__setattr__(self, name, value)
 
     def solve(self, problem: YawProblem, x0: np.ndarray | None = None) -> SolverOutput:
-        """Run this solver on ``problem``.
+        """Run this solver (:attr:`runner`, e.g. :func:`robustwf.optimization.fast.solve_fast`)
+        on ``problem`` with these settings.
 
         Parameters
         ----------
@@ -141,7 +146,10 @@ class SolverSettings:
         x0
             Start yaw [deg] (T,) or decision vector (n,); default zero yaw.
         """
-        raise NotImplementedError
+        if not self.runner:
+            raise NotImplementedError
+        module, function = self.runner.split(":")
+        return getattr(importlib.import_module(module), function)(problem, x0, self)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -173,6 +181,7 @@ class FastSolverSettings(SolverSettings):
     gtol: float = 1e-8
 
     name: ClassVar[str] = "fast"
+    runner: ClassVar[str] = "robustwf.optimization.fast:solve_fast"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -188,20 +197,6 @@ class FastSolverSettings(SolverSettings):
     def epigraph_ftol(self) -> float:
         """The polish's ``ftol`` for a non-smooth objective (SLSQP) [-]."""
         return 1e-6 if self.ftol is None else self.ftol
-
-    def solve(self, problem: YawProblem, x0: np.ndarray | None = None) -> SolverOutput:
-        """Run :func:`robustwf.optimization.fast.solve_fast` with these settings.
-
-        Parameters
-        ----------
-        problem
-            The problem.
-        x0
-            Start yaw [deg] (T,) or decision vector (n,); default zero yaw.
-        """
-        from robustwf.optimization.fast import solve_fast
-
-        return solve_fast(problem, x0, self)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -233,6 +228,7 @@ class ScpSettings(SolverSettings):
     cvx_solver: str | None = None
 
     name: ClassVar[str] = "scp"
+    runner: ClassVar[str] = "robustwf.optimization.scp:solve_scp"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -242,20 +238,6 @@ class ScpSettings(SolverSettings):
         self._set("tol", check_positive("tol", self.tol, allow_zero=True))
         if self.cvx_solver is not None and not isinstance(self.cvx_solver, str):
             raise InputError("cvx_solver", "a cvxpy solver name or None", self.cvx_solver)
-
-    def solve(self, problem: YawProblem, x0: np.ndarray | None = None) -> SolverOutput:
-        """Run :func:`robustwf.optimization.scp.solve_scp` with these settings.
-
-        Parameters
-        ----------
-        problem
-            The problem.
-        x0
-            Start yaw [deg] (T,) or decision vector (n,); default zero yaw.
-        """
-        from robustwf.optimization.scp import solve_scp
-
-        return solve_scp(problem, x0, self)
 
 
 #: solver name -> its settings class (whose ``solve`` runs the solver)

@@ -116,16 +116,11 @@ FORMULATION = Formulation(
         "yaw_added_recovery": {"on": {"mixing": _mixing}, "off": {"mixing": _no_mixing}},
     },
     ti_range=15.0,
+    # floris-gauss's FLORIS configuration with the three GCH features on
     floris_peer={
-        "model_strings": {
-            "velocity_model": "gauss",
-            "deflection_model": "gauss",
-            "turbulence_model": "crespo_hernandez",
-            "combination_model": "sosfs",
-        },
+        **_fg.FORMULATION.floris_peer,
         "enable_secondary_steering": True,
         "enable_yaw_added_recovery": True,
         "enable_transverse_velocities": True,
-        "enable_active_wake_mixing": False,
     },
 )
