@@ -88,6 +88,26 @@ def ct_lookup(u, yaw_deg, pitch, ws_tab, ct_tab, pitch_grid, pws_grid, ct_ratio)
     return ct * math.cos(math.radians(yaw_deg))
 
 
+@numba.njit(cache=True, inline="always")
+def _weight_sums(w_ct_p, w_pw_p):
+    """Sums of the rotor points' thrust and power weights [-] (the sweeps' denominators)."""
+    wsum_ct = 0.0
+    wsum_pw = 0.0
+    for p in range(w_ct_p.size):
+        wsum_ct += w_ct_p[p]
+        wsum_pw += w_pw_p[p]
+    return wsum_ct, wsum_pw
+
+
+@numba.njit(cache=True, inline="always")
+def _rotor_means(acc_pw, acc_ct, wsum_pw, wsum_ct, ct_cubic):
+    """Rotor speeds of the power and of the thrust [m/s] from the weighted sums over the rotor
+    points (of ``u**3`` for the power; of ``u**3`` or ``u`` for the thrust, as ``ct_cubic``)."""
+    rs = np.cbrt(acc_pw / wsum_pw)
+    rs_ct = np.cbrt(acc_ct / wsum_ct) if ct_cubic else acc_ct / wsum_ct
+    return rs, rs_ct
+
+
 def _sweep(
     params,
     order,
@@ -170,11 +190,7 @@ def _sweep(
     n_p = dy_p.size
     n_q = n_p if pieces.per_point_ti else 1
     lateral = pieces.ti_lateral_reach * diameter
-    wsum_ct = 0.0
-    wsum_pw = 0.0
-    for p in range(n_p):
-        wsum_ct += w_ct_p[p]
-        wsum_pw += w_pw_p[p]
+    wsum_ct, wsum_pw = _weight_sums(w_ct_p, w_pw_p)
     wake = np.empty((n_t, n_p))
     ti = np.empty((n_t, n_q))
     for s in range(n_s):
@@ -191,8 +207,7 @@ def _sweep(
                 u3 = u * u * u
                 acc += w_pw_p[p] * u3
                 acc_ct += w_ct_p[p] * (u3 if ct_cubic else u)
-            rs = np.cbrt(acc / wsum_pw)
-            rs_ct = np.cbrt(acc_ct / wsum_ct) if ct_cubic else acc_ct / wsum_ct
+            rs, rs_ct = _rotor_means(acc, acc_ct, wsum_pw, wsum_ct, ct_cubic)
             yaw = yaw_st[s, ik]
             ct, ai = pieces.thrust(
                 ct_lookup(rs_ct, yaw, pitch_st[s, ik], ws_tab, ct_tab, pitch_grid, pws_grid,

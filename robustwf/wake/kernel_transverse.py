@@ -23,7 +23,7 @@ import types
 
 import numpy as np
 
-from robustwf.wake.kernel import ct_lookup
+from robustwf.wake.kernel import _rotor_means, _weight_sums, ct_lookup
 
 __all__: list[str] = []
 
@@ -90,11 +90,7 @@ def _sweep_transverse(
     n_s, n_t = x_st.shape
     n_p = dy_p.size
     lateral = pieces.ti_lateral_reach * diameter
-    wsum_ct = 0.0
-    wsum_pw = 0.0
-    for p in range(n_p):
-        wsum_ct += w_ct_p[p]
-        wsum_pw += w_pw_p[p]
+    wsum_ct, wsum_pw = _weight_sums(w_ct_p, w_pw_p)
     wake = np.empty((n_t, n_p))
     ti = np.empty((n_t, n_p))
     v = np.empty((n_t, n_p))
@@ -122,8 +118,7 @@ def _sweep_transverse(
                 acc += w_pw_p[p] * u3
                 acc_ct += w_ct_p[p] * (u3 if ct_cubic else u)
                 acc_un += u3
-            rs = np.cbrt(acc / wsum_pw)
-            rs_ct = np.cbrt(acc_ct / wsum_ct) if ct_cubic else acc_ct / wsum_ct
+            rs, rs_ct = _rotor_means(acc, acc_ct, wsum_pw, wsum_ct, ct_cubic)
             u_rotor = np.cbrt(acc_un / n_p)
             yaw = yaw_st[s, ik]
             ct, ai = pieces.thrust(
