@@ -365,11 +365,12 @@ def evaluate(
 
     xr_st, yr_st = rotate_to_wind_frame(farm.x, farm.y, wd_s)
     dy_p, dz_p = rotor_grid.offsets(diameter)
-    xf_st, xm_st = _floris_hub_x(farm, wd_s, dy_p.size)
     if model.formulation.pieces.transverse:
+        xf_st, xm_st = _floris_hub_x(farm, wd_s, dy_p.size)
         # turbines side by side see each other's transverse field in FLORIS's order only
         order = np.argsort(xf_st, axis=1)
     else:
+        xf_st = xm_st = xr_st  # unused by the plain sweep
         order = np.argsort(xr_st, axis=1, kind="stable")
     w_ct_p, ct_cubic, w_pw_p = rotor_grid.averaging()
     z_ref = hub if inflow.reference_height is None else inflow.reference_height

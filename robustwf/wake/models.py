@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from dataclasses import replace as _replace
+from functools import lru_cache
 from typing import Any, Protocol
 
 import numpy as np
@@ -187,7 +188,16 @@ def get_model(
         model = "bastankhah2016"
     if not isinstance(model, str):
         return model
+    if params is None:
+        return _default_model(model)
     formulation = get_formulation(model)
     if model in _NAMED:
-        return _NAMED[model]() if params is None else _NAMED[model](params=params)
+        return _NAMED[model](params=params)
     return FormulationModel(formulation, params)
+
+
+@lru_cache(maxsize=None)
+def _default_model(name: str) -> WakeModel:
+    """The model ``name`` with its default parameters, built once (models are frozen)."""
+    formulation = get_formulation(name)
+    return _NAMED[name]() if name in _NAMED else FormulationModel(formulation, None)
