@@ -1,7 +1,7 @@
 """ROSCO's ZeroMQ wind-farm-control wire format: request decoding, reply encoding, pure functions.
 
 What ROSCO does on the wire (``rosco/controller/src/zmq_client.c``, ROSCO fc11f43)
----------------------------------------------------------------------------------
+----------------------------------------------------------------------------------
 Every turbine runs its own ROSCO, a ``ZMQ_REQ`` client. Every ``ZMQ_UpdatePeriod`` (and on its
 last call) it creates a context and a socket, connects, sends one request, receives one reply,
 closes the socket and destroys the context. The request is the 17 measurements of
