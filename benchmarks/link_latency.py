@@ -135,13 +135,16 @@ def rosco_echo_client(endpoint: str, steps: int, warmup: int, conn: Any) -> None
     conn.close()
 
 
-def bench_rosco(n_turbines: int, controller_name: str, steps: int, warmup: int) -> np.ndarray:
+def _serve_and_time(server_class, client, n_turbines: int, controller_name: str, steps: int,
+                    warmup: int):
+    """Round trips [s] of ``client`` against a ``server_class`` serving a hold or fresh-set-point
+    controller, and the closed server (for its statistics)."""
     controller = (
         HoldController(Setpoints.uniform(n_turbines))
         if controller_name == "hold"
         else FreshController(n_turbines)
     )
-    server = RoscoServer(
+    server = server_class(
         controller,
         n_turbines,
         bind="tcp://127.0.0.1:0",
@@ -151,9 +154,15 @@ def bench_rosco(n_turbines: int, controller_name: str, steps: int, warmup: int) 
     )
     server.start()
     try:
-        rtt = _run_client(rosco_client_process, server.endpoint, n_turbines, steps, warmup)
+        rtt = _run_client(client, server.endpoint, n_turbines, steps, warmup)
     finally:
         server.close()
+    return rtt, server
+
+
+def bench_rosco(n_turbines: int, controller_name: str, steps: int, warmup: int) -> np.ndarray:
+    rtt, server = _serve_and_time(RoscoServer, rosco_client_process, n_turbines,
+                                  controller_name, steps, warmup)
     stats = server.statistics()
     if stats.n_rejected_total or stats.n_replies != (steps + warmup) * n_turbines:
         raise RuntimeError(f"unexpected server statistics: {stats}")
@@ -223,24 +232,8 @@ def _run_client(target: Any, *args: Any) -> np.ndarray:
 
 
 def bench_server(n_turbines: int, controller_name: str, steps: int, warmup: int) -> np.ndarray:
-    controller = (
-        HoldController(Setpoints.uniform(n_turbines))
-        if controller_name == "hold"
-        else FreshController(n_turbines)
-    )
-    server = LinkServer(
-        controller,
-        n_turbines,
-        bind="tcp://127.0.0.1:0",
-        budget_s=0.1,
-        idle_timeout_s=600.0,
-        poll_interval_s=0.05,
-    )
-    server.start()
-    try:
-        rtt = _run_client(client_process, server.endpoint, n_turbines, steps, warmup)
-    finally:
-        server.close()
+    rtt, server = _serve_and_time(LinkServer, client_process, n_turbines, controller_name,
+                                  steps, warmup)
     stats = server.statistics()
     if stats.n_held or stats.n_rejected_total or stats.n_replies != steps + warmup:
         raise RuntimeError(f"unexpected server statistics: {stats}")
