@@ -5,7 +5,11 @@ Grid: ``controller`` (:data:`robustwf.control.VARIANTS`) x ``seed``. Each case i
 run of the acc2019 case over the ZeroMQ link with the batch estimator (as
 :func:`robustwf.closed_loop.run_benchmark`, one seed per case). The analysis gives the paper's
 table (mean farm power per window [MW], ours against the LES values of Doekemeijer et al. 2019)
-with the mean over seeds, the gain over greedy on the same seed and its 95 % interval.
+with the mean over seeds, the gain over greedy on the same seed and its 95 % interval. With the
+paper's schedule the windows are the paper's plus the controlled stretch 900-1800 s (the three
+windows after the first wake has travelled; the paper's value there is the mean of its three
+300-s windows). The analysis also counts the updates whose turbulence-intensity estimate lies
+within +-3 points of the plant's true ambient value.
 
 Sizes: ``tiny`` one seed of 400 s runs with an update at 200 s; ``medium`` 3 seeds and
 ``full`` 10 seeds of the paper's 2000 s runs (updates at 600, 1200, 1800 s).
@@ -42,6 +46,10 @@ _SIZES: dict[str, dict[str, Any]] = {
     "full": {"seeds": list(range(10)), "duration_s": 2000.0, "first_update_s": 600.0},
 }
 _PERIOD_S = 600.0
+#: the controlled stretch of the paper's schedule [s]: after the first update's wakes arrived
+CONTROLLED_WINDOW = (900.0, 1800.0)
+#: half-width of the turbulence-intensity accuracy band [-] (3 points)
+TI_BAND = 0.03
 
 
 def run_case(controller: str, seed: int, *, case: str, emulator: dict[str, Any],
@@ -87,8 +95,8 @@ def make_study(size: str = "tiny") -> Study:
     cfg = _SIZES[size]
     duration, first = cfg["duration_s"], cfg["first_update_s"]
     paper_schedule = duration == 2000.0 and first == 600.0
-    windows = [tuple(w) for w in WINDOWS] if paper_schedule else control_windows(
-        duration, first, _PERIOD_S)
+    windows = [*(tuple(w) for w in WINDOWS), CONTROLLED_WINDOW] if paper_schedule else (
+        control_windows(duration, first, _PERIOD_S))
     n_u = n_updates(duration, first, _PERIOD_S)
     dt = 0.5
     n_t = cached_case("acc2019").n_turbines
@@ -126,10 +134,11 @@ def analyse(ds: xr.Dataset) -> xr.Dataset:
     xarray.Dataset
         ``power_mean_W``, ``power_ci_low_W``, ``power_ci_high_W`` (controller, window);
         ``gain_pct`` (controller, seed, window) and ``gain_mean_pct``, ``gain_ci_low_pct``,
-        ``gain_ci_high_pct`` (controller, window); ``paper_power_W`` and ``paper_gain_pct``
-        (controller, window) where the windows are the paper's.
+        ``gain_ci_high_pct`` (controller, window); ``ti_within_band`` (controller): the
+        fraction of updates over all seeds whose TI estimate is within :data:`TI_BAND` of the
+        plant's true ambient TI (``true_turbulence_intensity``); ``paper_power_W`` and
+        ``paper_gain_pct`` (controller, window) where the windows are the paper's.
     """
-    from robustwf.closed_loop import PAPER_TABLE_MW, WINDOWS
 
     p = ds["window_power_W"]
     ci = mean_ci(p, "seed")
@@ -145,15 +154,50 @@ def analyse(ds: xr.Dataset) -> xr.Dataset:
         "gain_ci_high_pct": gci["ci_high"].assign_attrs(units="%"),
         "n_seeds": ci["n"],
     }, attrs={"confidence_level": 0.95})
-    paper_labels = window_labels(WINDOWS)
-    if list(ds["window"].values) == paper_labels:
+    true_ti = _true_turbulence_intensity(ds)
+    est = ds["est_turbulence_intensity"]
+    n_est = est.count(("seed", "update"))
+    within = (np.abs(est - true_ti) <= TI_BAND + 1e-12).sum(("seed", "update"))
+    out["ti_within_band"] = (within / n_est.where(n_est > 0)).assign_attrs(
+        units="1", band=TI_BAND)
+    out["true_turbulence_intensity"] = xr.DataArray(true_ti, attrs={"units": "1"})
+    paper = _paper_table(list(ds["window"].values), list(ds["controller"].values))
+    if paper is not None:
         controllers = list(ds["controller"].values)
-        paper = np.array([PAPER_TABLE_MW[c] for c in controllers]) * 1e6
         out["paper_power_W"] = (("controller", "window"), paper, {"units": "W"})
         out["paper_gain_pct"] = (("controller", "window"),
                                  100.0 * (paper / paper[controllers.index("greedy")] - 1.0),
                                  {"units": "%"})
     return out
+
+
+def _true_turbulence_intensity(ds: xr.Dataset) -> float:
+    """The plant's ambient TI [-] of the study (its emulator settings over the case's)."""
+    from robustwf.plant.registry import plant_settings_from_case
+
+    settings = json.loads(ds.attrs["study"])["settings"]
+    run, _ = plant_settings_from_case(cached_case(settings["case"]).sections, "emulator",
+                                      **settings["emulator"])
+    return float(run.turbulence_intensity)
+
+
+def _paper_table(labels: list[str], controllers: list[str]) -> np.ndarray | None:
+    """The paper's farm power [W] (controller, window) for the paper's windows (and the
+    controlled stretch: the mean of its three 300-s windows), or ``None`` for other windows."""
+    from robustwf.closed_loop import PAPER_TABLE_MW, WINDOWS
+
+    paper_labels = window_labels(WINDOWS)
+    if not set(labels) <= {*paper_labels, *window_labels([CONTROLLED_WINDOW])}:
+        return None
+    inside = [i for i, (a, b) in enumerate(WINDOWS)
+              if a >= CONTROLLED_WINDOW[0] and b <= CONTROLLED_WINDOW[1]]
+    rows = []
+    for c in controllers:
+        table = dict(zip(paper_labels, PAPER_TABLE_MW[c], strict=True))
+        table[window_labels([CONTROLLED_WINDOW])[0]] = float(
+            np.mean([PAPER_TABLE_MW[c][i] for i in inside]))
+        rows.append([table[w] for w in labels])
+    return np.array(rows) * 1e6
 
 
 def figures(ds: xr.Dataset, analysis: xr.Dataset, folder: str | Path) -> list[Path]:
@@ -250,6 +294,13 @@ def summary(ds: xr.Dataset, analysis: xr.Dataset) -> str:
     lines += ["", (f"Runs of {settings['emulator']['duration_s']:g} s, updates from "
               f"{settings['schedule']['first_update_s']:g} s every "
               f"{settings['schedule']['control_period_s']:g} s.")]
+    band = float(analysis["ti_within_band"].attrs["band"])
+    truth = float(analysis["true_turbulence_intensity"])
+    shares = [f"{c} {100 * float(analysis['ti_within_band'].sel(controller=c)):.0f} %"
+              for c in controllers if np.isfinite(analysis["ti_within_band"].sel(controller=c))]
+    if shares:
+        lines += ["", (f"Updates with the TI estimate within +-{100 * band:.0f} points of the "
+                  f"plant's {100 * truth:.0f} %: " + ", ".join(shares) + ".")]
     n_failed = int(ds.attrs.get("n_failed", 0))
     if n_failed:
         lines += ["", f"{n_failed} case(s) failed; see the `error` variable."]
