@@ -8,7 +8,7 @@ read them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +22,7 @@ from robustwf.turbine import Turbine, load_windio_turbine, nrel5mw
 from robustwf.wake.models import WakeModel, get_model
 from robustwf.wake.params import WakeParams
 
-__all__ = ["Case", "load_case", "build_model"]
+__all__ = ["Case", "load_case", "build_model", "load_params_file"]
 
 _TOP_KEYS = {
     "name",
@@ -97,15 +97,65 @@ def _turbine(spec: Any, where: Path | None) -> Turbine:
     raise ConfigError("turbine.type", "'nrel5mw' or 'windio'", kind)
 
 
-def build_model(spec: Any) -> WakeModel:
+def load_params_file(path: str | Path, model: str) -> Any:
+    """The parameters of a parameter file written by ``robustwf calibrate`` (any formulation).
+
+    The file is a YAML mapping with ``model`` (the formulation's name) and ``params`` (every
+    parameter of the formulation's parameter class, e.g. ``tip_speed_ratio`` for
+    ``floris-gch``); a ``calibration`` report beside them is ignored.
+
+    Parameters
+    ----------
+    path
+        The YAML file.
+    model
+        The formulation the parameters must belong to (``"bastankhah2016"``).
+
+    Raises
+    ------
+    ConfigError
+        The file is missing or not such a mapping (field: the path), it names another
+        formulation (field ``<path>: model``) or a parameter is unknown, missing or invalid.
+    """
+    from robustwf.wake.registry import get_formulation
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("params.file", "an existing parameter YAML (written by robustwf "
+                          "calibrate)", str(path))
+    data = yaml.safe_load(path.read_text())
+    if not isinstance(data, dict) or not isinstance(data.get("params"), dict):
+        raise ConfigError(str(path), "a mapping with 'model' and a 'params' mapping (as written "
+                          "by robustwf calibrate)", type(data).__name__)
+    if data.get("model", model) != model:
+        raise ConfigError(f"{path}: model", f"parameters of {model!r}", data.get("model"))
+    params_type = get_formulation(model).params_type
+    values = data["params"]
+    known = {f.name for f in fields(params_type)}
+    unknown = set(values) - known
+    if unknown:
+        raise ConfigError(f"{path}: params", f"keys among {sorted(known)} for {model!r}",
+                          sorted(unknown))
+    missing = {f.name for f in fields(params_type)
+               if f.default is MISSING and f.default_factory is MISSING} - set(values)
+    if missing:
+        raise ConfigError(f"{path}: params", f"values for {sorted(missing)}", "missing")
+    return params_type(**values)
+
+
+def build_model(spec: Any, where: Path | None = None) -> WakeModel:
     """A wake model from a case's ``model`` section.
 
     Parameters
     ----------
     spec
         ``None`` (the default model), a model name, or a mapping ``{name, params}`` where
-        ``params`` is a parameter-set name or a mapping of overrides with an optional ``base``
-        set name.
+        ``params`` is a parameter-set name, a mapping of overrides with an optional ``base``
+        set name, a parameter object, or ``{file: path}``: a parameter file written by
+        ``robustwf calibrate`` (:func:`load_params_file`; it must belong to ``name``).
+    where
+        The case file; a relative ``params.file`` is resolved against its folder (against
+        the working directory without one).
     """
     if spec is None:
         return get_model()
@@ -118,13 +168,25 @@ def build_model(spec: Any) -> WakeModel:
         raise ConfigError("model", "keys among ['name', 'params']", sorted(unknown))
     name = spec.get("name", "bastankhah2016")
     params = spec.get("params")
-    if isinstance(params, dict):
+    if isinstance(params, dict) and "file" in params:
+        if set(params) != {"file"}:
+            raise ConfigError("model.params", "{file: path} alone (no overrides beside it)",
+                              sorted(params))
+        path = Path(str(params["file"]))
+        if where is not None and not path.is_absolute():
+            path = where.parent / path
+        try:
+            params = load_params_file(path, name)
+        except ConfigError as err:
+            raise ConfigError("model.params.file", f"a parameter file of {name!r} "
+                              f"({err.field}: {err.expected})", err.received) from err
+    elif isinstance(params, dict):
         params = dict(params)
         base = params.pop("base", None)
         default = get_model(name).params if base is None else get_model(name, base).params
         params = default.with_overrides(params)
     elif params is not None and not isinstance(params, (str, WakeParams)):
-        raise ConfigError("model.params", "a set name or a mapping", params)
+        raise ConfigError("model.params", "a set name, a mapping or {file: path}", params)
     return get_model(name, params)
 
 
@@ -188,7 +250,7 @@ def load_case(source: str | Path | dict) -> Case:
     return Case(
         name=str(data.get("name", "case")),
         farm=farm,
-        model=build_model(data.get("model")),
+        model=build_model(data.get("model"), path),
         inflow=inflow,
         sections=sections,
     )

@@ -170,13 +170,13 @@ class CalibrationResult:
         return write_bytes(path, yaml.safe_dump(self.to_dict(), sort_keys=False).encode())
 
 
-def _check_names(names: Sequence[str]) -> tuple[str, ...]:
+def _check_names(names: Sequence[str], order: Sequence[str] = _ORDER) -> tuple[str, ...]:
     names = tuple(names)
     if not names:
         raise InputError("params", "at least one parameter name", names)
-    unknown = [n for n in names if n not in _ORDER]
+    unknown = [n for n in names if n not in order]
     if unknown:
-        raise InputError("params", f"names among {list(_ORDER)}", unknown)
+        raise InputError("params", f"names among {list(order)}", unknown)
     if len(set(names)) != len(names):
         raise InputError("params", "names without repetition", names)
     return names
@@ -204,7 +204,8 @@ def calibrate(
     data
         A :data:`~robustwf.hifi.schema.SLICES` dataset or a prepared :class:`SliceProblem`.
     params
-        Names of the parameters to fit (any subset of :class:`WakeParams`' fields).
+        Names of the parameters to fit (any subset of the formulation's parameters, e.g.
+        :class:`WakeParams`' fields).
     model
         Formulation name or wake model; its parameters are the starting point unless
         ``initial`` is given, and supply the values of the parameters not fitted.
@@ -243,7 +244,8 @@ def calibrate(
     base_model = get_model(model)
     if initial is not None:
         base_model = get_model(base_model.name, initial)
-    names = _check_names(params)
+    order = tuple(base_model.formulation.param_names)
+    names = _check_names(params, order)
     defaults = default_bounds(base_model, float(problem.farm.turbine.rotor_diameter))
     given = dict(bounds or {})
     unknown = set(given) - set(names)
@@ -258,7 +260,7 @@ def calibrate(
     lo = np.array([box[n][0] for n in names])
     hi = np.array([box[n][1] for n in names])
     base_vec = param_vector(base_model.params)
-    idx = np.array([_ORDER.index(n) for n in names])
+    idx = np.array([order.index(n) for n in names])
     finite_cn = np.isfinite(problem.u_cn)
     if problem.background_cn is not None:
         finite_cn &= np.isfinite(problem.background_cn)

@@ -53,17 +53,39 @@ def register_calibrate(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
     """
     p = sub.add_parser(
         "calibrate", help="fit wake parameters to high-fidelity flow slices",
-        description="Fit wake parameters to a slices dataset (robustwf.hifi schema 'slices'): "
-                    "differential evolution with the whole population evaluated in one "
-                    "batched surrogate call per generation, then a least-squares polish. "
-                    "Writes the parameters, their standard errors and the fit per slice "
-                    "distance as YAML.")
-    p.add_argument("data", type=Path, help="slices NetCDF file (e.g. data/hifi/"
-                   "calibration_rans.nc)")
+        description="Fit wake parameters to a slices dataset (robustwf.hifi schema 'slices'), "
+                    "or with --from-plant to the paper's calibration set generated from a "
+                    "plant's own steady flow: differential evolution with the whole "
+                    "population evaluated in one batched surrogate call per generation, then "
+                    "a least-squares polish. Writes the parameters, their standard errors and "
+                    "the fit per slice distance as YAML (a case file names it with "
+                    "model: {name: ..., params: {file: params.yaml}}).")
+    p.add_argument("data", type=Path, nargs="?", default=None,
+                   help="slices NetCDF file (e.g. data/hifi/calibration_rans.nc); not with "
+                        "--from-plant")
+    p.add_argument("--from-plant", choices=["emulator", "foxes"], default=None,
+                   help="generate the calibration set from this plant's steady flow (the "
+                        "case's turbine and plant settings) instead of reading DATA")
+    p.add_argument("--case", default="acc2019",
+                   help="case name or YAML file of --from-plant (default acc2019); its model "
+                        "is the one fitted unless --model is given")
+    p.add_argument("--plant-ti", type=lambda t: [float(v) for v in _names(t)], default=None,
+                   help="--from-plant: comma-separated ambient turbulence intensities [-] "
+                        "(default the case's and 0.10)")
+    p.add_argument("--yaws", type=lambda t: [float(v) for v in _names(t)], default=None,
+                   help="--from-plant: yaw angles at pitch 0 [deg] (default -30,-20,...,30)")
+    p.add_argument("--pitches", type=lambda t: [float(v) for v in _names(t)], default=None,
+                   help="--from-plant: pitch angles at yaw 0 [deg] (default 1,2,3,4)")
+    p.add_argument("--grid", type=lambda t: [int(v) for v in _names(t)], default=None,
+                   metavar="NY,NZ",
+                   help="--from-plant: lateral and vertical points per slice (default 41,16)")
+    p.add_argument("--save-slices", type=Path, default=None,
+                   help="--from-plant: also write the generated slices dataset (NetCDF)")
     p.add_argument("--params", type=_names, default=None,
                    help="comma-separated parameters to fit (default alpha,beta,ka,kb,ad,bd)")
-    p.add_argument("--model", default="bastankhah2016",
-                   choices=formulation_names(), help="wake formulation")
+    p.add_argument("--model", default=None, choices=formulation_names(),
+                   help="wake formulation (default bastankhah2016; with --from-plant the "
+                        "case's model)")
     p.add_argument("--initial", help="starting parameter set name (default: the model's)")
     p.add_argument("--bounds", type=Path,
                    help="YAML mapping of name: [lower, upper] (default: the paper's bounds)")
@@ -96,11 +118,23 @@ def run_calibrate(args: argparse.Namespace) -> int:
     import yaml
 
     from robustwf.calibration import CALIBRATED_NAMES, SliceProblem, calibrate
-    from robustwf.errors import ConfigError
+    from robustwf.errors import ConfigError, InputError
     from robustwf.hifi.schema import SLICES, load
 
     progress = _progress(args.quiet)
-    ds = load(args.data, SLICES)
+    model: Any = args.model or "bastankhah2016"
+    if args.from_plant is not None:
+        if args.data is not None:
+            raise InputError("data", "no slices file with --from-plant (the set is generated)",
+                             str(args.data))
+        ds, case_model = _plant_set(args, progress)
+        if args.model is None:
+            model = case_model
+    else:
+        if args.data is None:
+            raise InputError("data", "a slices NetCDF file, or --from-plant emulator|foxes",
+                             None)
+        ds = load(args.data, SLICES)
     bounds: dict[str, Any] | None = None
     if args.bounds is not None:
         bounds = yaml.safe_load(args.bounds.read_text()) or {}
@@ -108,13 +142,17 @@ def run_calibrate(args: argparse.Namespace) -> int:
             raise ConfigError(str(args.bounds), "a mapping of name: [lower, upper]", bounds)
     problem = SliceProblem.from_dataset(ds, reference=args.reference, cases=args.cases,
                                         x_D=args.x_d, blockage=not args.no_blockage)
-    result = calibrate(problem, params=args.params or CALIBRATED_NAMES, model=args.model,
+    result = calibrate(problem, params=args.params or CALIBRATED_NAMES, model=model,
                        initial=args.initial, bounds=bounds, popsize=args.popsize,
                        maxiter=args.maxiter, seed=args.seed, polish=not args.no_polish,
                        progress=progress, reference=args.reference,
                        blockage=not args.no_blockage)
-    result.extra["data"] = str(args.data)
+    result.extra["data"] = str(args.data) if args.data is not None else (
+        str(args.save_slices) if args.save_slices is not None else "generated")
     result.extra["data_source"] = str(ds.attrs.get("source", ""))
+    if args.from_plant is not None:
+        result.extra["plant"] = args.from_plant
+        result.extra["case"] = str(args.case)
     result.save_yaml(args.out)
     print(f"{'parameter':>10} {'value':>12} {'stderr':>10}   bounds")
     for n, v, e in zip(result.names, result.x, result.stderr, strict=False):
@@ -128,6 +166,35 @@ def run_calibrate(args: argparse.Namespace) -> int:
           f"{result.n_batched_calls} batched calls; CPU {result.cpu_time:.1f} s, wall "
           f"{result.wall_time:.1f} s; wrote {args.out}")
     return 0
+
+
+def _plant_set(args: argparse.Namespace, progress) -> tuple[Any, Any]:
+    """The calibration set of ``--from-plant`` and the case's wake model."""
+    from dataclasses import replace
+
+    from robustwf.cases import load_case
+    from robustwf.errors import InputError
+    from robustwf.hifi.schema import SLICES, save
+    from robustwf.plant.calibration_set import CalibrationSetSpec, plant_slices
+
+    case = load_case(args.case)
+    ti = float(case.inflow.arrays()[2][0])
+    tis = args.plant_ti or sorted({round(ti, 6), 0.10 if abs(ti - 0.10) > 1e-9 else 0.06})
+    spec = CalibrationSetSpec(turbulence_intensities=tuple(tis))
+    if args.yaws is not None:
+        spec = replace(spec, yaws=tuple(args.yaws))
+    if args.pitches is not None:
+        spec = replace(spec, pitches=tuple(args.pitches))
+    if args.grid is not None:
+        if len(args.grid) != 2:
+            raise InputError("--grid", "two counts NY,NZ", args.grid)
+        spec = replace(spec, y_D=(*spec.y_D[:2], args.grid[0]), z_D=(*spec.z_D[:2],
+                                                                       args.grid[1]))
+    ds = plant_slices(args.from_plant, case, spec, progress=progress)
+    if args.save_slices is not None:
+        save(ds, args.save_slices, SLICES)
+        progress(f"wrote {args.save_slices}")
+    return ds, case.model
 
 
 def register_validate(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -167,18 +234,10 @@ def register_validate(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 
 def _load_params(path: Path, model: str):
-    import yaml
+    """A parameter file of any formulation (:func:`robustwf.cases.load_params_file`)."""
+    from robustwf.cases import load_params_file
 
-    from robustwf.errors import ConfigError
-    from robustwf.wake.params import WakeParams
-
-    data = yaml.safe_load(path.read_text())
-    if not isinstance(data, dict) or "params" not in data:
-        raise ConfigError(str(path), "a mapping with 'params' (as written by robustwf "
-                          "calibrate)", type(data).__name__)
-    if data.get("model", model) != model:
-        raise ConfigError(f"{path}: model", repr(model), data.get("model"))
-    return WakeParams.from_dict(data["params"])
+    return load_params_file(path, model)
 
 
 def run_validate(args: argparse.Namespace) -> int:
