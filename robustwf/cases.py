@@ -22,7 +22,7 @@ from robustwf.turbine import Turbine, load_windio_turbine, nrel5mw
 from robustwf.wake.models import WakeModel, get_model
 from robustwf.wake.params import WakeParams
 
-__all__ = ["Case", "load_case", "build_model", "load_params_file"]
+__all__ = ["Case", "load_case", "build_model", "load_params_file", "with_params_file"]
 
 _TOP_KEYS = {
     "name",
@@ -254,3 +254,20 @@ def load_case(source: str | Path | dict) -> Case:
         inflow=inflow,
         sections=sections,
     )
+
+
+def with_params_file(case: Case, path: str | Path) -> Case:
+    """The case with its wake model's parameters read from a parameter file (the form
+    ``robustwf run --params FILE`` uses; the file must belong to the case's formulation).
+
+    Parameters
+    ----------
+    case
+        The loaded case.
+    path
+        A parameter YAML written by ``robustwf calibrate`` (:func:`load_params_file`).
+    """
+    from dataclasses import replace
+
+    name = case.model.name
+    return replace(case, model=get_model(name, load_params_file(path, name)))

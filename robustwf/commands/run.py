@@ -65,6 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the wire between plant and controller (default: SOWFA's): "
         + "; ".join(f"{name}: {entry.summary}" for name, entry in sorted(WIRES.items())),
     )
+    p.add_argument("--params", type=Path, default=None,
+                   help="the controller's wake parameters from a file written by 'robustwf "
+                        "calibrate' (e.g. --from-plant) instead of the case's")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=run)
@@ -118,6 +121,10 @@ def run(args: argparse.Namespace) -> int:
             "--controllers", f"a comma-separated subset of {VARIANTS}", args.controllers
         )
     case = load_case(args.case)
+    if getattr(args, "params", None) is not None:
+        from robustwf.cases import with_params_file
+
+        case = with_params_file(case, args.params)
     emulator, physics = plant_settings_from_case(
         case.sections, args.plant, duration_s=args.duration, seed=args.seed
     )

@@ -669,3 +669,81 @@ def run_foxes_plant(
 
     return run_plant(address, farm, "foxes", settings, foxes_settings, out=out,
                      timeout_s=timeout_s, progress=progress)
+
+
+def steady_flow(
+    turbine: Turbine,
+    foxes_settings: FoxesSettings,
+    wind_speed: float,
+    turbulence_intensity_c: np.ndarray,
+    yaw_c: np.ndarray,
+    points_n3: np.ndarray,
+    shear_exponent: float = 0.0,
+    air_density: float = 1.225,
+) -> np.ndarray:
+    """foxes' steady streamwise speed [m/s] behind one turbine with this plant's models, (C, N).
+
+    One foxes ``Downwind`` calculation: one state per case (wind from 270 deg), the plant's
+    turbine type, wake, turbulence, Jimenez deflection and rotor models of
+    :class:`FoxesSettings`, wakes along the rotor's wind direction (``rotor_wd``: the steady
+    limit of the plant's dynamic wakes), a power-law shear profile; the flow at the points from
+    ``calc_points``. The turbine's ``Ct(U)`` table carries no pitch, so the blade pitch does not
+    act on the wake (as in the dynamic plant). Used by
+    :func:`robustwf.plant.calibration_set.foxes_slices`.
+
+    Parameters
+    ----------
+    turbine
+        The turbine, at the origin.
+    foxes_settings
+        The plant's foxes settings.
+    wind_speed
+        Free-stream speed at hub height [m/s].
+    turbulence_intensity_c
+        Ambient turbulence intensity per case [-], (C,).
+    yaw_c
+        Yaw misalignment per case [deg, surrogate sign], (C,).
+    points_n3
+        Points (x, y, z) [m], (N, 3), rotor at x = y = 0.
+    shear_exponent
+        Power-law exponent of the inflow [-].
+    air_density
+        [kg/m^3].
+    """
+    import pandas as pd
+
+    api, fs = _api(), foxes_settings
+    foxes, FV = api.foxes, api.FV
+    ti_c = np.atleast_1d(np.asarray(turbulence_intensity_c, float))
+    yaw_c = np.broadcast_to(np.asarray(yaw_c, float), ti_c.shape)
+    pts = np.asarray(points_n3, float)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise InputError("points_n3", "an (N, 3) array of points [m]", pts.shape)
+    n_c = ti_c.size
+    data = pd.DataFrame({FV.WS: np.full(n_c, float(wind_speed)), FV.WD: np.full(n_c, 270.0),
+                         FV.TI: ti_c, FV.RHO: np.full(n_c, float(air_density))})
+    states = foxes.input.states.StatesTable(
+        data, output_vars=[FV.WS, FV.WD, FV.TI, FV.RHO],
+        fixed_vars={FV.SHEAR: float(shear_exponent), FV.H: float(turbine.hub_height)},
+        profiles={FV.WS: "ShearedProfile"})
+    mbook = foxes.ModelBook()
+    mbook.turbine_types["rwf_turbine"] = _turbine_type(api, turbine, "rwf_turbine")
+    yawm = foxes.models.turbine_models.SetFarmVars()
+    yawm.add_var(FV.YAWM, -yaw_c[:, None])  # foxes: heading minus wind direction
+    mbook.turbine_models["rwf_yawm"] = yawm
+    mbook.wake_models["rwf_deficit"] = WAKE_MODELS[fs.wake_model](api, fs)
+    mbook.wake_models["rwf_turbulence"] = TURBULENCE_MODELS[fs.turbulence_model](api, fs)
+    mbook.wake_deflections["rwf_jimenez"] = foxes.models.wake_deflections.JimenezDeflection(
+        rotate=None, beta=fs.deflection_beta)
+    farm = foxes.WindFarm(name="single")
+    farm.add_turbine(foxes.Turbine(xy=np.zeros(2), name="T0",
+                                   turbine_models=["rwf_yawm", "rwf_turbine"],
+                                   D=turbine.rotor_diameter, H=turbine.hub_height), verbosity=0)
+    algo = foxes.algorithms.Downwind(
+        farm, states, wake_models=["rwf_deficit", "rwf_turbulence"],
+        rotor_model=f"grid{fs.rotor_points**2}", wake_frame="rotor_wd",
+        wake_deflection="rwf_jimenez", partial_wakes="rotor_points", mbook=mbook, verbosity=0)
+    with foxes.Engine.new("single", verbosity=0):
+        farm_results = algo.calc_farm()
+        point_results = algo.calc_points(farm_results, np.broadcast_to(pts, (n_c, *pts.shape)))
+    return np.asarray(point_results[FV.WS].values, float).reshape(n_c, -1)
