@@ -20,6 +20,9 @@ The named studies (:data:`STUDIES`), each a module with ``make_study(size)``, ``
 ``calibration``
     Nominal against calibrated wake parameters: slice errors by distance and per-turbine
     power (through :mod:`robustwf.calibration`).
+``psi-plant``
+    The controller with the paper's Psi against Psi calibrated to the plant's own steady flow
+    (the cycle closed on the plant): gains over greedy and the TI estimate against the truth.
 ``smoke``
     Seconds of steady surrogate evaluations, to check a cluster.
 
@@ -93,6 +96,7 @@ STUDIES: dict[str, str] = {
     "estimator-weights": "robustwf.studies.weights",
     "estimators": "robustwf.studies.estimators",
     "calibration": "robustwf.studies.calibration",
+    "psi-plant": "robustwf.studies.psi_plant",
     "smoke": "robustwf.studies.smoke",
 }
 
