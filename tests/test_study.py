@@ -298,7 +298,7 @@ def test_estimators_notebook_runs_at_tiny_size(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["sigma-sweep", "benchmark", "estimator-weights",
-                                  "calibration", "estimators"])
+                                  "calibration", "estimators", "psi-plant"])
 def test_named_study_tiny_end_to_end(name, tmp_path):
     """Every named study at the tiny size on a LocalCluster of one worker process (the closed
     loop starts its plant from inside the worker)."""
