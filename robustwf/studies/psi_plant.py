@@ -16,6 +16,9 @@ whole-run and controlled-window gains over greedy with 95 % intervals over seeds
 turbulence-intensity estimate at each update against the plant's truth (its run settings'
 ``turbulence_intensity``): mean error and the fraction of updates within +-3 points.
 
+Windows: the greedy start, each control period, the controlled part, the whole run and, in
+runs that cover it, 900-1800 s (the window of the issue's >= 5 % goal).
+
 Sizes: ``tiny`` one seed of 400 s with an update at 200 s and a reduced calibration;
 ``medium`` 3 seeds and ``full`` 10 seeds of the paper's 2000 s runs (updates at 600, 1200,
 1800 s), the calibration on 21 x 9 points per slice.
@@ -57,6 +60,8 @@ CONTROLLERS = ("greedy", "closed-loop", "robust")
 TI_TOLERANCE = 0.03
 _NAMES = ("alpha", "beta", "ka", "kb", "ad", "bd")
 _PERIOD_S = 600.0
+#: the window of the issue's goal for the robust controller's gain (>= 5 %) [s]
+_ISSUE_WINDOW_S = (900.0, 1800.0)
 
 _SIZES: dict[str, dict[str, Any]] = {
     "tiny": {"seeds": [0], "duration_s": 400.0, "first_update_s": 200.0,
@@ -166,14 +171,12 @@ def make_study(size: str = "tiny") -> Study:
     size
         ``tiny``, ``medium`` or ``full``.
     """
-    from robustwf.closed_loop import WINDOWS
-
     check_size(size, _SIZES)
     cfg = _SIZES[size]
     duration, first = cfg["duration_s"], cfg["first_update_s"]
-    paper_schedule = duration == 2000.0 and first == 600.0
-    windows = [tuple(w) for w in WINDOWS] if paper_schedule else control_windows(
-        duration, first, _PERIOD_S)
+    windows = control_windows(duration, first, _PERIOD_S)
+    if first <= _ISSUE_WINDOW_S[0] and duration >= _ISSUE_WINDOW_S[1]:
+        windows.append(_ISSUE_WINDOW_S)
     n_u = n_updates(duration, first, _PERIOD_S)
     n_t = cached_case("acc2019").n_turbines
     return Study(
@@ -316,11 +319,15 @@ def summary(ds: xr.Dataset, analysis: xr.Dataset) -> str:
             return "failed"
         return f"{m:+.2f}" + (f" [{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else "")
 
+    issue = "{:g}-{:g}".format(*_ISSUE_WINDOW_S)
+    extra = issue in list(ds["window"].values)
     lines += ["", f"Gains over greedy [%] (mean of {n} seed(s), 95 % CI) and the TI estimate "
               f"at each update against the plant's truth (fraction within "
               f"+-{100 * TI_TOLERANCE:g} points, mean error in points):", "",
               f"| Psi | controller | whole run {whole} s | controlled {controlled} s | "
-              "TI within +-3 pts | TI error [pts] | updates |", "|---|---|---|---|---|---|---|"]
+              + (f"{issue} s | " if extra else "")
+              + "TI within +-3 pts | TI error [pts] | updates |",
+              "|---|---|---|---|" + ("---|" if extra else "") + "---|---|---|"]
     for psi in ds["psi"].values:
         for c in ds["controller"].values:
             if c == "greedy":
@@ -329,7 +336,8 @@ def summary(ds: xr.Dataset, analysis: xr.Dataset) -> str:
             bias = float(analysis["ti_error_mean_pts"].sel(psi=psi, controller=c))
             k = int(analysis["ti_updates"].sel(psi=psi, controller=c))
             lines.append(f"| {psi} | {c} | {gain(psi, c, whole)} | {gain(psi, c, controlled)}"
-                         f" | {frac:.2f} | {bias:+.1f} | {k} |")
+                         + (f" | {gain(psi, c, issue)}" if extra else "")
+                         + f" | {frac:.2f} | {bias:+.1f} | {k} |")
     n_failed = int(ds.attrs.get("n_failed", 0))
     if n_failed:
         lines += ["", f"{n_failed} case(s) failed; see the `error` variable."]
