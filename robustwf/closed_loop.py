@@ -6,6 +6,13 @@
 open-loop, closed-loop deterministic, closed-loop robust) on the same seeded inflow and gathers
 the paper's comparison table.
 
+Over SOWFA's wire the plant sends by default the field layout ``"2019+direction"``
+(:data:`DEFAULT_SOWFA_LAYOUT`): the 2019 fields plus each turbine's wind-direction reading, which
+the controller uses (``direction_readings="auto"``); ``layout="2019"`` gives the paper's wire,
+on which the controller synthesises the readings. The run's seed seeds the plant (inflow,
+power noise, reading errors) and the controller (its synthetic readings), see
+:mod:`robustwf.control`.
+
 The plant runs in a fresh interpreter (``python -m robustwf.plant``, started with
 :mod:`subprocess`), so a closed loop also runs inside a daemonic process such as a
 ``dask worker``, where :mod:`multiprocessing` may not start children.
@@ -14,6 +21,8 @@ The plant runs in a fresh interpreter (``python -m robustwf.plant``, started wit
 from __future__ import annotations
 
 import contextlib
+import functools
+import inspect
 import os
 import pickle
 import subprocess
@@ -39,6 +48,7 @@ if TYPE_CHECKING:
     from robustwf.plant.pool import PlantPool
 
 __all__ = [
+    "DEFAULT_SOWFA_LAYOUT",
     "WINDOWS",
     "PAPER_TABLE_MW",
     "ClosedLoopRun",
@@ -48,6 +58,10 @@ __all__ = [
     "default_jobs",
     "PLANTS",
 ]
+
+#: the SOWFA field layout a closed loop's plant sends unless told otherwise: the 2019 fields
+#: and each turbine's wind-direction reading
+DEFAULT_SOWFA_LAYOUT = "2019+direction"
 
 #: the paper's comparison windows [s]
 WINDOWS = (
@@ -174,6 +188,31 @@ def window_means(plant: xr.Dataset, windows=WINDOWS) -> np.ndarray:
     return out
 
 
+def _wire_layout(wire: WireEntry, layout: str | None) -> str | None:
+    """The SOWFA field layout of a run over ``wire`` (``None`` for a wire of fixed layout)."""
+    takes_layout = "layout" in inspect.signature(wire.server_class()).parameters
+    if not takes_layout:
+        if layout is not None:
+            raise InputError("layout", f"no layout for the {wire.name!r} link (its layout is "
+                             "fixed)", layout)
+        return None
+    from robustwf.link.protocol import get_layout
+
+    return get_layout(DEFAULT_SOWFA_LAYOUT if layout is None else layout).name
+
+
+def _check_readings(settings: ControllerSettings, wire: WireEntry, layout: str | None) -> None:
+    """Refuse ``direction_readings="measured"`` on a wire whose measurements carry none."""
+    from robustwf.link.protocol import DIRECTION_READING_FIELD, get_layout
+
+    if settings.direction_readings != "measured" or layout is None:
+        return
+    if DIRECTION_READING_FIELD not in get_layout(layout).inputs:
+        raise InputError("direction_readings", f"'synthetic' or 'auto' on the {layout!r} layout "
+                         f"(it carries no {DIRECTION_READING_FIELD!r}; "
+                         f"{DEFAULT_SOWFA_LAYOUT!r} does)", "measured")
+
+
 def run_closed_loop(
     case: Case,
     variant: str = "robust",
@@ -186,11 +225,13 @@ def run_closed_loop(
     plant_options: Any = None,
     pool: PlantPool | None = None,
     link: str | WireEntry = "sowfa",
+    layout: str | None = None,
 ) -> ClosedLoopRun:
     """Run one controller variant in closed loop over a loopback ZeroMQ link.
 
     The server answers in lockstep (its reply waits for the controller's update), so a run is
-    reproducible: the seed of ``emulator`` fixes the inflow and noise.
+    reproducible: the seed of ``emulator`` fixes the inflow, the noise and the direction
+    readings, and (with ``controller=None``) the controller's seed is that seed too.
 
     Parameters
     ----------
@@ -203,7 +244,7 @@ def run_closed_loop(
         seed ...); an :class:`~robustwf.plant.emulator.EmulatorSettings` also gives the
         emulator's physics.
     controller
-        Controller settings; default from the case with ``variant``.
+        Controller settings; default from the case with ``variant`` and the run's seed.
     out_dir
         Folder for ``<variant>_plant.nc`` and ``<variant>_link.nc``; ``None`` writes nothing
         but a temporary plant file.
@@ -227,6 +268,18 @@ def run_closed_loop(
         entry: the server class and the plant's client. ``statistics["end_of_run"]`` says how
         the server's run ended (``"all_finished"`` for ROSCO's last calls, else
         ``"stopped"``).
+    layout
+        The SOWFA field layout the plant sends (a key of
+        :data:`robustwf.link.protocol.LAYOUTS` the plant can fill: ``"2019+direction"``, the
+        default :data:`DEFAULT_SOWFA_LAYOUT`, or ``"2019"``); ``None`` for the default. Wires of
+        a fixed layout (ROSCO) take none.
+
+    Raises
+    ------
+    InputError
+        An unknown variant; a layout for a wire of fixed layout (field ``layout``);
+        ``direction_readings="measured"`` on a layout without readings (field
+        ``direction_readings``).
     """
     import tempfile
 
@@ -238,10 +291,18 @@ def run_closed_loop(
     wire = get_wire(link)
     entry.check_available()  # a clear message here, not a traceback from the plant process
     run_settings, own = split_settings(entry, emulator, plant_options)
-    settings = controller or ControllerSettings.from_case(case, variant=variant)
+    layout = _wire_layout(wire, layout)
+    settings = controller or ControllerSettings.from_case(case, variant=variant,
+                                                          seed=run_settings.seed)
     if settings.variant != variant:
         settings = replace(settings, variant=variant)
+    _check_readings(settings, wire, layout)
     ctrl = WindFarmController(case, settings)
+    connect = wire.connect_function()
+    wire_options: dict[str, Any] = {}
+    if layout is not None:
+        connect = functools.partial(connect, layout=layout)
+        wire_options["layout"] = layout
     tmp = None
     if out_dir is None:
         tmp = tempfile.TemporaryDirectory(prefix="robustwf_")
@@ -260,6 +321,7 @@ def run_closed_loop(
         record=link_path,
         record_mode="overwrite",  # a run's outputs replace those of an earlier run
         flush_interval_s=5.0,
+        **wire_options,
     )
     thread = threading.Thread(target=server.serve_forever, name=f"link-{variant}", daemon=True)
     start = time.perf_counter()
@@ -270,7 +332,7 @@ def run_closed_loop(
     try:
         proc = _start_plant(args_path, log_path, pool, plant=entry, address=server.endpoint,
                             farm=case.farm, settings=run_settings, plant_settings=own,
-                            out=str(plant_path), connect=wire.connect_function())
+                            out=str(plant_path), connect=connect)
         n_total = run_settings.n_steps * wire.requests_per_step(case.n_turbines)
         while proc.poll() is None:
             with contextlib.suppress(subprocess.TimeoutExpired):
@@ -402,6 +464,8 @@ def run_benchmark(
     plant_options: Any = None,
     jobs: int | None = None,
     link: str | WireEntry = "sowfa",
+    layout: str | None = None,
+    direction_readings: str | None = None,
 ) -> dict[str, ClosedLoopRun]:
     """Run several controller variants on the same seeded inflow.
 
@@ -434,6 +498,14 @@ def run_benchmark(
         1 runs them one after another.
     link
         The wire (``"sowfa"``, ``"rosco"``), as for :func:`run_closed_loop`.
+    layout
+        The SOWFA field layout, as for :func:`run_closed_loop` (default
+        :data:`DEFAULT_SOWFA_LAYOUT`).
+    direction_readings
+        The controllers' readings (:data:`robustwf.control.DIRECTION_READINGS`); ``None``:
+        the case's, or ``"auto"``.
+
+    Every controller gets the run's seed (``emulator.seed``) as its own.
 
     Returns
     -------
@@ -460,10 +532,15 @@ def run_benchmark(
     with contextlib.ExitStack() as stack:
         pool = stack.enter_context(PlantPool(_plant_env())) if pool_supported() else None
 
+        seed = (emulator or RunSettings()).seed
+
         def one(variant: str) -> ClosedLoopRun:
-            settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator)
+            settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator,
+                                                    seed=seed,
+                                                    direction_readings=direction_readings)
             return run_closed_loop(case, variant, emulator, settings, out_dir, plant, progress,
-                                   plant_options=plant_options, pool=pool, link=link)
+                                   plant_options=plant_options, pool=pool, link=link,
+                                   layout=layout)
 
         if not concurrent:
             return {variant: one(variant) for variant in variants}

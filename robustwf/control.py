@@ -15,10 +15,30 @@ Variants (:data:`VARIANTS`): ``greedy``; ``open-loop`` (one fixed, wrong Xi, sig
 ``closed-loop`` (deterministic); ``robust`` (closed loop, robust). Everything else comes from the
 case file's ``controller`` section.
 
-Per-turbine wind-direction readings: the 2019 field layout carries no wind direction. As in the
-published controller (florisSSC.m) each turbine's estimate is synthesised at each update as the
-case's nominal wind direction plus N(0, sigma_turbine^2) noise (sigma_turbine = 6 deg, the
-blade-load estimator of Bertele et al. 2017), from a seeded generator.
+Per-turbine wind-direction readings (``ControllerSettings.direction_readings``, case key
+``controller.direction_readings``), fed to the estimator at each control update:
+
+- ``"measured"``: each turbine's latest reading from the measurements, the field
+  ``wind_direction_reading_deg`` (:data:`~robustwf.link.protocol.DIRECTION_READING_FIELD`) of
+  the SOWFA layout ``"2019+direction"`` or of the ROSCO link (``NacHeading + NacVane``). The
+  plants send their local true direction plus a correlated reading error
+  (:mod:`robustwf.plant.inflow`: 6 deg std, 60 s time scale). The reading at the update, not a
+  window mean: the paper's per-turbine estimates are taken at the update, and the robust
+  sigma = 6 deg / sqrt(N_t) assumes N_t independent errors of 6 deg std each; a 300 s mean of
+  a 60 s correlated error would have a smaller std (about 3.5 deg) than the sigma assumes, and
+  readings 600 s apart are independent either way.
+- ``"synthetic"``: as in the published controller (florisSSC.m), each turbine's reading is
+  synthesised at the update as the case's nominal wind direction plus N(0, sigma_turbine^2)
+  noise (sigma_turbine = 6 deg, the blade-load estimator of Bertele et al. 2017), from the
+  controller's seeded generator; the controller never sees the plant's direction.
+- ``"auto"`` (default): measured when the measurements carry the readings, else synthetic (the
+  2019 layout carries none).
+
+Seeds: the controller's generator is ``numpy.random.default_rng(seed)``, the root stream of
+``SeedSequence(seed)``. ``robustwf run --seed``, :func:`robustwf.closed_loop.run_closed_loop` and
+the studies give the controller the run's seed; the plant draws its inflow and reading errors
+from the spawned children of the same ``SeedSequence(seed)`` and its power noise from
+``default_rng(seed + 7919)``, so one seed fixes every stream and the streams are independent.
 """
 
 from __future__ import annotations
@@ -36,10 +56,12 @@ from robustwf.conventions import wind_direction_from_paper
 from robustwf.errors import ConfigError, InputError, check_bounds
 from robustwf.estimation.base import ESTIMATOR_KEYS
 from robustwf.link.controller import Measurements, Setpoints
+from robustwf.link.protocol import DIRECTION_READING_FIELD
 from robustwf.optimization.settings import check_optimizer
 
 __all__ = [
     "CONTROLLER_KEYS",
+    "DIRECTION_READINGS",
     "VARIANTS",
     "ControllerSettings",
     "UpdateRecord",
@@ -49,6 +71,9 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 VARIANTS = ("greedy", "open-loop", "closed-loop", "robust")
+
+#: where the per-turbine wind-direction readings come from (see the module docstring)
+DIRECTION_READINGS = ("auto", "measured", "synthetic")
 
 #: ``controller`` keys of a case read into :class:`ControllerSettings` fields of another name
 _FIELD_OF_KEY = {
@@ -60,6 +85,7 @@ _FIELD_OF_KEY = {
     "estimator": "estimator",
     "yaw_rate": "yaw_rate_deg_s",
     "seed": "seed",
+    "direction_readings": "direction_readings",
 }
 
 #: keys of a case's ``controller`` section: the loop's (read by
@@ -110,7 +136,12 @@ class ControllerSettings:
     solver
         Optimiser: ``"fast"`` or ``"scp"``.
     seed
-        Seed of the synthetic wind-direction readings.
+        Seed of the synthetic wind-direction readings (the run's seed in a closed loop).
+    direction_readings
+        Source of the per-turbine wind-direction readings, one of :data:`DIRECTION_READINGS`:
+        ``"measured"`` (the measurements' ``wind_direction_reading_deg``), ``"synthetic"`` (the
+        paper's nominal direction plus noise) or ``"auto"`` (measured when the measurements
+        carry them).
     """
 
     variant: str = "robust"
@@ -129,10 +160,14 @@ class ControllerSettings:
     alpha: float = 0.9
     solver: str = "fast"
     seed: int = 0
+    direction_readings: str = "auto"
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
             raise InputError("variant", f"one of {VARIANTS}", self.variant)
+        if self.direction_readings not in DIRECTION_READINGS:
+            raise InputError("direction_readings", f"one of {DIRECTION_READINGS}",
+                             self.direction_readings)
         if self.estimator not in ("batch", "ukf"):
             raise InputError("estimator", "'batch' or 'ukf'", self.estimator)
         for name in ("control_period_s", "first_update_s", "sigma_turbine_deg", "yaw_rate_deg_s"):
@@ -153,8 +188,9 @@ class ControllerSettings:
         ``controller`` keys read here: ``variant``, ``estimator``, ``control_period`` [s],
         ``first_update`` [s], ``wind_direction_sigma_turbine`` [deg], ``robust_points``,
         ``yaw_bounds`` [deg], ``pitch_bounds`` [deg], ``yaw_rate`` [deg/s], ``open_loop_xi``,
-        ``seed``; the estimators read ``estimator_weights``, ``estimation_window`` [s],
-        ``wind_speed_bounds`` [m/s] and ``ti_bounds``. Any other key is an error.
+        ``seed``, ``direction_readings``; the estimators read ``estimator_weights``,
+        ``estimation_window`` [s], ``wind_speed_bounds`` [m/s] and ``ti_bounds``. Any other
+        key is an error.
         ``optimizer`` keys: ``objective``, ``alpha``, ``solver``, ``yaw_frame``, ``sigma`` [deg].
 
         Parameters
@@ -243,6 +279,11 @@ class UpdateRecord:
         Wall time of the update [s].
     extra
         Further information by name, empty unless a caller adds some.
+    direction_readings_deg
+        The per-turbine wind-direction readings the estimator got at this update [deg], (T,);
+        ``None`` for open loop.
+    direction_readings_source
+        ``"measured"`` or ``"synthetic"`` (``""`` for open loop).
     """
 
     time_s: float
@@ -255,6 +296,8 @@ class UpdateRecord:
     expected_power_W: float
     wall_s: float
     extra: dict[str, Any] = field(default_factory=dict)
+    direction_readings_deg: np.ndarray | None = None
+    direction_readings_source: str = ""
 
 
 class WindFarmController:
@@ -297,6 +340,7 @@ class WindFarmController:
         self._pitch = np.zeros(self.n_turbines)
         self._direction = self.nominal_direction
         self._last_t: float | None = None
+        self._readings: tuple[np.ndarray, str] | None = None
         self.updates = []
         if self._estimator is not None:
             self._estimator.reset()
@@ -318,7 +362,14 @@ class WindFarmController:
         time_s
             Simulation time of the request [s].
         measurements
-            The request's measurements (generator powers are used).
+            The request's measurements (generator powers are used, and at a control update the
+            wind-direction readings where they are measured).
+
+        Raises
+        ------
+        InputError
+            ``direction_readings`` is ``"measured"`` and the measurements carry no readings
+            (field ``direction_readings``).
         """
         if self._t0 is None:
             self._t0 = time_s
@@ -327,7 +378,7 @@ class WindFarmController:
         self._last_t = t
         control_step = t + 1e-9 >= self._next_update and self.settings.variant != "greedy"
         if self._estimator is not None:
-            readings = self._wind_direction_readings() if control_step else None
+            readings = self._wind_direction_readings(measurements) if control_step else None
             self._estimator.update(
                 t,
                 measurements.generator_power_W,
@@ -350,10 +401,24 @@ class WindFarmController:
         """Current set-points [deg] as misalignments from ``direction`` [deg]."""
         return self._yaw + (direction - self._direction)
 
-    def _wind_direction_readings(self) -> np.ndarray:
-        return self.nominal_direction + self.settings.sigma_turbine_deg * self._rng.standard_normal(
-            self.n_turbines
-        )
+    def _wind_direction_readings(self, measurements: Measurements) -> np.ndarray:
+        """The per-turbine readings [deg] of this update (see the module docstring)."""
+        mode = self.settings.direction_readings
+        carried = DIRECTION_READING_FIELD in measurements.layout.inputs
+        if mode == "measured" and not carried:
+            raise InputError("direction_readings", f"measurements carrying "
+                             f"{DIRECTION_READING_FIELD!r} for 'measured' readings (e.g. the "
+                             "SOWFA layout '2019+direction' or the ROSCO link)",
+                             f"layout {measurements.layout.name!r}")
+        if mode == "measured" or (mode == "auto" and carried):
+            readings = np.array(measurements.fields[DIRECTION_READING_FIELD], dtype=float)
+            source = "measured"
+        else:
+            readings = self.nominal_direction + self.settings.sigma_turbine_deg * (
+                self._rng.standard_normal(self.n_turbines))
+            source = "synthetic"
+        self._readings = (readings, source)
+        return readings
 
     def _control_update(self, t: float) -> None:
         from robustwf.optimization import optimize_yaw
@@ -408,6 +473,8 @@ class WindFarmController:
             pitch_deg=self._pitch.copy(),
             expected_power_W=float(result.expected_farm_power),
             wall_s=time.perf_counter() - start,
+            direction_readings_deg=None if self._readings is None else self._readings[0].copy(),
+            direction_readings_source="" if self._readings is None else self._readings[1],
         )
         self.updates.append(record)
         log.info(

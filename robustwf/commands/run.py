@@ -28,7 +28,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("case", nargs="?", default="acc2019", help="case name or YAML file")
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
     p.add_argument("--duration", type=float, default=None, help="simulated time [s] (2000)")
-    p.add_argument("--seed", type=int, default=0, help="inflow and noise seed")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seeds everything: the plant's inflow, power noise and direction-reading errors "
+        "and the controllers' own noise (their synthetic readings)",
+    )
     p.add_argument(
         "--controllers",
         default="greedy,open-loop,closed-loop,robust",
@@ -64,6 +70,25 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="sowfa",
         help="the wire between plant and controller (default: SOWFA's): "
         + "; ".join(f"{name}: {entry.summary}" for name, entry in sorted(WIRES.items())),
+    )
+    p.add_argument(
+        "--layout",
+        choices=["2019+direction", "2019"],
+        default=None,
+        help="SOWFA field layout the plant sends (--link sowfa only; default 2019+direction: "
+        "the 2019 fields plus each turbine's wind-direction reading; 2019: the paper's wire, "
+        "without readings)",
+    )
+    from robustwf.control import DIRECTION_READINGS
+
+    p.add_argument(
+        "--readings",
+        choices=list(DIRECTION_READINGS),
+        default=None,
+        help="the controllers' per-turbine wind-direction readings: measured (from the "
+        "plant, over the link), synthetic (the paper's: nominal direction + 6 deg noise) or "
+        "auto (measured when the link carries them; the default unless the case sets "
+        "controller.direction_readings)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -135,6 +160,8 @@ def run(args: argparse.Namespace) -> int:
         plant_options=physics,
         jobs=args.jobs,
         link=args.link,
+        layout=args.layout,
+        direction_readings=args.readings,
     )
     wall = time.perf_counter() - start
     figures = {}
@@ -147,6 +174,8 @@ def run(args: argparse.Namespace) -> int:
             "case": case.name,
             "plant": args.plant,
             "link": args.link,
+            "layout": args.layout,
+            "seed": emulator.seed,
             "wall_s": wall,
             "windows_s": [list(w) for w in WINDOWS],
             "controllers": {
@@ -164,6 +193,9 @@ def run(args: argparse.Namespace) -> int:
                             "yaw_deg": u.yaw_deg,
                             "pitch_deg": u.pitch_deg,
                             "wall_s": u.wall_s,
+                            "direction_readings_deg": u.direction_readings_deg,
+                            "direction_readings_source": u.direction_readings_source,
+                            **_true_directions(runs[n].plant, u.time_s),
                         }
                         for u in runs[n].updates
                     ],
@@ -178,7 +210,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(
         f"\nClosed-loop benchmark '{case.name}' on the {args.plant} plant over the "
-        f"{args.link} wire "
+        f"{args.link} wire{'' if args.layout is None else f' ({args.layout} layout)'} "
         f"({emulator.duration_s:.0f} s, dt {emulator.dt_s} s, seed {emulator.seed}); "
         f"wall time {wall:.1f} s"
     )
@@ -191,8 +223,13 @@ def run(args: argparse.Namespace) -> int:
     for n in names:
         for u in runs[n].updates:
             phi = float(paper_wind_direction(u.wind_direction_deg, case.wind_direction))
+            true = _true_directions(runs[n].plant, u.time_s).get(
+                "plant_local_wind_direction_deg")
+            plant_phi = ("" if true is None or not u.direction_readings_source else
+                         f" (plant {float(paper_wind_direction(true, case.wind_direction)):+5.1f}"
+                         f", {u.direction_readings_source} readings)")
             print(
-                f"  {n:>11} t={u.time_s:6.0f} s  Xi=[{phi:+5.1f} deg, "
+                f"  {n:>11} t={u.time_s:6.0f} s  Xi=[{phi:+5.1f} deg{plant_phi}, "
                 f"{100 * u.turbulence_intensity:4.1f} %, {u.wind_speed_m_s:5.2f} m/s]  "
                 f"yaw={np.round(u.yaw_deg, 1).tolist()}"
                 + (f"  pitch={np.round(u.pitch_deg, 1).tolist()}" if np.any(u.pitch_deg) else "")
@@ -200,6 +237,22 @@ def run(args: argparse.Namespace) -> int:
             )
     print(f"Time series and figures in {out}/")
     return 0
+
+
+def _true_directions(plant, time_s: float) -> dict[str, float]:
+    """The plant's true wind direction at the step of an update [deg]: farm-wide at the
+    upstream edge and the turbines' mean local direction (what their readings measure)."""
+    import numpy as np
+
+    from robustwf.estimation.wind_direction import circular_mean
+
+    t = plant["time"].values
+    k = int(np.argmin(np.abs(t - time_s)))
+    out = {"plant_wind_direction_deg": float(plant["wind_direction"].values[k])}
+    if "local_wind_direction" in plant:
+        local = plant["local_wind_direction"].values[k]
+        out["plant_local_wind_direction_deg"] = float(circular_mean(local))
+    return out
 
 
 def _figures(case, runs, names, emulator, out: Path, physics=None) -> dict[str, str]:

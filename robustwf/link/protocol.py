@@ -15,6 +15,13 @@ never clears, as a C string, with ``stringstream >> float`` for exactly
 
 Hence :func:`decode_request` parses only up to the first NUL, and :func:`encode_reply` ends every
 reply with a space and a NUL so that the last number can never merge with stale bytes.
+
+Layouts (:data:`LAYOUTS`): ``"2019"`` (the tutorial case), ``"2020"`` (the later SOWFA fork) and
+``"2019+direction"``, the 2019 fields plus each turbine's wind-direction reading
+(:data:`DIRECTION_READING_FIELD`, [deg, meteorological]). SOWFA's ``nInputsToSSC`` sets how many
+fields per turbine a case sends, so a case can carry the reading of a per-turbine direction
+estimator as a fourth field; robustwf's plants send it by default. The field has the name the
+ROSCO link gives the same reading, so a controller reads both wires alike.
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ from numpy.typing import ArrayLike
 from robustwf.errors import ConfigError, InputError, ProtocolError
 
 __all__ = [
+    "DIRECTION_READING_FIELD",
     "LAYOUTS",
     "MAX_MESSAGE_BYTES",
     "SETPOINT_FIELDS",
@@ -57,6 +65,11 @@ SETPOINT_FIELDS: Mapping[str, str] = {
     "pitch_deg": "deg",
     "generator_torque_Nm": "N m",
 }
+
+#: Request field of a turbine's wind-direction reading [deg, meteorological] (layout
+#: ``"2019+direction"``; the ROSCO link's :data:`~robustwf.link.rosco_protocol.ROSCO_LAYOUT`
+#: gives the same name to ``NacHeading + NacVane``).
+DIRECTION_READING_FIELD = "wind_direction_reading_deg"
 
 #: Request fields that carry the measured nacelle orientation, and the frame each is in. The
 #: server converts them to surrogate yaw (``Measurements.yaw_deg``).
@@ -199,6 +212,19 @@ LAYOUTS: Mapping[str, FieldLayout] = {
         input_units=("W", "m^5/s^2", "m^4/s^2"),
         description="2019 ACC tutorial case: 3 in (power, torque/rho, thrust/rho), "
         "2 out (compass yaw, minimum pitch)",
+    ),
+    "2019+direction": FieldLayout(
+        name="2019+direction",
+        inputs=(
+            "generator_power_W",
+            "rotor_torque_per_rho",
+            "rotor_thrust_per_rho",
+            DIRECTION_READING_FIELD,
+        ),
+        outputs=("yaw_compass_deg", "pitch_deg"),
+        input_units=("W", "m^5/s^2", "m^4/s^2", "deg"),
+        description="2019 layout plus each turbine's wind-direction reading: 4 in (power, "
+        "torque/rho, thrust/rho, direction [deg, meteorological]), 2 out (compass yaw, pitch)",
     ),
     "2020": FieldLayout(
         name="2020",

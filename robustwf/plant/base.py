@@ -52,6 +52,14 @@ class RunSettings:
         Std of the fixed per-turbine speed factor [-] and direction offset [deg].
     power_noise
         Relative std of the measurement noise on generator power [-].
+    direction_reading_std, direction_reading_tau_s
+        Std [deg] and time scale [s] of each turbine's wind-direction reading error, an
+        Ornstein-Uhlenbeck process per turbine on top of the turbine's local true direction
+        (see :mod:`robustwf.plant.inflow`). 6 deg is the blade-load estimator's std the paper
+        assumes (Bertele et al. 2017); 60 s is a choice of the order of the rotor-effective
+        turbulence's integral time scale at hub height (IEC 61400-1 Kaimal: 8.1 x 42 m / 8 m/s
+        = 43 s, rounded up for the estimator's own low-pass filtering), far below the 600 s
+        control period, so the readings of successive updates are independent as the paper's.
     yaw_rate_deg_s
         Yaw actuator rate [deg/s].
     shear_exponent
@@ -77,6 +85,8 @@ class RunSettings:
     speed_heterogeneity: float = 0.01
     direction_heterogeneity: float = 0.5
     power_noise: float = 0.01
+    direction_reading_std: float = 6.0
+    direction_reading_tau_s: float = 60.0
     yaw_rate_deg_s: float = 1.0
     shear_exponent: float = 0.12
     air_density: float = 1.225
@@ -91,6 +101,7 @@ class RunSettings:
             "speed_tau_s",
             "direction_tau_s",
             "rotor_turbulence_tau_s",
+            "direction_reading_tau_s",
             "air_density",
         ):
             value = getattr(self, name)
@@ -103,6 +114,7 @@ class RunSettings:
             "speed_heterogeneity",
             "direction_heterogeneity",
             "power_noise",
+            "direction_reading_std",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):

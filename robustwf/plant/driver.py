@@ -6,7 +6,9 @@ step on (as SOWFA does); it records the outputs into the plant time series and r
 progress. The wire client is pluggable: anything with ``exchange(time_s, values_tm) ->
 setpoints_to`` that is a context manager, made by a ``connect(address, n_turbines, *,
 timeout_s, seed)`` callable (default :func:`sowfa_client`, the SOWFA stand-in of
-:mod:`robustwf.link.sowfa_standin` with the 2019 field layout).
+:mod:`robustwf.link.sowfa_standin` with the 2019 field layout; ``functools.partial(sowfa_client,
+layout="2019+direction")`` also sends each turbine's wind-direction reading, as the closed loop
+does by default).
 """
 
 from __future__ import annotations
@@ -44,8 +46,10 @@ class WireClient(Protocol):
         time_s
             Simulation time [s].
         values_tm
-            Per turbine: generator power [W], torque / density, thrust / density, (T, 3);
-            the driver reuses the array for the next step, so keep a copy, not the array.
+            Per turbine the fields of the client's layout (``layout`` attribute, default 2019):
+            generator power [W], torque / density, thrust / density, (T, 3), and with
+            ``"2019+direction"`` the direction reading [deg], (T, 4); the driver reuses the
+            array for the next step, so keep a copy, not the array.
         """
 
     def __enter__(self) -> WireClient:
@@ -55,8 +59,9 @@ class WireClient(Protocol):
         """Disconnect."""
 
 
-def sowfa_client(address: str, n_turbines: int, *, timeout_s: float, seed: int) -> WireClient:
-    """The SOWFA stand-in REQ client with the 2019 field layout.
+def sowfa_client(address: str, n_turbines: int, *, timeout_s: float, seed: int,
+                 layout: str = "2019") -> WireClient:
+    """The SOWFA stand-in REQ client (default: the 2019 field layout).
 
     Parameters
     ----------
@@ -68,10 +73,13 @@ def sowfa_client(address: str, n_turbines: int, *, timeout_s: float, seed: int) 
         Longest wait for one reply [s].
     seed
         Seed of the stand-in's padding garbage.
+    layout
+        The field layout (``"2019"``, or ``"2019+direction"`` with each turbine's
+        wind-direction reading; see :class:`~robustwf.plant.wire_clients.ValuesWire`).
     """
     from robustwf.link.sowfa_standin import SowfaStandIn
 
-    return SowfaStandIn(address, n_turbines, "2019", timeout_s=timeout_s, seed=seed)
+    return SowfaStandIn(address, n_turbines, layout, timeout_s=timeout_s, seed=seed)
 
 
 def drive(

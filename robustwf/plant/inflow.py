@@ -1,5 +1,14 @@
 """The seeded inflow every plant faces: farm-wide speed and direction (Ornstein-Uhlenbeck
-processes), rotor-effective turbulence and the fixed per-turbine heterogeneity."""
+processes), rotor-effective turbulence and the fixed per-turbine heterogeneity, and the error of
+each turbine's wind-direction reading.
+
+A turbine's direction reading (``direction_reading`` of the plant's outputs) is its local true
+direction (the farm-wide direction advected to it plus its fixed offset: the direction the plant
+yaws it against) plus :attr:`InflowRealisation.direction_reading_error_kt`, a stationary
+Ornstein-Uhlenbeck process per turbine, independent between turbines, of std
+``direction_reading_std`` [deg] and time scale ``direction_reading_tau_s`` [s]: the correlated
+error of a blade-load direction estimator (Bertele et al. 2017: 6 deg std).
+"""
 
 from __future__ import annotations
 
@@ -47,6 +56,8 @@ class InflowRealisation:
         Fixed speed factor of each turbine [-], (T,).
     direction_offset_t
         Fixed direction offset of each turbine [deg], (T,).
+    direction_reading_error_kt
+        Error of each turbine's wind-direction reading [deg], (K, T); zeros if not given.
     """
 
     time_s: np.ndarray
@@ -55,6 +66,12 @@ class InflowRealisation:
     rotor_factor_kt: np.ndarray
     speed_factor_t: np.ndarray
     direction_offset_t: np.ndarray
+    direction_reading_error_kt: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.direction_reading_error_kt is None:
+            shape = (np.size(self.time_s), np.size(self.direction_offset_t))
+            object.__setattr__(self, "direction_reading_error_kt", np.zeros(shape))
 
     @classmethod
     def generate(
@@ -62,9 +79,11 @@ class InflowRealisation:
     ) -> InflowRealisation:
         """Draw the realisation from the settings' seed.
 
-        Speed, direction, rotor turbulence and the per-turbine offsets each come from their own
-        stream of the seed (``SeedSequence(seed).spawn``), so the realisation of a run is the
-        start of that of a longer run with the same seed.
+        Speed, direction, rotor turbulence, the per-turbine offsets and the direction-reading
+        errors each come from their own stream of the seed (children 0-4 of
+        ``SeedSequence(seed)``; the readings' stream, the fifth, was added last, so the first
+        four are those of earlier versions), so the realisation of a run is the start of that
+        of a longer run with the same seed.
 
         Parameters
         ----------
@@ -76,8 +95,8 @@ class InflowRealisation:
             Steps before t = 0, for the advection lag.
         """
         # one stream per quantity, so that a shorter run is the start of a longer one
-        speed_rng, direction_rng, rotor_rng, layout_rng = (
-            np.random.default_rng(child) for child in np.random.SeedSequence(settings.seed).spawn(4)
+        speed_rng, direction_rng, rotor_rng, layout_rng, reading_rng = (
+            np.random.default_rng(child) for child in np.random.SeedSequence(settings.seed).spawn(5)
         )
         s = settings
         n = s.n_steps + n_extra + 1
@@ -100,4 +119,12 @@ class InflowRealisation:
             rotor_factor_kt=rotor,
             speed_factor_t=1.0 + s.speed_heterogeneity * layout_rng.standard_normal(n_turbines),
             direction_offset_t=s.direction_heterogeneity * layout_rng.standard_normal(n_turbines),
+            direction_reading_error_kt=_ou(
+                reading_rng,
+                n,
+                s.dt_s,
+                s.direction_reading_std,
+                s.direction_reading_tau_s,
+                (n_turbines,),
+            ),
         )

@@ -1,5 +1,6 @@
 """What a plant reports each step (power with measurement noise, loads as SOWFA reports them,
-the truth), the shared yaw actuator and the plant time series."""
+each turbine's wind-direction reading, the truth), the shared yaw actuator and the plant time
+series."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robustwf.conventions import angle_difference
+from robustwf.conventions import angle_difference, wrap_360
 from robustwf.turbine import power as turbine_power
 
 if TYPE_CHECKING:
@@ -45,6 +46,8 @@ OUTPUT_KEYS = (
     "wind_speed",
     "wind_direction",
     "rotor_speed",
+    "local_wind_direction",
+    "direction_reading",
 )
 
 def run_attrs(settings: RunSettings) -> dict[str, Any]:
@@ -73,7 +76,12 @@ def turbine_outputs(
     """What a plant reports for one step (see :meth:`robustwf.plant.base.Plant.step`).
 
     Power from the rotor-effective speeds with measurement noise, loads as SOWFA reports them,
-    and the truth. Shared by every plant behind the link.
+    each turbine's wind-direction reading and the truth. Shared by every plant behind the link.
+
+    The local true direction of a turbine [deg, meteorological] is ``heading + yaw`` (the
+    direction the plant yawed it against: farm-wide direction advected to it plus its fixed
+    offset); its reading adds the turbine's reading error of this step
+    (:attr:`~robustwf.plant.inflow.InflowRealisation.direction_reading_error_kt`).
 
     Parameters
     ----------
@@ -102,6 +110,7 @@ def turbine_outputs(
     )
     p_meas = p_true * (1.0 + settings.power_noise * rng.standard_normal(u_rot.size))
     torque, thrust = rotor_loads(turbine, u_rot, p_true, ct_t, settings.air_density)
+    local_t = wrap_360(np.asarray(heading_t, dtype=float) + np.asarray(yaw_t, dtype=float))
     return {
         "time_s": np.float64(inflow.time_s[index]),
         "power_W": p_meas,
@@ -114,6 +123,8 @@ def turbine_outputs(
         "wind_speed": np.float64(inflow.wind_speed[index]),
         "wind_direction": np.float64(inflow.wind_direction[index]),
         "rotor_speed": u_rot,
+        "local_wind_direction": local_t,
+        "direction_reading": wrap_360(local_t + inflow.direction_reading_error_kt[index]),
     }
 
 
@@ -196,6 +207,9 @@ def plant_time_series(
         "heading_deg": ("deg", "nacelle heading (compass)"),
         "pitch_deg": ("deg", "collective blade pitch"),
         "rotor_speed": ("m/s", "rotor-effective wind speed"),
+        "local_wind_direction": ("deg", "true wind direction at the turbine (heading + yaw)"),
+        "direction_reading": ("deg", "the turbine's wind-direction reading (local truth + "
+                              "correlated reading error)"),
     }
     data = {k: (tt, stack(k), {"units": u, "long_name": n}) for k, (u, n) in units.items()}
     data["wind_speed"] = (

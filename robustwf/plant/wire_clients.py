@@ -4,7 +4,8 @@ A :class:`PlantWire` maps one step's plant outputs (:data:`~robustwf.plant.outpu
 to the wire's measurements and the wire's reply to the plant's commands
 (:meth:`PlantWire.exchange_outputs`: target headings [deg, compass] and pitch [deg]); the driver
 (:func:`robustwf.plant.driver.drive`) steps a plant against one. :class:`ValuesWire` sends
-SOWFA's 2019 values through a client of the driver's plain interface (the SOWFA stand-in);
+SOWFA's values (the fields of the client's layout: 2019, or 2019 plus each turbine's direction
+reading) through a client of the driver's plain interface (the SOWFA stand-in);
 :class:`RoscoWire` makes the plant's turbines N ROSCOs. The registry of wires is
 :mod:`robustwf.plant.wires`.
 """
@@ -23,12 +24,14 @@ from robustwf.conventions import (
     yaw_from_rosco_yaw_offset,
 )
 from robustwf.errors import InputError
+from robustwf.link.protocol import DIRECTION_READING_FIELD, get_layout
 from robustwf.link.rosco_protocol import ROSCO_MEASUREMENT_FIELDS
 
 __all__ = [
     "NREL5MW_GEARBOX_RATIO",
     "PlantWire",
     "RoscoWire",
+    "SOWFA_FIELD_OUTPUTS",
     "ValuesWire",
     "plant_wire",
     "rosco_client",
@@ -39,6 +42,14 @@ __all__ = [
 NREL5MW_GEARBOX_RATIO = 97.0
 
 _FIELD = {name: k for k, name in enumerate(ROSCO_MEASUREMENT_FIELDS)}
+
+#: SOWFA request field -> the plant output it is sent from (:class:`ValuesWire`)
+SOWFA_FIELD_OUTPUTS = {
+    "generator_power_W": "power_W",
+    "rotor_torque_per_rho": "torque_per_rho",
+    "rotor_thrust_per_rho": "thrust_per_rho",
+    DIRECTION_READING_FIELD: "direction_reading",
+}
 
 
 class PlantWire(Protocol):
@@ -62,25 +73,40 @@ class PlantWire(Protocol):
 
 class ValuesWire:
     """A client speaking the driver's plain interface (``exchange(time_s, values_tm)``, SOWFA's
-    2019 values) as a :class:`PlantWire`.
+    values) as a :class:`PlantWire`.
 
-    Sends per turbine generator power [W], torque / density and thrust / density (T, 3); the
-    reply's columns are the target heading [deg, compass] and pitch [deg].
+    Sends per turbine the fields of the client's layout (its ``layout`` attribute, default
+    ``"2019"``), each from a plant output (:data:`SOWFA_FIELD_OUTPUTS`): generator power [W],
+    torque / density and thrust / density (2019, (T, 3)), and with ``"2019+direction"`` also
+    the turbine's wind-direction reading [deg] ((T, 4)); the reply's columns are the target
+    heading [deg, compass] and pitch [deg].
 
     Parameters
     ----------
     client
         The entered client (e.g. :class:`~robustwf.link.sowfa_standin.SowfaStandIn`).
+
+    Raises
+    ------
+    InputError
+        The client's layout has a field no plant output gives (field ``layout``).
     """
 
     def __init__(self, client: Any):
         self.client = client
-        self._values: np.ndarray | None = None  # (T, 3), allocated once, refilled every step
+        layout = get_layout(getattr(client, "layout", "2019"))
+        missing = [name for name in layout.inputs if name not in SOWFA_FIELD_OUTPUTS]
+        if missing:
+            raise InputError("layout", f"fields among {sorted(SOWFA_FIELD_OUTPUTS)} (what a "
+                             "plant sends)", f"{layout.name!r} with {missing}")
+        self._keys = tuple(SOWFA_FIELD_OUTPUTS[name] for name in layout.inputs)
+        self._values: np.ndarray | None = None  # (T, F), allocated once, refilled every step
 
     def exchange_outputs(
         self, time_s: float, outputs: dict[str, np.ndarray], *, last: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Send power, torque and thrust; return the reply's headings and pitch.
+        """Send the layout's fields (power, torque, thrust, reading); return the reply's
+        headings and pitch.
 
         Parameters
         ----------
@@ -93,11 +119,10 @@ class ValuesWire:
         """
         m = outputs
         if self._values is None:
-            self._values = np.empty((np.size(m["power_W"]), 3))
+            self._values = np.empty((np.size(m["power_W"]), len(self._keys)))
         values = self._values
-        values[:, 0] = m["power_W"]
-        values[:, 1] = m["torque_per_rho"]
-        values[:, 2] = m["thrust_per_rho"]
+        for j, key in enumerate(self._keys):
+            values[:, j] = m[key]
         reply = self.client.exchange(time_s, values)
         return reply[:, 0], reply[:, 1]
 
