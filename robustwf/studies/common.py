@@ -144,13 +144,17 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
                      emulator: Mapping[str, Any] | None = None,
                      controller: Mapping[str, Any] | None = None,
                      n_expected_updates: int | None = None,
-                     time_series: bool = False, timeout_s: float = 900.0
+                     time_series: bool = False, timeout_s: float = 900.0,
+                     layout: str | None = None,
                      ) -> dict[str, float | np.ndarray]:
     """Run one controller in closed loop over the ZeroMQ link and reduce the run to numbers.
 
-    The plant's seed and the controller's seed (its synthetic per-turbine wind-direction
-    readings) are both ``seed``, so every controller of a study faces the same inflow and the
-    same direction readings for a given seed.
+    The plant's seed (inflow, noise, direction-reading errors) and the controller's seed (its
+    synthetic readings, where it synthesises them) are both ``seed``, as in
+    ``robustwf run --seed``, so every controller of a study faces the same inflow and the same
+    direction readings for a given seed. The plant sends its readings over the link
+    (``layout`` default ``"2019+direction"``) and the controller uses them unless
+    ``controller`` sets ``direction_readings="synthetic"`` (or ``layout="2019"``).
 
     Parameters
     ----------
@@ -176,6 +180,9 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
         Also return the true farm power per time step.
     timeout_s
         Longest wall time of the run [s].
+    layout
+        The SOWFA field layout (:func:`robustwf.closed_loop.run_closed_loop`; ``None``: its
+        default, ``"2019+direction"``).
 
     Returns
     -------
@@ -201,7 +208,8 @@ def closed_loop_case(case: str | Case, variant: str, seed: int,
     settings = ControllerSettings.from_case(c, variant=variant,
                                             **{**(controller or {}), "seed": int(seed)})
     run = run_closed_loop(c, variant, run_settings, settings, out_dir=None,
-                          timeout_s=timeout_s, plant_options=physics, pool=_pool())
+                          timeout_s=timeout_s, plant_options=physics, pool=_pool(),
+                          layout=layout)
     n_u = len(run.updates) if n_expected_updates is None else int(n_expected_updates)
     if len(run.updates) > n_u:
         raise InputError("n_expected_updates", f"at least the {len(run.updates)} updates of "
