@@ -473,7 +473,8 @@ def run_benchmark(
     server (a thread of this process) and plant process; every run is seeded alike and
     answered in lockstep, so the results equal those of ``jobs=1`` (one after another). The
     plants are forked from one :class:`~robustwf.plant.pool.PlantPool` where the platform
-    allows, so the plant side's imports are paid once.
+    allows, so the plant side's imports are paid once. Every controller gets the run's seed
+    (``emulator.seed``) as its own.
 
     Parameters
     ----------
@@ -504,8 +505,6 @@ def run_benchmark(
     direction_readings
         The controllers' readings (:data:`robustwf.control.DIRECTION_READINGS`); ``None``:
         the case's, or ``"auto"``.
-
-    Every controller gets the run's seed (``emulator.seed``) as its own.
 
     Returns
     -------

@@ -108,6 +108,8 @@ class EmulatorSettings(RunSettings):
         See :class:`~robustwf.plant.base.RunSettings`.
     power_noise, yaw_rate_deg_s, shear_exponent, air_density, seed
         See :class:`~robustwf.plant.base.RunSettings`.
+    direction_reading_std, direction_reading_tau_s
+        See :class:`~robustwf.plant.base.RunSettings`.
     convection_factor, model, params, rotor_points, rotor_radius_ratio
         See :class:`EmulatorPhysics`.
     """

@@ -59,8 +59,10 @@ ROW3 = {
                    "estimator_weights": [3, 2, 1]},
 }
 
-#: steady direction: the plant's direction reading is 270 deg at every turbine and step
-STEADY = {"seed": 6, "direction_std": 0.0, "direction_heterogeneity": 0.0}
+#: steady direction: the plant's direction reading is 270 deg at every turbine and step (no
+#: reading error either, so that both wires give the controller the same readings)
+STEADY = {"seed": 6, "direction_std": 0.0, "direction_heterogeneity": 0.0,
+          "direction_reading_std": 0.0}
 
 ROOT = Path(__file__).resolve().parents[2]
 
