@@ -25,7 +25,7 @@ Per-turbine wind-direction readings (``ControllerSettings.direction_readings``, 
   (:mod:`robustwf.plant.inflow`: 6 deg std, 60 s time scale). The reading at the update, not a
   window mean: the paper's per-turbine estimates are taken at the update, and the robust
   sigma = 6 deg / sqrt(N_t) assumes N_t independent errors of 6 deg std each; a 300 s mean of
-  a 60 s correlated error would have a smaller std (about 3.5 deg) than the sigma assumes, and
+  a 60 s correlated error would have a smaller std (about 3.4 deg) than the sigma assumes, and
   readings 600 s apart are independent either way.
 - ``"synthetic"``: as in the published controller (florisSSC.m), each turbine's reading is
   synthesised at the update as the case's nominal wind direction plus N(0, sigma_turbine^2)
