@@ -101,13 +101,13 @@ def test_emulator_settings_split_into_run_settings_and_physics_and_join_back():
 
 
 def test_flat_settings_and_run_settings_with_physics_give_the_same_plant():
-    s = EmulatorSettings(duration_s=20.0, seed=8, rotor_points=3, convection_factor=0.9)
+    s = EmulatorSettings(duration_s=20.0, seed=8, rotor_grid="cubature5", convection_factor=0.9)
     run, physics = s.split()
     a, b = PlantEmulator(_row(), s), PlantEmulator(_row(), run, physics)
-    c = PlantEmulator(_row(), run)  # default physics: 5 x 5 rotor points
+    c = PlantEmulator(_row(), run)  # default physics: cubature of order 3
     for _ in range(5):
         ma, mb, mc = a.step(), b.step(), c.step()
     np.testing.assert_array_equal(ma["true_power_W"], mb["true_power_W"])
     assert not np.array_equal(ma["true_power_W"], mc["true_power_W"])
     assert a.time_series_attrs() == b.time_series_attrs()
-    assert a.time_series_attrs()["emulator_rotor_points"] == 3
+    assert a.time_series_attrs()["emulator_rotor_grid"] == "cubature5"

@@ -78,7 +78,7 @@ class RunSettings:
     direction_heterogeneity: float = 0.5
     power_noise: float = 0.01
     yaw_rate_deg_s: float = 1.0
-    shear_exponent: float = 0.12
+    shear_exponent: float = float(1.0 / np.log(90.0 / 2.0e-4))  # 1/ln(z_hub/z0): LES z0 = 2e-4 m
     air_density: float = 1.225
     seed: int = 0
 

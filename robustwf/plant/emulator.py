@@ -31,9 +31,10 @@ inflow (a one-to-one comparison, as the paper's identical LES inflows).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+import re
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, ClassVar
 
 import numpy as np
 
@@ -43,8 +44,8 @@ from robustwf.farm import Farm
 from robustwf.plant.base import PlantBase, RunSettings
 from robustwf.plant.inflow import InflowRealisation
 from robustwf.plant.outputs import plant_time_series, rotor_loads, turbine_outputs, yaw_actuator
-from robustwf.solver import Controls, Inflow, RotorGrid, evaluate
-from robustwf.wake.models import get_model
+from robustwf.solver import Controls, CubatureGrid, Inflow, PolarGrid, RotorGrid, evaluate
+from robustwf.wake.models import WakeModel, get_model
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -54,7 +55,10 @@ __all__ = [
     "EmulatorSettings",
     "InflowRealisation",
     "PlantEmulator",
+    "RETIRED_KEYS",
     "emulator_settings_from_case",
+    "plant_farm",
+    "rotor_grid_from_spec",
     "run_emulator",
     "plant_time_series",
     "rotor_loads",
@@ -63,34 +67,124 @@ __all__ = [
 ]
 
 
+#: retired ``plant:`` keys of the emulator and what replaces them (refused with a
+#: :class:`~robustwf.errors.ConfigError` naming the replacement)
+RETIRED_KEYS: dict[str, str] = {
+    "rotor_points": "rotor_grid (a disc grid spec such as 'cubature3', 'polar3x8' or 'square3')",
+    "rotor_radius_ratio": "rotor_grid (e.g. 'square3r0.5'; points outside the disc need the "
+                          "suffix '+outside')",
+}
+
+_GRID_SPEC = re.compile(
+    r"^(?:cubature(?P<c>\d+)|polar(?P<rings>\d+)x(?P<az>\d+)"
+    r"|square(?P<n>\d+)(?:r(?P<r>\d*\.?\d+))?(?P<outside>\+outside)?)$"
+)
+
+
+def rotor_grid_from_spec(spec: str) -> RotorGrid | CubatureGrid | PolarGrid:
+    """The rotor grid of a spec string.
+
+    ``"cubature<n>"``: :class:`~robustwf.wake.rotor_grids.CubatureGrid` of order n (FLORIS 4.7's
+    ``turbine_cubature_grid``, area weights); ``"polar<rings>x<azimuths>"``:
+    :class:`~robustwf.wake.rotor_grids.PolarGrid`; ``"square<n>"`` or ``"square<n>r<ratio>"``: an
+    n x n :class:`~robustwf.wake.rotor_grids.RotorGrid` spanning ``+-ratio R`` (default 0.5,
+    FLORIS's ``turbine_grid``), refused when its corners leave the disc unless the spec ends in
+    ``"+outside"`` (``"square5r1.0+outside"`` is the emulator's grid before issue 15).
+
+    Parameters
+    ----------
+    spec
+        The spec.
+
+    Raises
+    ------
+    InputError
+        A spec of none of these forms, or a square grid reaching outside the disc without
+        ``+outside`` (field ``rotor_grid``).
+    """
+    m = _GRID_SPEC.match(spec) if isinstance(spec, str) else None
+    if m is None:
+        raise InputError("rotor_grid", "'cubature<n>', 'polar<rings>x<azimuths>' or "
+                         "'square<n>[r<ratio>][+outside]'", spec)
+    try:
+        if m["c"] is not None:
+            return CubatureGrid(int(m["c"]))
+        if m["rings"] is not None:
+            return PolarGrid(int(m["rings"]), int(m["az"]))
+        ratio = 0.5 if m["r"] is None else float(m["r"])
+        return RotorGrid(int(m["n"]), ratio, allow_outside_disc=m["outside"] is not None)
+    except InputError as err:
+        raise InputError("rotor_grid", f"{err.expected} (in {spec!r})", spec) from err
+
+
 @dataclass(frozen=True)
 class EmulatorPhysics:
     """The emulator's own physics, beyond the :class:`~robustwf.plant.base.RunSettings` every
     plant shares (units in brackets).
 
+    The defaults are the plant fitted to the acc2019 SOWFA LES (``studies/fit_plant.py``):
+    FLORIS 4.7's Gauss-Curl hybrid with the ``sowfa_acc2019`` parameter set, averaged over the
+    rotor disc by FLORIS's cubature rule of order 3.
+
     Parameters
     ----------
     convection_factor
-        Wake convection speed as a fraction of the wind speed [-].
+        Wake convection speed as a fraction of the wind speed [-]. 0.7: a yaw change reaches
+        the next row (5 D = 632 m) after 632 / (0.7 * 8) = 113 s, the paper's "approximately
+        110 s" for the wake to travel one row in the SOWFA LES (Doekemeijer et al. 2019,
+        section on the closed-loop results; ../shared/reference).
     model, params
         The emulator's steady wake model and its parameter set (:func:`robustwf.wake.models.
         get_model`).
-    rotor_points
-        n of the n x n rotor grid [-].
-    rotor_radius_ratio
-        Radius of the rotor grid as a fraction of the rotor radius [-].
+    rotor_grid
+        Where the rotor is averaged: a spec of :func:`rotor_grid_from_spec` (default
+        ``"cubature3"``, 9 points inside the disc with area weights).
+    cosine_loss_exponent
+        The plant turbine's yaw power-loss exponent pP [-] (``cos(gamma)**pP``), fitted to the
+        LES's front-row power loss in setting A (``studies/fit_plant.py``: 1.99); ``None``: the
+        farm's turbine's own (1.88 for the NREL 5-MW). The controller keeps its turbine's.
     """
 
     convection_factor: float = 0.7
-    model: str = "floris-gauss"
-    params: str = "floris_v4"
-    rotor_points: int = 5
-    rotor_radius_ratio: float = 1.0
+    model: str = "floris-gch"
+    params: str = "sowfa_acc2019"
+    rotor_grid: str = "cubature3"
+    cosine_loss_exponent: float | None = 1.99
+    #: keys the settings no longer take, with their replacement (read by the registry)
+    retired_keys: ClassVar[dict[str, str]] = RETIRED_KEYS
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.convection_factor) and self.convection_factor > 0):
             raise InputError("emulator.convection_factor", "a positive number",
                              self.convection_factor)
+        self.grid()
+        pp = self.cosine_loss_exponent
+        if pp is not None and not (isinstance(pp, (int, float)) and np.isfinite(pp) and pp > 0):
+            raise InputError("emulator.cosine_loss_exponent", "a positive number or None", pp)
+
+    def grid(self) -> RotorGrid | CubatureGrid | PolarGrid:
+        """The rotor grid (:func:`rotor_grid_from_spec`)."""
+        return rotor_grid_from_spec(self.rotor_grid)
+
+    def wake_model(self) -> WakeModel:
+        """The steady wake model with its parameters."""
+        return get_model(self.model, self.params)
+
+
+def plant_farm(farm: Farm, physics: EmulatorPhysics) -> Farm:
+    """The farm as the plant sees it: the turbine with the plant's yaw power-loss exponent.
+
+    Parameters
+    ----------
+    farm
+        The controller's farm.
+    physics
+        The emulator physics.
+    """
+    pp = physics.cosine_loss_exponent
+    if pp is None or pp == farm.turbine.cosine_loss_exponent:
+        return farm
+    return replace(farm, turbine=replace(farm.turbine, cosine_loss_exponent=float(pp)))
 
 
 @dataclass(frozen=True)
@@ -108,15 +202,15 @@ class EmulatorSettings(RunSettings):
         See :class:`~robustwf.plant.base.RunSettings`.
     power_noise, yaw_rate_deg_s, shear_exponent, air_density, seed
         See :class:`~robustwf.plant.base.RunSettings`.
-    convection_factor, model, params, rotor_points, rotor_radius_ratio
+    convection_factor, model, params, rotor_grid, cosine_loss_exponent
         See :class:`EmulatorPhysics`.
     """
 
     convection_factor: float = 0.7
-    model: str = "floris-gauss"
-    params: str = "floris_v4"
-    rotor_points: int = 5
-    rotor_radius_ratio: float = 1.0
+    model: str = "floris-gch"
+    params: str = "sowfa_acc2019"
+    rotor_grid: str = "cubature3"
+    cosine_loss_exponent: float | None = 1.99
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -174,11 +268,11 @@ class PlantEmulator(PlantBase):
                 EmulatorPhysics())
         if not isinstance(physics, EmulatorPhysics):
             raise InputError("physics", "an EmulatorPhysics or None", physics)
-        super().__init__(farm, settings)
+        super().__init__(plant_farm(farm, physics), settings)
         self.physics = physics
         s, ph = settings, physics
-        self.model = get_model(ph.model, ph.params)
-        self.rotor_grid = RotorGrid(ph.rotor_points, ph.rotor_radius_ratio, allow_outside_disc=True)
+        self.model = ph.wake_model()
+        self.rotor_grid = ph.grid()
         n_t = farm.n_turbines
         xw_t = self.wind_frame_x_t
         dx_ij = xw_t[None, :] - xw_t[:, None]  # x_j - x_i

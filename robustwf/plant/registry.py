@@ -157,7 +157,8 @@ def plant_settings_from_case(sections: dict, plant: str | PlantEntry = "emulator
     Raises
     ------
     ConfigError
-        A key of neither class (field ``case.plant``).
+        A key of neither class (field ``case.plant``), or a key the plant's settings retired
+        (their ``retired_keys``; field ``case.plant.<key>``, naming the replacement).
     """
     from robustwf.plant.base import RunSettings
 
@@ -173,6 +174,10 @@ def plant_settings_from_case(sections: dict, plant: str | PlantEntry = "emulator
         spec["dt_s"] = float(sim["dt"])
     section = dict(sections.get("plant", {}) or {})
     unknown = set(section) - run_keys - own_keys
+    retired = getattr(cls, "retired_keys", {})
+    for key in sorted(unknown & set(retired)):
+        raise ConfigError(f"case.plant.{key}", f"no such key any more: use {retired[key]}",
+                          section[key])
     if unknown:
         raise ConfigError("case.plant", f"keys among {sorted(run_keys | own_keys)} for the "
                           f"{entry.name!r} plant", sorted(unknown))
@@ -189,7 +194,8 @@ def plant_settings_from_case(sections: dict, plant: str | PlantEntry = "emulator
 
 register(PlantEntry("emulator", "robustwf.plant.emulator:PlantEmulator",
                     "robustwf.plant.emulator:EmulatorPhysics",
-                    summary="the built-in emulator (floris-gauss, wake delay, OU inflow)"))
+                    summary="the built-in emulator (disc-averaged floris-gch fitted to the "
+                            "SOWFA LES, wake delay, OU inflow)"))
 register(PlantEntry("foxes", "robustwf.plant.foxes_plant:FoxesPlant",
                     "robustwf.plant.foxes_plant:FoxesSettings",
                     check="robustwf.plant.foxes_plant:check_available",

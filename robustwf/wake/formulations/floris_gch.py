@@ -106,6 +106,10 @@ FORMULATION = Formulation(
     parameter_sets={
         "floris_v4": GchParams(alpha=0.58, beta=0.077, ka=0.38, kb=0.004,
                                **CRESPO_HERNANDEZ_FLORIS, tip_speed_ratio=8.0),
+        # the plant's physics (issue 15): FLORIS's set with ka fitted to the acc2019 SOWFA LES
+        # powers (data/acc2019_les_powers.csv, greedy and yaw setting A) by studies/fit_plant.py
+        "sowfa_acc2019": GchParams(alpha=0.58, beta=0.077, ka=0.28, kb=0.004,
+                                   **CRESPO_HERNANDEZ_FLORIS, tip_speed_ratio=8.0),
     },
     default_set="floris_v4",
     bounds=dict(_fg.FORMULATION.bounds),
