@@ -18,11 +18,23 @@ dynamics the steady surrogate lacks:
 - **measurement noise** on the reported generator power;
 - rotor torque and thrust reported as SOWFA does, divided by the air density.
 
-Model mismatch, deliberately: the emulator's steady wake physics is ``floris-gauss`` with
-FLORIS v4.7's default parameters, a 5 x 5 rotor grid over the whole rotor and a 0.12 shear
-profile, whereas the acc2019 controller's surrogate is ``bastankhah2016`` (potential core, other
-x0 form, other turbulence model and combination) with the paper's calibrated parameters, a
-3 x 3 grid within +-D/4 and uniform inflow. See :class:`EmulatorPhysics` (the emulator's own
+The steady wake physics (:class:`EmulatorPhysics`) is FLORIS 4.7's Gauss-Curl hybrid
+(``floris-gch``: gauss deficit and deflection, secondary steering, yaw-added recovery) averaged
+over the rotor disc (FLORIS's cubature rule of order 3, 9 points inside the disc, area
+weights), in the LES's sheared inflow (neutral, z0 = 0.0002 m: power-law exponent
+``1/ln(90/0.0002) = 0.077`` at hub height, :class:`~robustwf.plant.base.RunSettings`), with the
+parameter set ``sowfa_acc2019`` and the plant turbine's yaw-loss exponent 1.99 fitted to the
+SOWFA LES powers of the acc2019 case (``studies/fit_plant.py``, ``data/acc2019_les_powers.csv``).
+Held at the LES's yaw settings its expected mean powers (the many-seed limit) meet the LES
+within the gate's tolerances (:mod:`robustwf.plant.gate`, ``studies/plant_gate.py``). It is a
+different model from the acc2019 controller's surrogate (``bastankhah2016`` with the paper's
+calibrated parameters: potential core, other x0 form, other turbulence model and combination, no
+transverse velocities, a 3 x 3 grid within +-D/4, uniform inflow, pP 1.88). Until issue 15 the
+emulator ran ``floris-gauss`` on a 5 x 5 square spanning +-R, 12 of whose 25 points lie outside
+the disc: a waked rotor saw half free stream, so steering a wake hardly changed the downstream
+power (setting A's gain -2 %, LES +9 %) and the controllers could gain nothing; the gap was the
+plant's rotor averaging, not the difference between the two formulations.
+See :class:`EmulatorPhysics` (the emulator's own
 physics) and :class:`~robustwf.plant.base.RunSettings` (what every plant shares).
 
 A seed fixes the whole inflow realisation and the noise, so every controller faces the same
@@ -130,9 +142,10 @@ class EmulatorPhysics:
     ----------
     convection_factor
         Wake convection speed as a fraction of the wind speed [-]. 0.7: a yaw change reaches
-        the next row (5 D = 632 m) after 632 / (0.7 * 8) = 113 s, the paper's "approximately
-        110 s" for the wake to travel one row in the SOWFA LES (Doekemeijer et al. 2019,
-        section on the closed-loop results; ../shared/reference).
+        the next row (5 D = 632 m) after 632 / (0.7 * 8) = 113 s, the about 110 s per row of the
+        SOWFA LES: in the paper (Doekemeijer et al. 2019, Section "Simulation results") the
+        turbines yawed at 600 s weaken their wakes and the gain reaches turbine 7, two rows
+        downstream, around 800 s (the case notes, ``shared/reference/acc2019_case.md``).
     model, params
         The emulator's steady wake model and its parameter set (:func:`robustwf.wake.models.
         get_model`).
