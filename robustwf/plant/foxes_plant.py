@@ -36,7 +36,11 @@ What each part comes from
   with foxes' alpha, beta and ``k = ka I + kb``), ``bastankhah2014`` (foxes' model-book
   ``Bastankhah2014_quadratic_k004``) or ``turbopark`` (foxes' model-book ``TurbOPark``),
   Crespo-Hernandez (or IEC 2019) added turbulence, quadratic superposition,
-  Jimenez yaw deflection along the dynamic wake path, an ``n x n`` rotor grid.
+  Jimenez yaw deflection along the dynamic wake path, an ``n x n`` rotor grid (foxes'
+  ``GridRotor`` with ``reduce=True``: the cells of an n x n square over +-R that overlap the
+  disc, each weighted by its overlap area, points at the cell centres; for n = 3 all 9 points
+  lie inside the disc, the corner ones at 0.94 R, so it has not the fault the emulator's old
+  5 x 5 square over +-R had, issue 15).
 - **the turbine**: NREL 5-MW built from the case's :class:`~robustwf.turbine.Turbine` tables
   (``robustwf.turbine.nrel5mw()``: wind speed, power [W], Ct), with foxes' own cosine-law yaw
   corrections (power exponent = the turbine's ``cosine_loss_exponent``).
