@@ -140,6 +140,9 @@ def main() -> None:
     for k in SCALES:
         print(f"| {k} | {getattr(ref, k):.3f} | {getattr(start_row, k):.3f} | "
               f"{getattr(row, k):.3f} | {res[k]:+.2f} |")
+    stored = parameter_set("floris-gch", "sowfa_acc2019")
+    print(f"the plant's defaults: floris-gch 'sowfa_acc2019' ka = {stored.ka}, kb = {stored.kb};"
+          f" EmulatorPhysics.cosine_loss_exponent = {EmulatorPhysics().cosine_loss_exponent}")
 
 
 if __name__ == "__main__":

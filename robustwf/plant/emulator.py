@@ -33,9 +33,9 @@ transverse velocities, a 3 x 3 grid within +-D/4, uniform inflow, pP 1.88). Unti
 emulator ran ``floris-gauss`` on a 5 x 5 square spanning +-R, 12 of whose 25 points lie outside
 the disc: a waked rotor saw half free stream, so steering a wake hardly changed the downstream
 power (setting A's gain -2 %, LES +9 %) and the controllers could gain nothing; the gap was the
-plant's rotor averaging, not the difference between the two formulations.
-See :class:`EmulatorPhysics` (the emulator's own
-physics) and :class:`~robustwf.plant.base.RunSettings` (what every plant shares).
+plant's rotor averaging, not the difference between the two formulations. See
+:class:`EmulatorPhysics` (the emulator's own physics) and
+:class:`~robustwf.plant.base.RunSettings` (what every plant shares).
 
 A seed fixes the whole inflow realisation and the noise, so every controller faces the same
 inflow (a one-to-one comparison, as the paper's identical LES inflows).
