@@ -79,7 +79,10 @@ def test_generated_wakes_behave_like_wakes(emulator_set):
     plus = hub.sel(case="ti060_yaw+20_pitch0", x_D=7.0).values
     minus = hub.sel(case="ti060_yaw-20_pitch0", x_D=7.0).values
     assert ds["y"].values[np.argmin(plus)] < 0 < ds["y"].values[np.argmin(minus)]
-    assert plus == pytest.approx(minus[::-1], abs=1e-3)
+    # the wake centres mirror; the values need not: the plant's floris-gch adds the wake
+    # rotation's secondary steering, which differs between +-yaw in sheared inflow
+    y = ds["y"].values
+    assert y[np.argmin(plus)] == pytest.approx(-y[np.argmin(minus)])
     # pitching lowers the thrust: a smaller deficit; higher TI recovers faster
     p4 = hub.sel(case="ti060_yaw+00_pitch4").sel(y=0.0, method="nearest").values
     ti10 = hub.sel(case="ti100_yaw+00_pitch0").sel(y=0.0, method="nearest").values
