@@ -16,7 +16,16 @@ What it adds to the textbook additive-noise UKF (Wan & van der Merwe 2000):
 * a covariance kept symmetric with its eigenvalues in [floor, ceiling] after every step
   (:func:`condition_covariance`);
 * missing (NaN) measurement components left out of the update, per-component innovation
-  gating, "consider" states (Schmidt-Kalman) and an extra, sigma-point dependent noise term.
+  gating, "consider" states (Schmidt-Kalman) and an extra, sigma-point dependent noise term;
+* a farm-level (whole-innovation) chi-square gate with down-weighting: when the normalised
+  innovation squared of all the used components, ``NIS = y^T S^-1 y``, exceeds
+  ``threshold = farm_gate_sigma**2 * k`` (k components), the innovation covariance is
+  inflated to ``S / w`` with ``w = threshold / NIS < 1`` so that the update's NIS equals the
+  threshold (the Mahalanobis-distance covariance scaling of Chang 2014, J. Guid. Control
+  Dyn. 37(6)); the gain becomes ``w K``. An outlier that hits every component at once (a
+  farm-wide power spike, which the per-component gate must release as a "change of state")
+  then moves the state by ``threshold / sqrt(NIS)`` standard deviations at most, not to a
+  bound, while a moderate excess (a real change of state) is only slowed.
 
 The update draws its sigma points from the predicted mean and covariance (``Q`` included), so
 the filter equals the linear Kalman filter on a linear problem
@@ -153,6 +162,9 @@ class UpdateInfo:
         (a change of state rather than outliers).
     nis
         Normalised innovation squared of the used components [-] (NaN if none).
+    weight
+        Weight of the farm-level gate [-]: 1 for a normal update, ``threshold / nis < 1``
+        when the whole innovation failed it (the update was down-weighted).
     """
 
     innovation: np.ndarray
@@ -161,6 +173,7 @@ class UpdateInfo:
     gated: np.ndarray
     gate_released: bool
     nis: float
+    weight: float = 1.0
 
     @property
     def n_used(self) -> int:
@@ -169,7 +182,8 @@ class UpdateInfo:
 
     @classmethod
     def of(cls, m: int, used: np.ndarray, innovation: np.ndarray, covariance: np.ndarray,
-           gated: np.ndarray, gate_released: bool, nis: float) -> UpdateInfo:
+           gated: np.ndarray, gate_released: bool, nis: float, weight: float = 1.0
+           ) -> UpdateInfo:
         """The record of an update that used the components ``used``.
 
         Parameters
@@ -188,13 +202,15 @@ class UpdateInfo:
             Whether the gate was released (see the class).
         nis
             Normalised innovation squared [-].
+        weight
+            Weight of the farm-level gate [-] (1: not down-weighted).
         """
         full, std = np.full(m, np.nan), np.full(m, np.nan)
         full[used], std[used] = innovation, np.sqrt(np.diag(covariance))
         mask = np.zeros(m, dtype=bool)
         mask[used] = True
         return cls(full, std, mask, np.asarray(gated, dtype=bool), bool(gate_released),
-                   float(nis))
+                   float(nis), float(weight))
 
     @classmethod
     def empty(cls, m: int) -> UpdateInfo:
@@ -248,6 +264,10 @@ class RobustUKF:
     max_gated_fraction
         If more than this fraction of the gateable used components fail the gate, none is left
         out.
+    farm_gate_sigma
+        Farm-level gate [innovation standard deviations, RMS over the used components]: an
+        update whose ``NIS > farm_gate_sigma**2 * k`` is down-weighted (module docstring);
+        ``None`` (default) disables it.
     sqrt_order
         Order of the state components in which the covariance's Cholesky factor is taken
         (default the natural order). The sigma-point pair of the first listed component then
@@ -264,6 +284,7 @@ class RobustUKF:
                  covariance_floor: float = 1e-12, covariance_ceiling: float = np.inf,
                  constrain: Callable[[np.ndarray], np.ndarray] | None = None,
                  gate_sigma: float | None = None, max_gated_fraction: float = 0.5,
+                 farm_gate_sigma: float | None = None,
                  sqrt_order: Sequence[int] | None = None):
         for name, value in (("dim_x", dim_x), ("dim_z", dim_z)):
             if isinstance(value, bool) or int(value) != value or value < 1:
@@ -276,6 +297,10 @@ class RobustUKF:
         if gate_sigma is not None and not (np.isfinite(gate_sigma) and gate_sigma > 0):
             raise InputError("gate_sigma", "a positive number of standard deviations or None",
                              gate_sigma)
+        if farm_gate_sigma is not None and not (np.isfinite(farm_gate_sigma)
+                                                and farm_gate_sigma > 0):
+            raise InputError("farm_gate_sigma", "a positive number of standard deviations or "
+                             "None", farm_gate_sigma)
         check_range("max_gated_fraction", max_gated_fraction, 0.0, 1.0)
         check_range("dt", dt, 0.0, np.inf, closed="neither")
         self._angle_x = _index_mask("angle_states", angle_states, self.dim_x)
@@ -292,6 +317,7 @@ class RobustUKF:
         self.constrain = constrain
         self.gate_sigma = gate_sigma
         self.max_gated_fraction = float(max_gated_fraction)
+        self.farm_gate_sigma = farm_gate_sigma
         order = (np.arange(self.dim_x) if sqrt_order is None
                  else np.asarray(sqrt_order, dtype=int))
         if sorted(order.tolist()) != list(range(self.dim_x)):
@@ -640,6 +666,13 @@ class RobustUKF:
         except (np.linalg.LinAlgError, scipy.linalg.LinAlgError):
             s_pinv = np.linalg.pinv(S)
             gain, s_inv_y = pxz @ s_pinv, s_pinv @ y
+        nis = float(y @ s_inv_y)
+        weight = self.farm_weight(nis, idx.size)
+        if weight == 0.0:  # an infinite NIS: nothing of this measurement is believed
+            return UpdateInfo.of(m, idx, y, S, gated, released, nis, weight)
+        if weight < 1.0:
+            gain = gain * weight
+            S = S / weight
         if consider is not None and np.any(consider):
             gain = np.array(gain)
             gain[np.asarray(consider, dtype=bool)] = 0.0
@@ -649,4 +682,25 @@ class RobustUKF:
             self._P = self._P - gain @ S @ gain.T
         self._finish(self.add_x(self.x, gain @ y))
 
-        return UpdateInfo.of(m, idx, y, S, gated, released, float(y @ s_inv_y))
+        return UpdateInfo.of(m, idx, y, S * weight, gated, released, nis, weight)
+
+    def farm_weight(self, nis: float, n_used: int) -> float:
+        """The weight of the farm-level gate: ``min(1, threshold / nis)`` with
+        ``threshold = farm_gate_sigma**2 * n_used``; 1 when the gate is off.
+
+        Parameters
+        ----------
+        nis
+            Normalised innovation squared of the used components [-].
+        n_used
+            Number of components used.
+
+        Returns
+        -------
+        float
+            The weight in [0, 1] [-] (0 for an infinite ``nis``).
+        """
+        if self.farm_gate_sigma is None or np.isnan(nis) or n_used < 1:
+            return 1.0
+        threshold = self.farm_gate_sigma**2 * n_used
+        return 1.0 if nis <= threshold else float(threshold / nis)

@@ -282,6 +282,22 @@ class UKFSettings(_Settings):
     max_gated_fraction
         If more than this fraction of the powers fail the gate at once, all are used (the
         state changed).
+    farm_gate_sigma
+        Farm-level gate of the powers [innovation standard deviations, RMS over the used
+        turbines]: an update whose normalised innovation squared exceeds
+        ``farm_gate_sigma**2 * k`` (k powers used) is down-weighted so that its NIS equals
+        that threshold (see :mod:`~robustwf.estimation.robust_ukf`), so a spike on every
+        turbine at once barely moves the state; ``None`` disables it. The threshold is far
+        above the chi-square quantiles of a consistent filter (144 for nine turbines, where
+        ``P(chi2_9 > 144) ~ 1e-25``) because the surrogate's mismatch to a plant inflates the
+        NIS (median ~ 22 for nine turbines against the plant emulator).
+    recovery_steps
+        Consecutive down-weighted power updates after which the filter is taken to have lost
+        the state (a real jump, or a state stuck where the powers carry no information, e.g.
+        above rated or at a bound) and the wind speed is re-initialised from a fit of the
+        current powers (the turbulence intensity from the prior, both with the prior's
+        standard deviations); a down-weighted update while the mean sits at a bound counts as
+        lost at once. ``None`` disables the recovery.
     direction_from_powers
         ``False`` (default): the direction is updated by the fused direction only; the powers
         then treat it as a "consider" state (its uncertainty widens their predictions, they do
@@ -321,6 +337,8 @@ class UKFSettings(_Settings):
     fault_gate_sigma: float = 4.0
     gate_sigma: float | None = 4.0
     max_gated_fraction: float = 0.5
+    farm_gate_sigma: float | None = 4.0
+    recovery_steps: int | None = 5
     direction_from_powers: bool = False
     persistent_direction_error: bool = True
     alpha: float = 1.0
@@ -352,6 +370,14 @@ class UKFSettings(_Settings):
         s("gate_sigma", _gate("gate_sigma", self.gate_sigma))
         s("max_gated_fraction", _number("max_gated_fraction", self.max_gated_fraction))
         check_range("max_gated_fraction", self.max_gated_fraction, 0.0, 1.0)
+        s("farm_gate_sigma", _gate("farm_gate_sigma", self.farm_gate_sigma))
+        if self.farm_gate_sigma == 0.0:
+            raise InputError("farm_gate_sigma", "a positive number or None", 0.0)
+        if self.recovery_steps is not None:
+            steps = self.recovery_steps
+            if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+                raise InputError("recovery_steps", "a positive integer or None", steps)
+            s("recovery_steps", int(steps))
         for name in ("direction_errors_white", "direction_from_powers",
                      "persistent_direction_error"):
             s(name, _flag(name, getattr(self, name)))

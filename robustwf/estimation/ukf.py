@@ -151,7 +151,7 @@ class UKFEstimator:
             alpha=s.alpha, beta=s.beta, kappa=s.kappa, state_scale=self.max_std,
             covariance_floor=1e-12, covariance_ceiling=1.0, constrain=self._constrain,
             gate_sigma=s.gate_sigma, max_gated_fraction=s.max_gated_fraction,
-            sqrt_order=(2, 0, 1))
+            farm_gate_sigma=s.farm_gate_sigma, sqrt_order=(2, 0, 1))
         self.filter.x = self._constrain(self.initial_state)
         self.filter.P = condition_covariance(np.diag(self.initial_std**2), self.max_std, 1e-12, 1.0)
         self.filter.R = self.measurement_noise()
@@ -162,6 +162,8 @@ class UKFEstimator:
         self.n_updates_ = 0
         self._direction_memory = 1.0
         self._state_memory = 0.0
+        self._n_down_weighted = 0
+        self.n_recoveries_ = 0
         self._last = self._make_estimate(0.0, {"iterations": 0})
 
     def _record_direction_memory(self, phi_prior: float, updated: bool) -> None:
@@ -194,6 +196,57 @@ class UKFEstimator:
             2.0 * c**2)
         extra[:n_t, :n_t] = (factor - 1.0) * 2.0 * np.outer(b, b)
         return extra
+
+    def _at_bound(self) -> bool:
+        """Whether the mean wind speed or turbulence intensity sits at one of its bounds."""
+        s = self.settings
+        u, ti = self.filter.x[0], self.filter.x[1]
+        return bool(np.isclose(u, s.wind_speed_bounds, rtol=0.0, atol=1e-6).any()
+                    or np.isclose(ti, s.ti_bounds, rtol=0.0, atol=1e-9).any())
+
+    def _check_lost(self, info: UpdateInfo, powers: np.ndarray, variances: np.ndarray,
+                    yaw: np.ndarray, pitch: np.ndarray) -> bool:
+        """Count consecutive down-weighted power updates; re-initialise when the state is
+        lost (``recovery_steps`` of them, or one while at a bound). Returns whether it was."""
+        if not info.n_used:
+            return False
+        if info.weight >= 1.0:
+            self._n_down_weighted = 0
+            return False
+        self._n_down_weighted += 1
+        steps = self.settings.recovery_steps
+        if steps is None or (self._n_down_weighted < steps and not self._at_bound()):
+            return False
+        self._reinitialise(powers, variances, yaw, pitch)
+        return True
+
+    def _reinitialise(self, powers: np.ndarray, variances: np.ndarray, yaw: np.ndarray,
+                      pitch: np.ndarray) -> None:
+        """Restart ``U`` from a grid fit of ``powers`` [W] (weighted by ``1 / variances``
+        [W^2]) and ``I`` from the prior, both with the prior's standard deviations; the
+        direction and its variance are kept."""
+        s = self.settings
+        lo, hi = s.wind_speed_bounds
+        grid = np.linspace(lo, hi, int(np.ceil((hi - lo) / 0.05)) + 1)
+        ti = self.initial_state[1]
+        states = np.column_stack([grid, np.full(grid.size, ti),
+                                  np.full(grid.size, self.filter.x[2])])
+        predicted = self.power_model.powers(self._clip_states(states), yaw, pitch)
+        valid = np.isfinite(powers)
+        cost = np.sum((powers[valid] - predicted[:, valid])**2 / variances[valid], axis=1)
+        # a flat region (above rated) fits equally well: the candidate nearest the current mean
+        near = np.flatnonzero(cost <= np.nanmin(cost) + max(1.0, float(np.count_nonzero(valid))))
+        u = grid[near[np.argmin(np.abs(grid[near] - self.filter.x[0]))]]
+        x = self.filter.x.copy()
+        x[0], x[1] = u, ti
+        P = self.filter.P.copy()
+        P[:2, :] = 0.0
+        P[:, :2] = 0.0
+        P[0, 0], P[1, 1] = self.initial_std[0]**2, self.initial_std[1]**2
+        self.filter.x = self._constrain(x)
+        self.filter.P = condition_covariance(P, self.max_std, 1e-12, 1.0)
+        self._n_down_weighted = 0
+        self.n_recoveries_ += 1
 
     def _make_estimate(self, wall_s: float, diagnostics: dict[str, Any]) -> Estimate:
         x, P = self.filter.x, self.filter.P
@@ -343,6 +396,8 @@ class UKFEstimator:
         if infos[-1].n_used:
             ratio = np.diag(self.filter.P)[:2] / np.maximum(power_prior, 1e-300)
             self._state_memory = float(np.clip(np.max(ratio), 0.0, 1.0))
+        weight = infos[-1].weight
+        recovered = self._check_lost(infos[-1], z[:n_t], np.diag(R)[:n_t], yaw, pitch)
         if info.n_used:
             self.n_updates_ += 1
         diagnostics.update(
@@ -350,7 +405,8 @@ class UKFEstimator:
             innovation_std=info.innovation_std, used=info.used, gated=info.gated,
             gate_released=info.gate_released, nis=info.nis, n_used=info.n_used,
             n_rejected=int(np.count_nonzero(info.gated)),
-            n_evaluations=model.n_evaluations - before)
+            n_evaluations=model.n_evaluations - before, farm_weight=weight,
+            recovered=recovered)
         if fused is not None:
             diagnostics.update(fused_direction_deg=fused.wind_direction_deg,
                                fused_std_deg=fused.std_deg, direction_rejected=fused.rejected,
