@@ -243,6 +243,13 @@ class UpdateRecord:
         Wall time of the update [s].
     extra
         Further information by name, empty unless a caller adds some.
+    held
+        ``True`` when the estimate was not credible (its status not ``"ok"``: no usable
+        measurement, or at a bound with a large standard deviation; see
+        :data:`robustwf.estimation.result.STATUSES`) and the set-points in force were held;
+        ``yaw_deg``/``pitch_deg`` are then the held targets and ``expected_power_W`` is NaN.
+    hold_reason
+        Why they were held (the estimate's status and reason); empty otherwise.
     """
 
     time_s: float
@@ -255,6 +262,8 @@ class UpdateRecord:
     expected_power_W: float
     wall_s: float
     extra: dict[str, Any] = field(default_factory=dict)
+    held: bool = False
+    hold_reason: str = ""
 
 
 class WindFarmController:
@@ -355,6 +364,18 @@ class WindFarmController:
             self.n_turbines
         )
 
+    def _hold(self, t: float, est: Any, start: float) -> None:
+        """Keep the set-points in force (an estimate that is not credible) and record why."""
+        reason = f"{est.status}: {est.reason}"
+        self.updates.append(UpdateRecord(
+            time_s=t, wind_speed_m_s=float(est.wind_speed_m_s),
+            turbulence_intensity=float(est.turbulence_intensity),
+            wind_direction_deg=float(est.wind_direction_deg),
+            sigma_deg=self.settings.robust_sigma(self.n_turbines), yaw_deg=self._target.copy(),
+            pitch_deg=self._pitch.copy(), expected_power_W=float("nan"),
+            wall_s=time.perf_counter() - start, held=True, hold_reason=reason))
+        log.warning("t=%.0f s: set-points held, the estimate is not credible (%s)", t, reason)
+
     def _control_update(self, t: float) -> None:
         from robustwf.optimization import optimize_yaw
         from robustwf.optimization.scenarios import wind_direction_scenarios
@@ -372,6 +393,9 @@ class WindFarmController:
                 est.turbulence_intensity,
                 est.wind_direction_deg,
             )
+            if not est.credible:
+                self._hold(t, est, start)
+                return
         sigma = s.robust_sigma(self.n_turbines)
         inflow = Inflow(
             wind_speed=speed,

@@ -8,11 +8,17 @@ or a time series (``--series FILE``: NetCDF with dims time, turbine and variable
 yaw [deg], optional pitch [deg] and wind_direction [deg]; or the same as a long CSV with columns
 time, turbine, power, yaw, ...). Prints ``wind_speed_m_s``, ``turbulence_intensity``,
 ``wind_direction_deg`` and their ``*_std``.
+
+Exit codes: 0 for a credible estimate; 2 (one error line, nothing on standard output) when no
+usable measurement arrived (every power missing, zero or negative; for ``wind-direction``, every
+reading missing), since the prior is no estimate; 3 when the estimate sits at a bound with a
+large standard deviation (status ``at-bound``: printed, with a warning line on standard error).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -128,6 +134,10 @@ def run(args: argparse.Namespace) -> int:
     estimate = estimator.estimate()
     if args.history is not None:
         estimator.history().to_netcdf(args.history)
+    if estimate.status == "no-estimate":
+        raise InputError("measurements", "at least one usable measurement (a finite, positive "
+                         "turbine power; for wind-direction a finite reading)",
+                         f"none: {estimate.reason}")
     if args.json:
         print_json(estimate.to_dict())
     else:
@@ -138,4 +148,9 @@ def run(args: argparse.Namespace) -> int:
               f"{estimate.turbulence_intensity_std:.4f}")
         print(f"wind direction        {estimate.wind_direction_deg:9.4f} +- "
               f"{estimate.wind_direction_deg_std:.4f} deg")
+        print(f"status                {estimate.status}")
+    if not estimate.credible:
+        print(f"robustwf estimate: warning: {estimate.status}: {estimate.reason}",
+              file=sys.stderr)
+        return 3
     return 0

@@ -38,6 +38,7 @@ __all__ = [
     "PowerModel",
     "controller_settings",
     "estimator_overrides",
+    "usable_powers",
 ]
 
 
@@ -163,6 +164,27 @@ class Measurement:
                       _turbine_vector("wind_directions_deg", wind_directions_deg, n_turbines,
                                       allow_nan=True))
         return cls(t, powers, yaw, pitch, directions)
+
+
+def usable_powers(powers_W: ArrayLike | None) -> bool:
+    """Whether turbine powers carry information about the free stream: at least one is finite
+    and positive. A farm in which every turbine reports zero, a negative power or nothing is
+    stopped, below cut-in or faulty; such a step is no measurement of ``U`` or ``I``.
+
+    Parameters
+    ----------
+    powers_W
+        Turbine powers [W], any shape; ``None`` is no measurement.
+
+    Returns
+    -------
+    bool
+        ``True`` when some power is finite and > 0.
+    """
+    if powers_W is None:
+        return False
+    p = np.asarray(powers_W, dtype=float)
+    return bool(np.any(np.isfinite(p) & (p > 0.0)))
 
 
 #: the keys of a case's ``controller`` section that :func:`controller_settings` reads

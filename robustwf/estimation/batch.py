@@ -36,8 +36,9 @@ from robustwf.estimation.base import (
     PowerModel,
     check_window,
     controller_settings,
+    usable_powers,
 )
-from robustwf.estimation.result import Estimate, HistoryRecorder
+from robustwf.estimation.result import Estimate, HistoryRecorder, at_bound_reason
 from robustwf.estimation.settings import BatchSettings, batch_bounds, per_turbine
 from robustwf.estimation.wind_direction import circular_mean, fuse_wind_directions
 
@@ -110,17 +111,32 @@ class BatchEstimator:
         u, _, ti = self.case.inflow.arrays()
         self._guess = np.array([np.clip(ti[0], *self.ti_bounds),
                                 np.clip(u[0], *self.wind_speed_bounds)])
-        cov = np.diag([0.0, 0.0, self.settings.prior_direction_std_deg**2])
-        self._last = Estimate(self._guess[1], self._guess[0], self.prior_direction_deg, cov,
-                              {"iterations": 0, "fitted": False}, 0.0, None, self.name)
+        self._last = self._no_estimate(None)
+
+    def _no_estimate(self, time_s: float | None) -> Estimate:
+        """The ``"no-estimate"`` result: the initial guess, with the variance of a uniform
+        distribution over the bounds for ``[U, I]`` (not a zero-variance prior)."""
+        spans = np.array([np.diff(self.wind_speed_bounds)[0], np.diff(self.ti_bounds)[0]])
+        cov = np.diag([*(spans**2 / 12.0), self.settings.prior_direction_std_deg**2])
+        return Estimate(self._guess[1], self._guess[0], self.prior_direction_deg, cov,
+                        {"iterations": 0, "fitted": False}, 0.0, time_s, self.name,
+                        "no-estimate", "no usable power measurement in the window (finite, "
+                        "and positive on at least one turbine): the guess of the last fit, or "
+                        "the initial one")
+
+    def _usable(self) -> bool:
+        return any(usable_powers(s.powers_W) for s in self.window)
 
     def estimate(self) -> Estimate:
-        """The fit to the current window: refits if samples arrived since the last fit (and the
-        window holds a finite power); before any data, the initial guess with zero covariance
-        for ``[U, I]``."""
-        if self._stale and any(s.powers_W is not None and np.any(np.isfinite(s.powers_W))
-                               for s in self.window):
-            self.fit()
+        """The fit to the current window: refits if samples arrived since the last fit and the
+        window holds a usable sample (a finite, positive power); a ``"no-estimate"`` result
+        (the initial guess, with the variance of a uniform distribution over the bounds) when
+        it holds none."""
+        if self._stale:
+            if self._usable():
+                self.fit()
+            elif self._last.status != "no-estimate":
+                self._last = self._no_estimate(self.time_s_)
         return self._last
 
     def history(self) -> xr.Dataset:
@@ -160,7 +176,7 @@ class BatchEstimator:
         interval = self.settings.refit_interval_s
         due = (self._last_fit_time is None
                or m.time_s - self._last_fit_time >= interval * (1 - 1e-12))
-        if due and np.any(np.isfinite(m.powers_W)):
+        if due and usable_powers(m.powers_W):
             self.fit()
         self._recorder.append(self._last, m.time_s)
         return self._last
@@ -168,22 +184,26 @@ class BatchEstimator:
     def fit(self) -> Estimate:
         """Fit ``[I, U]`` to the current window now and return the estimate.
 
+        Samples without a usable power (no finite, positive one: a stopped farm) are left out.
+
         Raises
         ------
         InputError
-            If the window holds no finite power.
+            If the window holds no usable power.
         """
         start = _time.perf_counter()
         samples = list(self.window)
         if not samples:
             raise InputError("window", "at least one measurement (call update first)", 0)
         n_t = self.case.n_turbines
-        powers = np.array([s.powers_W for s in samples])
+        powers = np.array([s.powers_W if usable_powers(s.powers_W) else np.full(n_t, np.nan)
+                           for s in samples])
         valid = np.isfinite(powers)
         n_valid = np.count_nonzero(valid, axis=0)
         used = n_valid > 0
         if not np.any(used):
-            raise InputError("powers_W", "at least one finite power in the window", powers)
+            raise InputError("powers_W", "at least one finite, positive power in the window",
+                             powers)
         mean_power = np.where(used, np.nansum(powers, axis=0) / np.maximum(n_valid, 1), np.nan)
 
         settings = np.array([np.concatenate([s.yaw_deg, s.pitch_deg]) for s in samples])
@@ -269,8 +289,11 @@ class BatchEstimator:
             "nis": float(2.0 * sol.cost) if self.settings.power_std_W is not None else np.nan,
             "n_evaluations": model.n_evaluations - before, "fitted": True, **direction_info,
         }
+        reason = at_bound_reason(sol.x[::-1], np.sqrt(np.diag(cov_iu))[::-1],
+                                 self.wind_speed_bounds, self.ti_bounds)
         self._last = Estimate(sol.x[1], sol.x[0], direction, cov, diagnostics,
-                              _time.perf_counter() - start, samples[-1].time_s, self.name)
+                              _time.perf_counter() - start, samples[-1].time_s, self.name,
+                              "at-bound" if reason else "ok", reason)
         self._last_fit_time = samples[-1].time_s
         self._stale = False
         return self._last

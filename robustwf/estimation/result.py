@@ -19,12 +19,24 @@ from numpy.typing import ArrayLike
 from robustwf.conventions import wrap_360
 from robustwf.errors import InputError
 
-__all__ = ["STATE_NAMES", "STATE_UNITS", "Estimate", "HistoryRecorder"]
+__all__ = ["STATE_NAMES", "STATE_UNITS", "STATUSES", "Estimate", "HistoryRecorder",
+           "at_bound_reason"]
 
 #: order of the state vector and of the covariance's rows and columns
 STATE_NAMES: tuple[str, str, str] = ("wind_speed", "turbulence_intensity", "wind_direction")
 #: units of the state components
 STATE_UNITS: tuple[str, str, str] = ("m/s", "1", "deg")
+
+#: what an :class:`Estimate` is worth: ``"ok"``; ``"no-estimate"`` (no usable measurement has
+#: arrived: the mean is the prior, not a fit, and its covariance is the prior's); ``"at-bound"``
+#: (the wind speed or turbulence intensity sits at a bound of its range with a standard
+#: deviation of at least :data:`AT_BOUND_STD_FRACTION` of that range, or while the measurements
+#: contradict it: the data did not place it there)
+STATUSES: tuple[str, str, str] = ("ok", "no-estimate", "at-bound")
+
+#: standard deviation, as a fraction of a component's bound range [-], from which a mean at
+#: that bound is ``"at-bound"`` rather than ``"ok"``
+AT_BOUND_STD_FRACTION = 0.1
 
 #: scalar diagnostics that :class:`HistoryRecorder` keeps per step (NaN where an estimator has none)
 HISTORY_DIAGNOSTICS: dict[str, tuple[str, str]] = {
@@ -67,6 +79,10 @@ class Estimate:
         Time of the last measurement used [s]; ``None`` before any measurement.
     estimator
         Name of the estimator that produced it.
+    status
+        One of :data:`STATUSES` (default ``"ok"``); see :attr:`credible`.
+    reason
+        Why the status is not ``"ok"``, in words (empty when it is).
     """
 
     wind_speed_m_s: float
@@ -77,8 +93,12 @@ class Estimate:
     wall_s: float = 0.0
     time_s: float | None = None
     estimator: str = ""
+    status: str = "ok"
+    reason: str = ""
 
     def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise InputError("status", f"one of {STATUSES}", self.status)
         for name in ("wind_speed_m_s", "turbulence_intensity", "wind_direction_deg", "wall_s"):
             value = getattr(self, name)
             try:
@@ -108,6 +128,12 @@ class Estimate:
         object.__setattr__(self, "diagnostics", diagnostics)
         if self.time_s is not None:
             object.__setattr__(self, "time_s", float(self.time_s))
+
+    @property
+    def credible(self) -> bool:
+        """Whether the estimate may be acted on: ``status == "ok"`` (a controller holds its
+        set-points otherwise)."""
+        return self.status == "ok"
 
     @property
     def mean(self) -> np.ndarray:
@@ -158,6 +184,8 @@ class Estimate:
 
         return {
             "estimator": self.estimator,
+            "status": self.status,
+            "reason": self.reason,
             "time_s": self.time_s,
             "wind_speed_m_s": self.wind_speed_m_s,
             "turbulence_intensity": self.turbulence_intensity,
@@ -170,6 +198,40 @@ class Estimate:
             "wall_s": self.wall_s,
             "diagnostics": clean(self.diagnostics),
         }
+
+
+def at_bound_reason(mean: ArrayLike, std: ArrayLike, wind_speed_bounds: tuple[float, float],
+                    ti_bounds: tuple[float, float], misfit: bool = False) -> str:
+    """Why a wind speed or turbulence intensity is ``"at-bound"`` (see :data:`STATUSES`), or
+    ``""`` when neither is.
+
+    Parameters
+    ----------
+    mean, std
+        ``[U [m/s], I [-]]`` (or the full state; the first two components are read) and their
+        standard deviations, same units.
+    wind_speed_bounds, ti_bounds
+        The ranges [m/s], [-].
+    misfit
+        The latest measurements contradict the estimate (a filter's innovation far outside
+        its covariance): a mean at a bound is then ``"at-bound"`` whatever its std.
+
+    Returns
+    -------
+    str
+        The reason in words, or ``""``.
+    """
+    mean, std = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
+    for j, (name, unit, (lo, hi)) in enumerate(
+            (("wind speed", "m/s", wind_speed_bounds), ("turbulence intensity", "", ti_bounds))):
+        span = hi - lo
+        at = min(abs(mean[j] - lo), abs(mean[j] - hi)) <= 1e-6 * max(span, 1e-12)
+        if at and (misfit or std[j] >= AT_BOUND_STD_FRACTION * span):
+            why = ("the measurements contradict it" if misfit
+                   else f"a standard deviation of {std[j]:.3g} {unit}")
+            return (f"{name} {mean[j]:.4g} {unit} at a bound of [{lo:g}, {hi:g}] with "
+                    f"{why}").replace("  ", " ")
+    return ""
 
 
 class HistoryRecorder:

@@ -31,8 +31,13 @@ from numpy.typing import ArrayLike
 
 from robustwf.conventions import wrap_360
 from robustwf.errors import InputError
-from robustwf.estimation.base import Measurement, PowerModel, controller_settings
-from robustwf.estimation.result import Estimate, HistoryRecorder
+from robustwf.estimation.base import (
+    Measurement,
+    PowerModel,
+    controller_settings,
+    usable_powers,
+)
+from robustwf.estimation.result import Estimate, HistoryRecorder, at_bound_reason
 from robustwf.estimation.robust_ukf import RobustUKF, UpdateInfo, condition_covariance
 from robustwf.estimation.settings import UKFSettings, per_turbine
 from robustwf.estimation.wind_direction import WindDirectionFuser, circular_mean
@@ -160,6 +165,8 @@ class UKFEstimator:
         self.time_s_: float | None = None
         self._block: list[Measurement] = []
         self.n_updates_ = 0
+        self.n_power_updates_ = 0
+        self._misfit = False
         self._direction_memory = 1.0
         self._state_memory = 0.0
         self._n_down_weighted = 0
@@ -250,7 +257,16 @@ class UKFEstimator:
 
     def _make_estimate(self, wall_s: float, diagnostics: dict[str, Any]) -> Estimate:
         x, P = self.filter.x, self.filter.P
-        return Estimate(x[0], x[1], x[2], P, diagnostics, wall_s, self.time_s_, self.name)
+        s = self.settings
+        if self.n_power_updates_ == 0:
+            status, reason = "no-estimate", ("no usable power measurement yet (finite, and "
+                                             "positive on at least one turbine): the prior")
+        else:
+            reason = at_bound_reason(x, np.sqrt(np.diag(P)), s.wind_speed_bounds, s.ti_bounds,
+                                     self._misfit)
+            status = "at-bound" if reason else "ok"
+        return Estimate(x[0], x[1], x[2], P, diagnostics, wall_s, self.time_s_, self.name,
+                        status, reason)
 
     def estimate(self) -> Estimate:
         """The current estimate (the prior before the first update)."""
@@ -337,6 +353,9 @@ class UKFEstimator:
         n_valid = np.count_nonzero(np.isfinite(powers), axis=0)
         sums = np.nansum(powers, axis=0)
         mean_powers = np.where(n_valid > 0, sums / np.maximum(n_valid, 1), np.nan)
+        powers_usable = usable_powers(mean_powers)
+        if not powers_usable:
+            mean_powers = np.full(n_t, np.nan)
         fused = None
         directions = [b.wind_directions_deg for b in block if b.wind_directions_deg is not None]
         if directions:
@@ -349,7 +368,8 @@ class UKFEstimator:
                 scale = np.sqrt(np.maximum(n_dir, 1)) if white else 1.0
                 fused = self.fuser.fuse(circular_mean(stacked, axis=0), std_scale=1.0 / scale)
 
-        diagnostics: dict[str, Any] = {"iterations": 0, "dt": 0.0, "n_samples": len(block)}
+        diagnostics: dict[str, Any] = {"iterations": 0, "dt": 0.0, "n_samples": len(block),
+                                       "powers_usable": powers_usable}
         if self.time_s_ is not None:
             dt = last.time_s - self.time_s_
             diagnostics["dt"] = dt
@@ -400,6 +420,10 @@ class UKFEstimator:
         recovered = self._check_lost(infos[-1], z[:n_t], np.diag(R)[:n_t], yaw, pitch)
         if info.n_used:
             self.n_updates_ += 1
+        if np.any(info.used[:n_t]):
+            self.n_power_updates_ += 1
+            gate = self.settings.farm_gate_sigma or 4.0
+            self._misfit = not recovered and bool(infos[-1].nis > gate**2 * infos[-1].n_used)
         diagnostics.update(
             iterations=sum(int(i.n_used > 0) for i in infos), innovation=info.innovation,
             innovation_std=info.innovation_std, used=info.used, gated=info.gated,

@@ -418,8 +418,11 @@ class WindDirectionEstimator:
         cov = np.diag([self.wind_speed_std_m_s**2, self.turbulence_intensity_std**2, variance])
         u, _, ti = self.case.inflow.arrays()
         diagnostics = {"estimated": ["wind_direction"], **diagnostics}
+        none = self.direction_deg_ is None and self.initial_direction_deg is None
         return Estimate(float(u[0]), float(ti[0]), direction, cov, diagnostics, wall_s,
-                        self.time_s_, self.name)
+                        self.time_s_, self.name, "no-estimate" if none else "ok",
+                        "no usable wind-direction reading yet: the case's nominal direction"
+                        if none else "")
 
     def estimate(self) -> Estimate:
         """The current estimate."""

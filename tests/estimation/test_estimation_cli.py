@@ -107,3 +107,30 @@ def test_series_file_errors(tmp_path, capsys):
     csv.write_text("time,power\n0,1\n")
     with pytest.raises(DataError):
         _run(["--series", str(csv)], capsys)
+
+
+@pytest.mark.parametrize("name", ["batch", "ukf"])
+@pytest.mark.parametrize("value", ["nan", "0", "-5e5"])
+def test_no_usable_powers_is_an_error_not_a_certain_prior(capsys, name, value):
+    """Issue 19: all-NaN powers gave "8.0000 +- 0.0000 m/s" and exit 0."""
+    from robustwf.cli import main
+
+    code = main(["estimate", "--estimator", name, "--powers", ",".join([value] * 9)])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == ""
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("robustwf estimate: error: measurements:")
+
+
+def test_no_direction_readings_is_an_error(capsys):
+    with pytest.raises(InputError) as info:
+        _run(["--estimator", "wind-direction", "--wind-directions", ",".join(["nan"] * 9)],
+             capsys)
+    assert info.value.field == "measurements"
+
+
+def test_an_estimate_at_a_bound_exits_3_with_a_warning(capsys):
+    code, out = _run(["--powers", ",".join(["1e8"] * 9), "--json"], capsys)
+    assert code == 3
+    payload = json.loads(out)
+    assert payload["status"] == "at-bound" and "bound" in payload["reason"]

@@ -1,5 +1,6 @@
 """Faults the estimators must survive (issue 19): farm-wide power spikes, a state stuck at a
-bound, a real jump of the wind speed."""
+bound, a real jump of the wind speed (defect 1); and an honest "no estimate" when no usable
+measurement arrived (defect 6)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,15 @@ import numpy as np
 import pytest
 
 from robustwf.errors import InputError
-from robustwf.estimation import UKFEstimator, synthetic_series
+from robustwf.estimation import (
+    BatchEstimator,
+    Estimate,
+    UKFEstimator,
+    make_estimator,
+    synthetic_series,
+)
+from robustwf.estimation.base import PowerModel
+from robustwf.estimation.result import at_bound_reason
 from robustwf.estimation.robust_ukf import RobustUKF
 
 TRUE_U = 8.0
@@ -140,3 +149,82 @@ def test_bad_fault_settings_raise_input_error(case, kwargs, field):
     with pytest.raises(InputError) as info:
         UKFEstimator(case, **kwargs)
     assert info.value.field.endswith(field)
+
+
+# ---------------------------------------------------------------- "no estimate" (defect 6)
+UNUSABLE = {"all NaN": np.full(9, np.nan), "all zero": np.zeros(9),
+            "all negative": np.full(9, -5.0e5), "zero and NaN": np.r_[np.zeros(5), [np.nan] * 4]}
+
+
+@pytest.mark.parametrize("name", ["batch", "ukf"])
+@pytest.mark.parametrize("powers", list(UNUSABLE.values()), ids=list(UNUSABLE))
+def test_unusable_powers_give_no_estimate_not_a_certain_prior(case, name, powers):
+    est = make_estimator(name, case)
+    for k in range(5):
+        est.update(float(k), powers, np.zeros(9), None, np.full(9, 270.0))
+    e = est.estimate()
+    assert e.status == "no-estimate" and not e.credible and e.reason
+    assert e.wind_speed_m_s_std >= 0.5 and e.turbulence_intensity_std > 0.01
+    assert e.to_dict()["status"] == "no-estimate"
+
+
+def test_batch_fit_of_unusable_powers_raises(case):
+    est = BatchEstimator(case, refit_interval_s=np.inf)
+    est.update(0.0, np.zeros(9), np.zeros(9))
+    with pytest.raises(InputError) as info:
+        est.fit()
+    assert info.value.field == "powers_W"
+
+
+def test_one_stopped_turbine_among_producing_ones_is_still_used(case):
+    """Only a farm with no positive power at all is "no usable measurement"."""
+    truth = np.array([[8.2, 0.07, 270.0]])
+    powers = PowerModel(case).powers(truth, np.zeros(9))[0]
+    powers[0] = 0.0
+    est = BatchEstimator(case, refit_interval_s=0.0)
+    e = est.update(0.0, powers, np.zeros(9))
+    assert e.status == "ok" and e.diagnostics["fitted"] is True
+
+
+def test_usable_data_after_none_gives_an_estimate(case):
+    truth = np.array([[8.2, 0.07, 270.0]])
+    powers = PowerModel(case).powers(truth, np.zeros(9))[0]
+    est = UKFEstimator(case)
+    assert est.update(0.0, np.zeros(9), np.zeros(9)).status == "no-estimate"
+    assert est.update(1.0, powers, np.zeros(9)).status == "ok"
+
+
+def test_batch_window_that_slides_past_its_usable_samples_is_no_estimate(case):
+    truth = np.array([[8.2, 0.07, 270.0]])
+    powers = PowerModel(case).powers(truth, np.zeros(9))[0]
+    est = BatchEstimator(case, window_samples=3, refit_interval_s=np.inf)
+    est.update(0.0, powers, np.zeros(9))
+    assert est.estimate().status == "ok"
+    for k in range(1, 4):
+        est.update(float(k), np.full(9, np.nan), np.zeros(9))
+    assert est.estimate().status == "no-estimate"
+
+
+def test_wind_direction_estimator_without_readings_is_no_estimate(case):
+    est = make_estimator("wind-direction", case)
+    assert est.update(0.0, wind_directions_deg=np.full(9, np.nan)).status == "no-estimate"
+    assert est.update(1.0, wind_directions_deg=np.full(9, 272.0)).status == "ok"
+
+
+def test_at_bound_with_a_large_std_is_not_credible():
+    assert at_bound_reason([30.0, 0.06], [3.0, 0.01], (0.5, 30.0), (0.001, 0.5))
+    assert not at_bound_reason([30.0, 0.06], [0.1, 0.01], (0.5, 30.0), (0.001, 0.5))
+    assert not at_bound_reason([29.0, 0.06], [3.0, 0.01], (0.5, 30.0), (0.001, 0.5))
+    assert "turbulence" in at_bound_reason([8.0, 0.5], [0.1, 0.06], (0.5, 30.0), (0.001, 0.5))
+    with pytest.raises(InputError):
+        Estimate(8.0, 0.06, 270.0, np.eye(3), status="maybe")
+
+
+def test_ukf_pinned_at_its_bound_is_at_bound(case):
+    est = UKFEstimator(case, recovery_steps=None, farm_gate_sigma=None)
+    truth = np.array([[8.0, 0.06, 270.0]])
+    powers = PowerModel(case).powers(truth, np.zeros(9))[0]
+    for k in range(20):
+        e = est.update(float(k), np.full(9, 1e8) if k == 10 else powers, np.zeros(9))
+    assert e.wind_speed_m_s == pytest.approx(30.0, abs=1e-3)
+    assert e.status == "at-bound" and not e.credible
