@@ -250,6 +250,8 @@ def run_closed_loop(
         folder = Path(out_dir)
         folder.mkdir(parents=True, exist_ok=True)
     plant_path = folder / f"{variant}_plant.nc"
+    # the plant writes to a name of this run alone; read from there, then published
+    own_path = folder / f".{variant}_plant.{os.getpid()}-{threading.get_ident():x}.nc"
     link_path = folder / f"{variant}_link.nc" if out_dir is not None else None
     server = wire.server_class()(
         ctrl,
@@ -270,7 +272,7 @@ def run_closed_loop(
     try:
         proc = _start_plant(args_path, log_path, pool, plant=entry, address=server.endpoint,
                             farm=case.farm, settings=run_settings, plant_settings=own,
-                            out=str(plant_path), connect=wire.connect_function())
+                            out=str(own_path), connect=wire.connect_function())
         n_total = run_settings.n_steps * wire.requests_per_step(case.n_turbines)
         while proc.poll() is None:
             with contextlib.suppress(subprocess.TimeoutExpired):
@@ -288,6 +290,7 @@ def run_closed_loop(
             sys.stderr.write(tail + "\n")
     except BaseException:
         _stop(proc)
+        own_path.unlink(missing_ok=True)
         if tmp is not None:
             tmp.cleanup()
         raise
@@ -300,8 +303,9 @@ def run_closed_loop(
     import xarray as xr
 
     stats = server.statistics()
-    with xr.open_dataset(plant_path, engine="h5netcdf") as ds:
+    with xr.open_dataset(own_path, engine="h5netcdf") as ds:
         plant_ds = ds.load()
+    os.replace(own_path, plant_path)
     if tmp is not None:
         tmp.cleanup()
     paths = {"plant": str(plant_path)} if out_dir is not None else {}

@@ -92,13 +92,22 @@ def _table(runs, names) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``robustwf run``; returns the exit code.
+    """Run ``robustwf run``; returns the exit code. The ``--out`` folder is locked for the run
+    (:func:`robustwf.io.locked_folder`): a second run into it is refused while this one
+    lives.
 
     Parameters
     ----------
     args
         The parsed command-line arguments.
     """
+    from robustwf.io import locked_folder
+
+    with locked_folder(args.out):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from robustwf.cases import load_case
