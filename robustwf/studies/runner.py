@@ -8,7 +8,9 @@ every case. :func:`run_study` runs the cases that are not stored yet:
 ``out/cases/<key>.nc``
     One finished case (its outputs, coordinates and wall time), written atomically (temporary
     file, then :func:`os.replace`) by the client as soon as the case completes, so an
-    interrupted study resumes where it stopped: a rerun skips every stored case.
+    interrupted study resumes where it stopped: a rerun skips every stored case. A stored
+    case that cannot be read back (a corrupt or foreign file) is moved aside to
+    ``<key>.nc.corrupt`` and run again.
 ``out/cases/<key>.error.json``
     One failed case: its coordinates, the exception's type and message and the traceback. A
     failure does not stop the study; a rerun tries the case again (``retry_failed``).
@@ -25,6 +27,15 @@ single-threaded worker process per core by default); a ``tcp://HOST:PORT`` addre
 of a scheduler file (``dask scheduler --scheduler-file FILE``), sends the same study to an
 existing cluster, whose workers need robustwf installed. The client writes every file, so the
 workers need no shared file system.
+
+Stopping a study: the LocalCluster's processes live and die with the study. SIGINT or SIGTERM
+of the study process cancels its cases, closes the cluster and ends :func:`run_study` with a
+:class:`StudyInterrupted` (one line on the command line; every case stored so far is kept and
+a rerun resumes). Each worker process of the LocalCluster leads a process group of its own
+(with the processes it starts, such as a closed loop's plant) watched by a small ``sh``
+watchdog that kills the group within about a second of the study process or the worker being
+gone (a SIGKILL or a crash of the study, the cluster closing). The workers of an existing
+cluster are not touched.
 """
 
 from __future__ import annotations
@@ -48,13 +59,14 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from robustwf.errors import DataError, InputError
+from robustwf.errors import DataError, InputError, RobustWFError
 from robustwf.io import write_bytes, write_netcdf
 
 __all__ = [
     "CaseOutcome",
     "Study",
     "StudyProgress",
+    "StudyInterrupted",
     "StudyResult",
     "case_key",
     "execute_case",
@@ -537,7 +549,86 @@ class StudyResult:
     scheduler: str
 
 
+class StudyInterrupted(RobustWFError):
+    """A study stopped by SIGINT or SIGTERM; the cases stored until then are kept. Its message
+    says, in one line, what happened and what was kept."""
+
+
+def _readable_case(path: Path, key: str) -> bool:
+    """Whether the stored case file opens as a NetCDF dataset of this case's key."""
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            return ds.attrs.get("key") == key
+    except Exception:  # noqa: BLE001 - any failure to read it back means: run it again
+        return False
+
+
+def _set_aside(path: Path) -> None:
+    """Move an unreadable stored case out of the way (kept for inspection)."""
+    with contextlib.suppress(OSError):
+        os.replace(path, path.with_name(path.name + ".corrupt"))
+
+
 # ----------------------------------------------------------------------------- scheduler
+#: the watchdog of one worker: waits while the study and the worker live, then kills the
+#: worker's process group (the worker and everything it started, e.g. closed-loop plants)
+_WATCHDOG = ("while kill -0 {study} 2>/dev/null && kill -0 {worker} 2>/dev/null; do sleep 0.5; "
+             "done; kill -KILL -{worker} 2>/dev/null")
+
+
+def _guard_worker(study_pid: int) -> int:
+    """Tie a worker of the study's own LocalCluster to the study (POSIX; runs on the worker).
+
+    The worker becomes the leader of a process group of its own, which the processes it starts
+    (a closed loop's plant, a plant pool) inherit, and starts a watchdog ``sh`` in a session of
+    its own that kills that whole group as soon as the study process or the worker is gone:
+    nothing of a study outlives it, whether it was stopped by SIGINT/SIGTERM (the cluster
+    closes its workers) or killed.
+
+    Parameters
+    ----------
+    study_pid
+        Pid of the study process.
+
+    Returns
+    -------
+    int
+        The worker's pid (0 where the platform has no process groups).
+    """
+    if os.name != "posix":
+        return 0
+    import subprocess
+
+    worker = os.getpid()
+    with contextlib.suppress(OSError):
+        os.setpgid(0, 0)
+    subprocess.Popen(["sh", "-c", _WATCHDOG.format(study=int(study_pid), worker=worker)],
+                     start_new_session=True, stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return worker
+
+
+@contextlib.contextmanager
+def _stop_on_signals() -> Iterator[None]:
+    """Within the block SIGTERM raises KeyboardInterrupt like SIGINT (main thread only), so
+    both unwind through the cluster's shutdown; the previous handler is restored after."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def _dask() -> Any:
     try:
         import distributed
@@ -568,6 +659,8 @@ def _client(scheduler: Any, n_workers: int | None, threads_per_worker: int,
                                            processes=processes, dashboard_address=":0")
         try:
             with distributed.Client(cluster) as client:
+                if processes:
+                    client.run(_guard_worker, os.getpid())
                 yield client
         finally:
             cluster.close()
@@ -627,7 +720,10 @@ def run_study(study: Study, out: str | Path, scheduler: Any = None,
     n_cached = n_failed_kept = 0
     for coords in study.cases():
         key = study.key(coords)
-        if (cases_dir / f"{key}.nc").is_file():
+        stored = cases_dir / f"{key}.nc"
+        if stored.is_file() and not _readable_case(stored, key):
+            _set_aside(stored)
+        if stored.is_file():
             n_cached += 1
         elif (cases_dir / f"{key}.error.json").is_file() and not retry_failed:
             n_cached += 1
@@ -640,36 +736,43 @@ def run_study(study: Study, out: str | Path, scheduler: Any = None,
     if pending:
         distributed = _dask()
         import_path(study.run_case)  # fail early, here, on a bad import path
-        with _client(scheduler, n_workers, threads_per_worker, processes) as client:
-            address = str(client.scheduler.address)
-            futures = {}
-            for key, coords in pending:
-                fut = client.submit(execute_case, study.run_case, coords, dict(study.settings),
-                                    dict(study.output_dims), dict(study.output_coords),
-                                    key=f"{study.name}-{key}", pure=False, retries=0)
-                futures[fut] = (key, coords)
-            if report is not None:
-                report(StudyProgress(study.name, study.n_cases, n_cached, 0, 0,
-                                     time.perf_counter() - start))
-            try:
-                for fut in distributed.as_completed(list(futures)):
-                    key, coords = futures[fut]
-                    try:
-                        outcome = fut.result()
-                    except Exception as err:  # noqa: BLE001 - the worker died or the task was lost
-                        outcome = CaseOutcome(coords, {}, float("nan"),
-                                              f"{type(err).__name__}: {err}",
-                                              traceback.format_exc(), "")
-                    _store(study, cases_dir, key, outcome)
-                    n_done += 1
-                    n_failed += 0 if outcome.ok else 1
-                    if report is not None:
-                        report(StudyProgress(study.name, study.n_cases, n_cached, n_done,
-                                             n_failed, time.perf_counter() - start))
-                    fut.release()
-            except BaseException:
-                client.cancel(list(futures))
-                raise
+        try:
+            with _stop_on_signals(), _client(scheduler, n_workers, threads_per_worker,
+                                             processes) as client:
+                address = str(client.scheduler.address)
+                futures = {}
+                for key, coords in pending:
+                    fut = client.submit(execute_case, study.run_case, coords, dict(study.settings),
+                                        dict(study.output_dims), dict(study.output_coords),
+                                        key=f"{study.name}-{key}", pure=False, retries=0)
+                    futures[fut] = (key, coords)
+                if report is not None:
+                    report(StudyProgress(study.name, study.n_cases, n_cached, 0, 0,
+                                         time.perf_counter() - start))
+                try:
+                    for fut in distributed.as_completed(list(futures)):
+                        key, coords = futures[fut]
+                        try:
+                            outcome = fut.result()
+                        except Exception as err:  # noqa: BLE001 - the worker died or the task was lost
+                            outcome = CaseOutcome(coords, {}, float("nan"),
+                                                  f"{type(err).__name__}: {err}",
+                                                  traceback.format_exc(), "")
+                        _store(study, cases_dir, key, outcome)
+                        n_done += 1
+                        n_failed += 0 if outcome.ok else 1
+                        if report is not None:
+                            report(StudyProgress(study.name, study.n_cases, n_cached, n_done,
+                                                 n_failed, time.perf_counter() - start))
+                        fut.release()
+                except BaseException:
+                    client.cancel(list(futures))
+                    raise
+        except KeyboardInterrupt as err:
+            raise StudyInterrupted(
+                f"{study.name}: interrupted ({err or 'SIGINT'}); {n_done} case(s) run and "
+                f"stored in {cases_dir} ({n_cached} stored before), {len(pending) - n_done} "
+                "not run: run it again to resume") from None
     dataset = gather(study, out)
     path = out / f"{study.name}.nc"
     write_netcdf(dataset, path)
