@@ -35,8 +35,9 @@ STATE_UNITS: tuple[str, str, str] = ("m/s", "1", "deg")
 STATUSES: tuple[str, str, str] = ("ok", "no-estimate", "at-bound")
 
 #: standard deviation, as a fraction of a component's bound range [-], from which a mean at
-#: that bound is ``"at-bound"`` rather than ``"ok"``
-AT_BOUND_STD_FRACTION = 0.1
+#: that bound is ``"at-bound"`` rather than ``"ok"``: ``1 / sqrt(12)``, the standard deviation
+#: of a uniform distribution over the range, i.e. the data say less than the bounds alone
+AT_BOUND_STD_FRACTION = 1.0 / math.sqrt(12.0)
 
 #: scalar diagnostics that :class:`HistoryRecorder` keeps per step (NaN where an estimator has none)
 HISTORY_DIAGNOSTICS: dict[str, tuple[str, str]] = {

@@ -212,10 +212,16 @@ def test_wind_direction_estimator_without_readings_is_no_estimate(case):
 
 
 def test_at_bound_with_a_large_std_is_not_credible():
-    assert at_bound_reason([30.0, 0.06], [3.0, 0.01], (0.5, 30.0), (0.001, 0.5))
-    assert not at_bound_reason([30.0, 0.06], [0.1, 0.01], (0.5, 30.0), (0.001, 0.5))
-    assert not at_bound_reason([29.0, 0.06], [3.0, 0.01], (0.5, 30.0), (0.001, 0.5))
-    assert "turbulence" in at_bound_reason([8.0, 0.5], [0.1, 0.06], (0.5, 30.0), (0.001, 0.5))
+    """At a bound with a std above that of a uniform distribution over the range (span /
+    sqrt(12)), or while the measurements contradict it."""
+    bounds = ((0.5, 30.0), (0.001, 0.5))
+    assert at_bound_reason([30.0, 0.06], [9.0, 0.01], *bounds)
+    assert not at_bound_reason([30.0, 0.06], [8.0, 0.01], *bounds)
+    assert at_bound_reason([30.0, 0.06], [0.1, 0.01], *bounds, misfit=True)
+    assert not at_bound_reason([29.0, 0.06], [9.0, 0.01], *bounds, misfit=True)
+    assert "turbulence" in at_bound_reason([8.0, 0.5], [0.1, 0.15], *bounds)
+    # the batch fit at the TI bound of the ROSCO test (std 0.078 of a 0.4 range) stays credible
+    assert not at_bound_reason([8.3, 0.4], [0.1, 0.078], (6.0, 10.0), (0.0, 0.4))
     with pytest.raises(InputError):
         Estimate(8.0, 0.06, 270.0, np.eye(3), status="maybe")
 
