@@ -284,6 +284,13 @@ class UpdateRecord:
         ``None`` for open loop.
     direction_readings_source
         ``"measured"`` or ``"synthetic"`` (``""`` for open loop).
+    held
+        ``True`` when the estimate was not credible (its status not ``"ok"``: no usable
+        measurement, or at a bound with a large standard deviation; see
+        :data:`robustwf.estimation.result.STATUSES`) and the set-points in force were held;
+        ``yaw_deg``/``pitch_deg`` are then the held targets and ``expected_power_W`` is NaN.
+    hold_reason
+        Why they were held (the estimate's status and reason); empty otherwise.
     """
 
     time_s: float
@@ -298,6 +305,8 @@ class UpdateRecord:
     extra: dict[str, Any] = field(default_factory=dict)
     direction_readings_deg: np.ndarray | None = None
     direction_readings_source: str = ""
+    held: bool = False
+    hold_reason: str = ""
 
 
 class WindFarmController:
@@ -420,6 +429,20 @@ class WindFarmController:
         self._readings = (readings, source)
         return readings
 
+    def _hold(self, t: float, est: Any, start: float) -> None:
+        """Keep the set-points in force (an estimate that is not credible) and record why."""
+        reason = f"{est.status}: {est.reason}"
+        self.updates.append(UpdateRecord(
+            time_s=t, wind_speed_m_s=float(est.wind_speed_m_s),
+            turbulence_intensity=float(est.turbulence_intensity),
+            wind_direction_deg=float(est.wind_direction_deg),
+            sigma_deg=self.settings.robust_sigma(self.n_turbines), yaw_deg=self._target.copy(),
+            pitch_deg=self._pitch.copy(), expected_power_W=float("nan"),
+            wall_s=time.perf_counter() - start, held=True, hold_reason=reason,
+            direction_readings_deg=None if self._readings is None else self._readings[0].copy(),
+            direction_readings_source="" if self._readings is None else self._readings[1]))
+        log.warning("t=%.0f s: set-points held, the estimate is not credible (%s)", t, reason)
+
     def _control_update(self, t: float) -> None:
         from robustwf.optimization import optimize_yaw
         from robustwf.optimization.scenarios import wind_direction_scenarios
@@ -437,6 +460,9 @@ class WindFarmController:
                 est.turbulence_intensity,
                 est.wind_direction_deg,
             )
+            if not est.credible:
+                self._hold(t, est, start)
+                return
         sigma = s.robust_sigma(self.n_turbines)
         inflow = Inflow(
             wind_speed=speed,

@@ -31,8 +31,13 @@ from numpy.typing import ArrayLike
 
 from robustwf.conventions import wrap_360
 from robustwf.errors import InputError
-from robustwf.estimation.base import Measurement, PowerModel, controller_settings
-from robustwf.estimation.result import Estimate, HistoryRecorder
+from robustwf.estimation.base import (
+    Measurement,
+    PowerModel,
+    controller_settings,
+    usable_powers,
+)
+from robustwf.estimation.result import Estimate, HistoryRecorder, at_bound_reason
 from robustwf.estimation.robust_ukf import RobustUKF, UpdateInfo, condition_covariance
 from robustwf.estimation.settings import UKFSettings, per_turbine
 from robustwf.estimation.wind_direction import WindDirectionFuser, circular_mean
@@ -151,7 +156,7 @@ class UKFEstimator:
             alpha=s.alpha, beta=s.beta, kappa=s.kappa, state_scale=self.max_std,
             covariance_floor=1e-12, covariance_ceiling=1.0, constrain=self._constrain,
             gate_sigma=s.gate_sigma, max_gated_fraction=s.max_gated_fraction,
-            sqrt_order=(2, 0, 1))
+            farm_gate_sigma=s.farm_gate_sigma, sqrt_order=(2, 0, 1))
         self.filter.x = self._constrain(self.initial_state)
         self.filter.P = condition_covariance(np.diag(self.initial_std**2), self.max_std, 1e-12, 1.0)
         self.filter.R = self.measurement_noise()
@@ -160,8 +165,12 @@ class UKFEstimator:
         self.time_s_: float | None = None
         self._block: list[Measurement] = []
         self.n_updates_ = 0
+        self.n_power_updates_ = 0
+        self._misfit = False
         self._direction_memory = 1.0
         self._state_memory = 0.0
+        self._n_down_weighted = 0
+        self.n_recoveries_ = 0
         self._last = self._make_estimate(0.0, {"iterations": 0})
 
     def _record_direction_memory(self, phi_prior: float, updated: bool) -> None:
@@ -195,9 +204,69 @@ class UKFEstimator:
         extra[:n_t, :n_t] = (factor - 1.0) * 2.0 * np.outer(b, b)
         return extra
 
+    def _at_bound(self) -> bool:
+        """Whether the mean wind speed or turbulence intensity sits at one of its bounds."""
+        s = self.settings
+        u, ti = self.filter.x[0], self.filter.x[1]
+        return bool(np.isclose(u, s.wind_speed_bounds, rtol=0.0, atol=1e-6).any()
+                    or np.isclose(ti, s.ti_bounds, rtol=0.0, atol=1e-9).any())
+
+    def _check_lost(self, info: UpdateInfo, powers: np.ndarray, variances: np.ndarray,
+                    yaw: np.ndarray, pitch: np.ndarray) -> bool:
+        """Count consecutive down-weighted power updates; re-initialise when the state is
+        lost (``recovery_steps`` of them, or one while at a bound). Returns whether it was."""
+        if not info.n_used:
+            return False
+        if info.weight >= 1.0:
+            self._n_down_weighted = 0
+            return False
+        self._n_down_weighted += 1
+        steps = self.settings.recovery_steps
+        if steps is None or (self._n_down_weighted < steps and not self._at_bound()):
+            return False
+        self._reinitialise(powers, variances, yaw, pitch)
+        return True
+
+    def _reinitialise(self, powers: np.ndarray, variances: np.ndarray, yaw: np.ndarray,
+                      pitch: np.ndarray) -> None:
+        """Restart ``U`` from a grid fit of ``powers`` [W] (weighted by ``1 / variances``
+        [W^2]) and ``I`` from the prior, both with the prior's standard deviations; the
+        direction and its variance are kept."""
+        s = self.settings
+        lo, hi = s.wind_speed_bounds
+        grid = np.linspace(lo, hi, int(np.ceil((hi - lo) / 0.05)) + 1)
+        ti = self.initial_state[1]
+        states = np.column_stack([grid, np.full(grid.size, ti),
+                                  np.full(grid.size, self.filter.x[2])])
+        predicted = self.power_model.powers(self._clip_states(states), yaw, pitch)
+        valid = np.isfinite(powers)
+        cost = np.sum((powers[valid] - predicted[:, valid])**2 / variances[valid], axis=1)
+        # a flat region (above rated) fits equally well: the candidate nearest the current mean
+        near = np.flatnonzero(cost <= np.nanmin(cost) + max(1.0, float(np.count_nonzero(valid))))
+        u = grid[near[np.argmin(np.abs(grid[near] - self.filter.x[0]))]]
+        x = self.filter.x.copy()
+        x[0], x[1] = u, ti
+        P = self.filter.P.copy()
+        P[:2, :] = 0.0
+        P[:, :2] = 0.0
+        P[0, 0], P[1, 1] = self.initial_std[0]**2, self.initial_std[1]**2
+        self.filter.x = self._constrain(x)
+        self.filter.P = condition_covariance(P, self.max_std, 1e-12, 1.0)
+        self._n_down_weighted = 0
+        self.n_recoveries_ += 1
+
     def _make_estimate(self, wall_s: float, diagnostics: dict[str, Any]) -> Estimate:
         x, P = self.filter.x, self.filter.P
-        return Estimate(x[0], x[1], x[2], P, diagnostics, wall_s, self.time_s_, self.name)
+        s = self.settings
+        if self.n_power_updates_ == 0:
+            status, reason = "no-estimate", ("no usable power measurement yet (finite, and "
+                                             "positive on at least one turbine): the prior")
+        else:
+            reason = at_bound_reason(x, np.sqrt(np.diag(P)), s.wind_speed_bounds, s.ti_bounds,
+                                     self._misfit)
+            status = "at-bound" if reason else "ok"
+        return Estimate(x[0], x[1], x[2], P, diagnostics, wall_s, self.time_s_, self.name,
+                        status, reason)
 
     def estimate(self) -> Estimate:
         """The current estimate (the prior before the first update)."""
@@ -284,6 +353,9 @@ class UKFEstimator:
         n_valid = np.count_nonzero(np.isfinite(powers), axis=0)
         sums = np.nansum(powers, axis=0)
         mean_powers = np.where(n_valid > 0, sums / np.maximum(n_valid, 1), np.nan)
+        powers_usable = usable_powers(mean_powers)
+        if not powers_usable:
+            mean_powers = np.full(n_t, np.nan)
         fused = None
         directions = [b.wind_directions_deg for b in block if b.wind_directions_deg is not None]
         if directions:
@@ -296,7 +368,8 @@ class UKFEstimator:
                 scale = np.sqrt(np.maximum(n_dir, 1)) if white else 1.0
                 fused = self.fuser.fuse(circular_mean(stacked, axis=0), std_scale=1.0 / scale)
 
-        diagnostics: dict[str, Any] = {"iterations": 0, "dt": 0.0, "n_samples": len(block)}
+        diagnostics: dict[str, Any] = {"iterations": 0, "dt": 0.0, "n_samples": len(block),
+                                       "powers_usable": powers_usable}
         if self.time_s_ is not None:
             dt = last.time_s - self.time_s_
             diagnostics["dt"] = dt
@@ -343,14 +416,21 @@ class UKFEstimator:
         if infos[-1].n_used:
             ratio = np.diag(self.filter.P)[:2] / np.maximum(power_prior, 1e-300)
             self._state_memory = float(np.clip(np.max(ratio), 0.0, 1.0))
+        weight = infos[-1].weight
+        recovered = self._check_lost(infos[-1], z[:n_t], np.diag(R)[:n_t], yaw, pitch)
         if info.n_used:
             self.n_updates_ += 1
+        if np.any(info.used[:n_t]):
+            self.n_power_updates_ += 1
+            gate = self.settings.farm_gate_sigma or 4.0
+            self._misfit = not recovered and bool(infos[-1].nis > gate**2 * infos[-1].n_used)
         diagnostics.update(
             iterations=sum(int(i.n_used > 0) for i in infos), innovation=info.innovation,
             innovation_std=info.innovation_std, used=info.used, gated=info.gated,
             gate_released=info.gate_released, nis=info.nis, n_used=info.n_used,
             n_rejected=int(np.count_nonzero(info.gated)),
-            n_evaluations=model.n_evaluations - before)
+            n_evaluations=model.n_evaluations - before, farm_weight=weight,
+            recovered=recovered)
         if fused is not None:
             diagnostics.update(fused_direction_deg=fused.wind_direction_deg,
                                fused_std_deg=fused.std_deg, direction_rejected=fused.rejected,
