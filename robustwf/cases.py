@@ -19,6 +19,7 @@ from robustwf.errors import ConfigError
 from robustwf.farm import Farm
 from robustwf.solver import Inflow
 from robustwf.turbine import Turbine, load_windio_turbine, nrel5mw
+from robustwf.turbine_library import library_turbine, load_turbine, turbine_names
 from robustwf.wake.models import WakeModel, get_model
 from robustwf.wake.params import WakeParams
 
@@ -74,10 +75,14 @@ class Case:
 
 
 def _turbine(spec: Any, where: Path | None) -> Turbine:
+    """The case's turbine: ``None`` (the NREL 5 MW), a library name or windIO file path, or a
+    mapping ``{type: <library name> | windio, file, rotor_diameter, hub_height}``."""
     if spec is None:
         return nrel5mw()
+    if isinstance(spec, str):
+        return load_turbine(spec, where)
     if not isinstance(spec, dict):
-        raise ConfigError("turbine", "a mapping", spec)
+        raise ConfigError("turbine", "a library name, a windIO file path or a mapping", spec)
     spec = dict(spec)
     kind = spec.pop("type", "nrel5mw")
     if kind == "nrel5mw":
@@ -94,7 +99,16 @@ def _turbine(spec: Any, where: Path | None) -> Turbine:
         if where is not None and not path.is_absolute():
             path = where.parent / path
         return load_windio_turbine(path)
-    raise ConfigError("turbine.type", "'nrel5mw' or 'windio'", kind)
+    if not isinstance(kind, str) or kind.lower() not in [n.lower() for n in turbine_names()]:
+        raise ConfigError("turbine.type", f"'nrel5mw', 'windio' or one of {turbine_names()}",
+                          kind)
+    unknown = set(spec) - {"rotor_diameter", "hub_height"}
+    if unknown:
+        raise ConfigError(
+            "turbine", "keys among ['type', 'rotor_diameter', 'hub_height']", sorted(unknown)
+        )
+    turbine = library_turbine(kind)
+    return turbine.replace(**{k: float(v) for k, v in spec.items()}) if spec else turbine
 
 
 def build_model(spec: Any) -> WakeModel:

@@ -18,6 +18,8 @@ width, x0 or TI rule moves waked powers by 1e-3 or more.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -26,6 +28,7 @@ pytest.importorskip("floris")
 from robustwf.farm import Farm  # noqa: E402
 from robustwf.solver import Controls, Inflow, RotorGrid, evaluate  # noqa: E402
 from robustwf.turbine import nrel5mw  # noqa: E402
+from robustwf.turbine_library import library_file, library_turbine, turbine_names  # noqa: E402
 from robustwf.wake import deficit, deflection, turbulence  # noqa: E402
 from robustwf.wake.params import parameter_set  # noqa: E402
 
@@ -49,12 +52,13 @@ def assert_same(ours, ref, *, check_states: bool = True) -> None:
                                    atol=1e-12, err_msg=name)
 
 
-def run_both(oracle, x, y, ws, wd, ti, yaw, *, inflow_kw=None, rotor_grid=None, pitch=0.0):
+def run_both(oracle, x, y, ws, wd, ti, yaw, *, inflow_kw=None, rotor_grid=None, pitch=0.0,
+             turbine=None):
     ws, wd, ti = (np.atleast_1d(np.asarray(v, float)) for v in (ws, wd, ti))
     ws, wd, ti = np.broadcast_arrays(ws, wd, ti)
     yaw = np.broadcast_to(np.asarray(yaw, float), (ws.size, len(x)))
     ref = oracle.run(x, y, ws, wd, ti, yaw)
-    ours = evaluate(Farm(x, y, nrel5mw()), Inflow(ws, wd, ti, **(inflow_kw or {})),
+    ours = evaluate(Farm(x, y, turbine or nrel5mw()), Inflow(ws, wd, ti, **(inflow_kw or {})),
                     Controls(yaw, pitch=pitch), model="floris-gauss", rotor_grid=rotor_grid)
     return ours, ref
 
@@ -153,6 +157,103 @@ def test_shear_reference_height_and_air_density(floris_factory):
     ours, ref = run_both(floris_factory(**flow), c["x"], c["y"], c["ws"], c["wd"], c["ti"],
                          c["yaw"], inflow_kw=dict(shear_exponent=0.2, reference_height=110.0,
                                                   air_density=1.1))
+    assert_same(ours, ref)
+
+
+# --- every turbine of the library ---------------------------------------------------------------
+
+#: library name -> FLORIS 4.7's turbine_type of the same turbine, or None where FLORIS has none
+#: (then FLORIS runs on a turbine definition built from the shipped windIO file's curves)
+FLORIS_TURBINES = {"nrel_5mw": "nrel_5MW", "iea_3.4mw": None, "iea_10mw": "iea_10MW",
+                   "iea_15mw": "iea_15MW", "iea_22mw": "iea_22MW", "dtu_10mw": None}
+_LIBRARY_ORACLES: dict = {}
+
+
+def floris_turbine(name: str):
+    """FLORIS's own library turbine, or a cosine-loss FLORIS turbine from the windIO file."""
+    if FLORIS_TURBINES[name] is not None:
+        return FLORIS_TURBINES[name]
+    import yaml
+
+    w = yaml.safe_load(library_file(name).read_text())
+    pc, cc = w["performance"]["power_curve"], w["performance"]["Ct_curve"]
+    assert pc["power_wind_speeds"] == cc["Ct_wind_speeds"]
+    return {
+        "turbine_type": name, "hub_height": w["hub_height"],
+        "rotor_diameter": w["rotor_diameter"], "TSR": 8.0, "operation_model": "cosine-loss",
+        "power_thrust_table": {
+            "ref_air_density": 1.225, "ref_tilt": 5.0, "cosine_loss_exponent_yaw": 1.88,
+            "cosine_loss_exponent_tilt": 1.88, "wind_speed": pc["power_wind_speeds"],
+            "power": [p / 1e3 for p in pc["power_values"]],
+            "thrust_coefficient": cc["Ct_values"]},
+    }
+
+
+def library_oracle(floris_factory, name: str, grid_points: int = 3):
+    """A copy of the floris-gauss oracle running library turbine ``name``, with the shear's
+    reference height at its hub (FLORIS's default is 90 m; ours is the hub height)."""
+    key = (name, grid_points)
+    if key not in _LIBRARY_ORACLES:
+        base = floris_factory(grid_points=grid_points)
+        oracle = copy.copy(base)
+        oracle.model = base.model.copy()
+        oracle.model.set(turbine_type=[floris_turbine(name)],
+                         reference_wind_height=library_turbine(name).hub_height)
+        _LIBRARY_ORACLES[key] = oracle
+    return _LIBRARY_ORACLES[key]
+
+
+def scaled(c: dict, turbine) -> dict:
+    """``random_case`` with the layout scaled from FLORIS's NREL 5-MW D to ``turbine``'s."""
+    k = turbine.rotor_diameter / D
+    return {**c, "x": c["x"] * k, "y": c["y"] * k}
+
+
+def test_every_library_turbine_has_an_oracle():
+    assert set(FLORIS_TURBINES) == set(turbine_names())
+
+
+@pytest.mark.parametrize("name", sorted(FLORIS_TURBINES))
+def test_library_turbine_curves_are_floris_curves(floris_factory, name):
+    """The FLORIS model really runs the turbine: hub height and diameter as shipped."""
+    oracle = library_oracle(floris_factory, name)
+    t = library_turbine(name)
+    farm = oracle.model.core.farm
+    np.testing.assert_allclose(farm.rotor_diameters, t.rotor_diameter)
+    np.testing.assert_allclose(farm.hub_heights, t.hub_height)
+
+
+@pytest.mark.parametrize("name", sorted(FLORIS_TURBINES))
+@pytest.mark.parametrize("seed", range(8))
+def test_library_turbine_random_layouts(floris_factory, name, seed):
+    t = library_turbine(name)
+    c = scaled(random_case(seed), t)
+    ours, ref = run_both(library_oracle(floris_factory, name), c["x"], c["y"], c["ws"], c["wd"],
+                         c["ti"], c["yaw"], turbine=t)
+    assert_same(ours, ref)
+
+
+@pytest.mark.parametrize("name", sorted(FLORIS_TURBINES))
+def test_library_turbine_row_over_the_whole_curve(floris_factory, name):
+    """Three turbines in a row at 5 D from below cut-in to beyond cut-out, aligned and yawed."""
+    t = library_turbine(name)
+    d = t.rotor_diameter
+    ws = np.array([2.0, 3.5, 5.0, 7.0, 8.0, 9.5, 11.0, 13.0, 18.0, 24.9, 26.0, 40.0])
+    yaw = np.zeros((ws.size, 3))
+    yaw[::2, 0] = 20.0
+    ours, ref = run_both(library_oracle(floris_factory, name), [0.0, 5 * d, 10 * d],
+                         [0.0, 0.3 * d, 0.0], ws, 270.0, 0.08, yaw, turbine=t)
+    assert_same(ours, ref)
+    assert np.any(ref.power[:, 1] < 0.9 * ref.power[:, 0])  # waked somewhere
+
+
+@pytest.mark.parametrize("name", ["iea_15mw", "dtu_10mw"])
+@pytest.mark.parametrize("n", [1, 2])
+def test_library_turbine_rotor_grids(floris_factory, name, n):
+    t = library_turbine(name)
+    c = scaled(random_case(7), t)
+    ours, ref = run_both(library_oracle(floris_factory, name, n), c["x"], c["y"], c["ws"],
+                         c["wd"], c["ti"], c["yaw"], rotor_grid=RotorGrid(n), turbine=t)
     assert_same(ours, ref)
 
 

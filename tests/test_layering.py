@@ -28,7 +28,8 @@ PACKAGE = ROOT / "robustwf"
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundation", ("robustwf", "robustwf.conventions", "robustwf.errors", "robustwf.io",
                     "robustwf.datafiles")),
-    ("physics", ("robustwf.wake", "robustwf.turbine", "robustwf.farm")),
+    ("physics", ("robustwf.wake", "robustwf.turbine", "robustwf.turbine_library",
+                 "robustwf.farm")),
     ("solver", ("robustwf.solver", "robustwf.flowfield")),
     ("cases and data", ("robustwf.cases", "robustwf.hifi")),
     ("estimation, optimization, calibration", ("robustwf.estimation", "robustwf.optimization",

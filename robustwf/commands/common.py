@@ -44,7 +44,9 @@ def add_farm_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--x", type=float_list, help="turbine x coordinates [m], comma-separated")
     g.add_argument("--y", type=float_list, help="turbine y coordinates [m], comma-separated")
     g.add_argument(
-        "--turbine", default="nrel5mw", help="turbine: 'nrel5mw' or a windIO turbine YAML file"
+        "--turbine",
+        help="turbine: a library name (nrel5mw, iea_3.4mw, iea_10mw, iea_15mw, iea_22mw, "
+        "dtu_10mw) or a windIO turbine YAML file (default: the case's, else nrel5mw)",
     )
     g.add_argument("--rotor-diameter", type=float, help="override the rotor diameter [m]")
     g.add_argument(
@@ -72,11 +74,10 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     from robustwf.cases import build_model, load_case
     from robustwf.farm import Farm, load_windio_farm
     from robustwf.solver import Inflow
-    from robustwf.turbine import load_windio_turbine, nrel5mw
+    from robustwf.turbine import nrel5mw
+    from robustwf.turbine_library import load_turbine
 
-    turbine = None
-    if args.turbine != "nrel5mw":
-        turbine = load_windio_turbine(Path(args.turbine))
+    turbine = None if args.turbine is None else load_turbine(args.turbine)
     sources = [args.case is not None, args.farm is not None, args.x is not None]
     if sum(sources) != 1:
         raise InputError(
