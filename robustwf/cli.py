@@ -35,6 +35,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                   "fit wake parameters to high-fidelity flow slices"),
     "validate": ("robustwf.commands.calibrate",
                  "compare parameter sets with a high-fidelity farm flow"),
+    "aep": ("robustwf.commands.aep",
+            "annual energy production over a wind rose, with and without wake steering"),
 }
 
 

@@ -1,0 +1,177 @@
+"""AEP over a wind rose: robustwf against FLORIS 4.7's ``get_farm_AEP`` (issue 18, item 2).
+
+Both sides compute the same AEP: robustwf's :func:`robustwf.aep.annual_energy` with
+``model="floris-gauss"`` and FLORIS 4.7 configured like ``tests/conftest.FlorisOracle``
+(``gauss`` velocity and deflection, ``crespo_hernandez`` turbulence, ``sosfs`` combination, GCH
+extras off, 3 x 3 rotor grid, shear 0.12 with the hub as reference height, air density 1.225),
+on the same :class:`floris.WindRose`. The script checks that the two AEPs agree to 1e-4 before
+it times them.
+
+Cases
+-----
+a. acc2019 layout (9 NREL 5-MW), a 12-sector x 4-speed rose (48 conditions);
+b. acc2019 layout, a 72-direction x 20-speed rose (1440 conditions);
+c. a 10 x 10 farm of IEA 15-MW turbines at 7 D, the 12 x 4 rose.
+
+What is timed. FLORIS: ``fm.set(wind_data=rose)``, ``fm.run()``, ``fm.get_farm_AEP()`` on a
+model whose layout is set. robustwf: ``annual_energy(farm, "floris-gauss", rose)`` from the
+:class:`~robustwf.aep.WindRose`, input checks included. Medians of ``--repeat`` calls after one
+warm-up call each.
+
+Run (from the repository root)::
+
+    python benchmarks/aep.py              # writes benchmarks/RESULTS_aep.md
+    python benchmarks/aep.py --no-write   # only prints
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import platform
+import shlex
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from robustwf.aep import WindRose, annual_energy
+from robustwf.cases import load_case
+from robustwf.farm import Farm
+from robustwf.turbine import nrel5mw
+from robustwf.turbine_library import library_turbine
+
+RESULTS = Path(__file__).with_name("RESULTS_aep.md")
+GOAL = 30.0  # required speed-up of robustwf over FLORIS [-]
+
+
+def rose_table(n_dir: int, speeds: np.ndarray, seed: int = 0):
+    """A rose with a westerly prevailing sector and Weibull-like speeds (seeded)."""
+    wd = np.arange(n_dir) * 360.0 / n_dir
+    sector = 1.0 + 1.5 * np.exp(-0.5 * ((wd - 260.0) / 40.0) ** 2)
+    weibull = (speeds / 9.0) ** 1.2 * np.exp(-((speeds / 9.0) ** 2.2))
+    freq = np.outer(sector, weibull) * np.random.default_rng(seed).uniform(0.9, 1.1,
+                                                                           (n_dir, speeds.size))
+    ti = np.full(freq.shape, 0.07)
+    return wd, speeds, ti, freq
+
+
+def floris_model(farm: Farm, turbine_type: str):
+    from floris import FlorisModel
+
+    d = FlorisModel("defaults").core.as_dict()
+    d["wake"]["model_strings"] = {"velocity_model": "gauss", "deflection_model": "gauss",
+                                  "turbulence_model": "crespo_hernandez",
+                                  "combination_model": "sosfs"}
+    for key in ("enable_secondary_steering", "enable_yaw_added_recovery",
+                "enable_transverse_velocities", "enable_active_wake_mixing"):
+        d["wake"][key] = False
+    d["solver"]["turbine_grid_points"] = 3
+    fm = FlorisModel(d)
+    fm.set(layout_x=farm.x, layout_y=farm.y, turbine_type=[turbine_type],
+           reference_wind_height=farm.turbine.hub_height)
+    return fm
+
+
+def median_time(fn, repeat: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def run_case(label: str, farm: Farm, turbine_type: str, table, repeat: int) -> dict:
+    from floris import WindRose as FlorisRose
+
+    fm = floris_model(farm, turbine_type)
+    f_rose = FlorisRose(*table)
+    rose = WindRose.from_floris(f_rose)
+
+    def floris_aep() -> float:
+        fm.set(wind_data=f_rose)
+        fm.run()
+        return fm.get_farm_AEP()
+
+    def ours_aep() -> float:
+        return annual_energy(farm, "floris-gauss", rose).aep
+
+    ref, ours = floris_aep(), ours_aep()
+    rel = abs(ours / ref - 1.0)
+    if rel > 1e-4:
+        raise SystemExit(f"{label}: AEP differs from FLORIS's by {rel:.2e} (> 1e-4)")
+    t_floris, t_ours = median_time(floris_aep, repeat), median_time(ours_aep, repeat)
+    return {"label": label, "conditions": rose.n_conditions, "turbines": farm.n_turbines,
+            "aep_GWh": ours / 1e9, "rel": rel, "floris": t_floris, "ours": t_ours,
+            "ratio": t_floris / t_ours}
+
+
+def fmt_time(seconds: float) -> str:
+    return f"{seconds * 1e3:.2f} ms" if seconds >= 1e-3 else f"{seconds * 1e6:.1f} us"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=7, help="timed calls per side")
+    parser.add_argument("--no-write", action="store_true", help="only print")
+    parser.add_argument("--output", type=Path, default=RESULTS, help="results file")
+    args = parser.parse_args(argv)
+    import floris
+
+    acc = load_case("acc2019").farm
+    acc = Farm(acc.x, acc.y, nrel5mw())
+    iea = library_turbine("iea_15mw")
+    big = Farm.grid(10, 10, 7 * iea.rotor_diameter, 7 * iea.rotor_diameter, iea)
+    small_rose = rose_table(12, np.array([6.0, 8.0, 10.0, 12.0]))
+    large_rose = rose_table(72, np.arange(4.0, 24.0))
+    rows = [
+        run_case("a. acc2019 (9 x NREL 5 MW), 12 x 4 rose", acc, "nrel_5MW", small_rose,
+                 args.repeat),
+        run_case("b. acc2019 (9 x NREL 5 MW), 72 x 20 rose", acc, "nrel_5MW", large_rose,
+                 args.repeat),
+        run_case("c. 10 x 10 IEA 15 MW at 7 D, 12 x 4 rose", big, "iea_15MW", small_rose,
+                 args.repeat),
+    ]
+    given = shlex.join(sys.argv[1:] if argv is None else argv)
+    command = f"python benchmarks/aep.py {given}".strip()
+    load = " ".join(f"{v:.2f}" for v in os.getloadavg())
+    lines = [
+        "# AEP over a wind rose: robustwf against FLORIS 4.7",
+        "",
+        f"- date: {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC",
+        f"- nproc: {os.cpu_count()}",
+        f"- cpu: {platform.processor() or platform.machine()}",
+        f"- python: {platform.python_version()}",
+        f"- numpy: {np.__version__}",
+        f"- floris: {floris.__version__}",
+        f"- load average at the end (1, 5, 15 min): {load}",
+        f"- command: `{command}`",
+        "",
+        "Times are medians per AEP (all conditions of the rose) on the machine above; ratio = "
+        "FLORIS time / robustwf time. FLORIS: `set(wind_data)` + `run()` + `get_farm_AEP()`; "
+        "robustwf: `annual_energy(farm, \"floris-gauss\", rose)`. The AEPs agree to the "
+        "relative difference shown before anything is timed.",
+        "",
+        "| case | conditions | AEP [GWh] | rel. difference to FLORIS | FLORIS time | "
+        "robustwf time | ratio | goal | met? |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|:---:|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['label']} | {r['conditions']} | {r['aep_GWh']:.3f} | "
+                     f"{r['rel']:.1e} | {fmt_time(r['floris'])} | {fmt_time(r['ours'])} | "
+                     f"{r['ratio']:.1f}x | >= {GOAL:.0f}x | "
+                     f"{'yes' if r['ratio'] >= GOAL else 'no'} |")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if not args.no_write:
+        args.output.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
