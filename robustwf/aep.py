@@ -15,9 +15,10 @@ frequencies of occurrence, normalised to sum to one. It is read from
 
 :func:`annual_energy` evaluates the farm in all conditions in one batched call and returns
 ``AEP = hours_per_year * sum_c f_c P_c`` [Wh], FLORIS's ``get_farm_AEP``. With
-``steering=True`` the yaw is optimised per condition (:func:`steering_yaw`: the fast solver of
-:func:`robustwf.optimization.optimize_yaw`, optionally robust to a wind-direction uncertainty
-``sigma``), and the result holds both AEPs and the gain.
+``steering=True`` the yaw is optimised per condition (:func:`robustwf.lut.steering_yaw`: a
+serial refine batched over all conditions, or the fast solver of
+:func:`robustwf.optimization.optimize_yaw` per condition; optionally robust to a wind-direction
+uncertainty ``sigma``), and the result holds both AEPs and the gain.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from numpy.typing import ArrayLike
 
 from robustwf.errors import ConfigError, InputError, check_positive
 from robustwf.farm import Farm
+from robustwf.lut import steering_yaw
 from robustwf.solver import Controls, Inflow, RotorGrid, evaluate
 from robustwf.wake.models import WakeModel, get_model
 
@@ -42,7 +44,6 @@ __all__ = [
     "load_wind_rose",
     "AEPResult",
     "annual_energy",
-    "steering_yaw",
     "HOURS_PER_YEAR",
 ]
 
@@ -429,100 +430,6 @@ class AEPResult:
                 "wall_time_s": self.wall_time, **self.info}
 
 
-def _solve_chunk(farm: Farm, model_spec: tuple[str, Any], conditions: np.ndarray,
-                 base: Inflow, sigma: float, n_points: int, bounds: Any,
-                 rotor_grid: RotorGrid | None, options: dict[str, Any] | None) -> np.ndarray:
-    """Optimal yaw (K, T) [deg] of K conditions (K, 3: speed, direction, TI), one
-    :func:`~robustwf.optimization.optimize_yaw` each (top level: it runs on workers, which
-    rebuild the model from its name and parameters, as models do not pickle)."""
-    from robustwf.optimization import optimize_yaw, wind_direction_scenarios
-
-    model = get_model(*model_spec)
-    out = np.zeros((len(conditions), farm.n_turbines))
-    for i, (ws, wd, ti) in enumerate(conditions):
-        inflow = replace(base, wind_speed=float(ws), wind_direction=float(wd),
-                         turbulence_intensity=float(ti))
-        sc = wind_direction_scenarios(inflow, sigma, n_points) if sigma > 0 else inflow
-        res = optimize_yaw(farm, model, sc, bounds=bounds, rotor_grid=rotor_grid,
-                           options=options)
-        out[i] = res.yaw if res.gain > 0 else 0.0
-    return out
-
-
-def steering_yaw(
-    farm: Farm,
-    model: str | WakeModel | None,
-    wind_speed: ArrayLike,
-    wind_direction: ArrayLike,
-    turbulence_intensity: ArrayLike,
-    *,
-    base: Inflow | None = None,
-    sigma: float = 0.0,
-    n_points: int = 5,
-    bounds: ArrayLike = (-25.0, 25.0),
-    rotor_grid: RotorGrid | None = None,
-    options: dict[str, Any] | None = None,
-    executor: Any = None,
-    chunk: int = 8,
-) -> np.ndarray:
-    """The yaw that maximises the (expected) farm power in each of C conditions.
-
-    Each condition is one :func:`~robustwf.optimization.optimize_yaw` problem (the fast
-    solver, its batched sweep and polish), deterministic for ``sigma == 0`` and otherwise over
-    ``n_points`` wind-direction scenarios of standard deviation ``sigma`` (the robust yaw of the
-    2019 tutorial). A condition whose optimum gains nothing keeps zero yaw. Conditions go to
-    ``executor`` in chunks.
-
-    Parameters
-    ----------
-    farm
-        Layout and turbine.
-    model
-        Wake model or its name.
-    wind_speed, wind_direction, turbulence_intensity
-        The conditions [m/s], [deg], [-], (C,) each (scalars broadcast).
-    base
-        Air density, shear and reference height of every condition (default :class:`Inflow`'s).
-    sigma
-        Standard deviation of the wind direction [deg] (0: deterministic).
-    n_points
-        Wind-direction scenarios per condition when ``sigma > 0``.
-    bounds
-        Yaw bounds [deg].
-    rotor_grid
-        Rotor points of the solver.
-    options
-        Settings of the fast solver (:class:`~robustwf.optimization.FastSolverSettings`).
-    executor
-        ``None`` (solve here), or anything with ``submit(fn, *args)`` returning futures with
-        ``result()``: a :class:`concurrent.futures.ProcessPoolExecutor` or a
-        ``dask.distributed.Client``.
-    chunk
-        Conditions per submitted task.
-
-    Returns
-    -------
-    numpy.ndarray
-        Yaw misalignment [deg], (C, T).
-    """
-    model = get_model(model)
-    base = base or Inflow()
-    ws, wd, ti = (np.asarray(a, dtype=float) for a in np.broadcast_arrays(
-        np.atleast_1d(wind_speed), np.atleast_1d(wind_direction),
-        np.atleast_1d(turbulence_intensity)))
-    conditions = np.column_stack([ws, wd, ti])
-    chunk = max(int(chunk), 1)
-    pieces = [conditions[i:i + chunk] for i in range(0, len(conditions), chunk)]
-    args = (base, float(sigma), int(n_points), bounds, rotor_grid, options)
-    spec = (model.name, model.params)
-    if executor is None:
-        parts = [_solve_chunk(farm, spec, p, *args) for p in pieces]
-    else:
-        futures = [executor.submit(_solve_chunk, farm, spec, p, *args) for p in pieces]
-        parts = [f.result() for f in futures]
-    return np.concatenate(parts) if parts else np.zeros((0, farm.n_turbines))
-
-
 def annual_energy(
     farm: Farm,
     model: str | WakeModel | None,
@@ -546,7 +453,7 @@ def annual_energy(
     rose
         The wind conditions (:func:`load_wind_rose` reads files and mappings).
     steering
-        Optimise the yaw per condition (:func:`steering_yaw`).
+        Optimise the yaw per condition (:func:`robustwf.lut.steering_yaw`).
     yaw
         Given yaw per condition [deg], (C, T) or (T,), instead of optimising it.
     base
@@ -557,7 +464,8 @@ def annual_energy(
     hours_per_year
         Hours per year [h].
     **steering_options
-        Keyword arguments of :func:`steering_yaw` (``sigma``, ``bounds``, ``executor``, ...).
+        Keyword arguments of :func:`robustwf.lut.steering_yaw` (``method``, ``sigma``,
+        ``bounds``, ``executor``, ...).
 
     Returns
     -------

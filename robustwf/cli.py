@@ -37,6 +37,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                  "compare parameter sets with a high-fidelity farm flow"),
     "aep": ("robustwf.commands.aep",
             "annual energy production over a wind rose, with and without wake steering"),
+    "lut": ("robustwf.commands.lut",
+            "build a robust wake-steering yaw lookup table over direction, speed and TI"),
 }
 
 

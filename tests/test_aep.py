@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 import yaml
 
-from robustwf.aep import HOURS_PER_YEAR, WindRose, annual_energy, load_wind_rose, steering_yaw
+from robustwf.aep import HOURS_PER_YEAR, WindRose, annual_energy, load_wind_rose
 from robustwf.cli import main
 from robustwf.errors import ConfigError, InputError
 from robustwf.farm import Farm
+from robustwf.lut import steering_yaw
 from robustwf.solver import Inflow
 from robustwf.turbine import nrel5mw, power
 from robustwf.turbine_library import library_turbine
