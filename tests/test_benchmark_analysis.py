@@ -39,12 +39,14 @@ def test_controlled_stretch_and_ti_share():
     est = np.full((4, 3, 3), np.nan)
     est[2] = 0.06 + np.array([[0.0, 0.01, 0.05], [0.02, -0.029, 0.0], [0.1, 0.0, 0.0]])
     est[3] = 0.2
+    est[1] = 0.06  # open loop's fixed TI, not an estimate
     out = benchmark.analyse(_gathered(est))
     assert float(out["true_turbulence_intensity"]) == pytest.approx(0.06)
     share = out["ti_within_band"]
     assert float(share.sel(controller="closed-loop")) == pytest.approx(7 / 9)
     assert float(share.sel(controller="robust")) == 0.0
     assert np.isnan(float(share.sel(controller="greedy")))
+    assert np.isnan(float(share.sel(controller="open-loop")))
     gain = out["gain_mean_pct"].sel(controller="robust", window="900-1800")
     assert float(gain) == pytest.approx(5.0)
     paper = out["paper_power_W"].sel(controller="greedy", window="900-1800")

@@ -50,6 +50,8 @@ _PERIOD_S = 600.0
 CONTROLLED_WINDOW = (900.0, 1800.0)
 #: half-width of the turbulence-intensity accuracy band [-] (3 points)
 TI_BAND = 0.03
+#: the variants that estimate the ambient state (open loop uses its fixed, wrong one)
+ESTIMATING = ("closed-loop", "robust")
 
 
 def run_case(controller: str, seed: int, *, case: str, emulator: dict[str, Any],
@@ -136,8 +138,9 @@ def analyse(ds: xr.Dataset) -> xr.Dataset:
         ``gain_pct`` (controller, seed, window) and ``gain_mean_pct``, ``gain_ci_low_pct``,
         ``gain_ci_high_pct`` (controller, window); ``ti_within_band`` (controller): the
         fraction of updates over all seeds whose TI estimate is within :data:`TI_BAND` of the
-        plant's true ambient TI (``true_turbulence_intensity``); ``paper_power_W`` and
-        ``paper_gain_pct`` (controller, window) where the windows are the paper's.
+        plant's true ambient TI (``true_turbulence_intensity``; NaN for the variants that do
+        not estimate); ``paper_power_W`` and ``paper_gain_pct`` (controller, window) where the
+        windows are the paper's.
     """
 
     p = ds["window_power_W"]
@@ -158,7 +161,9 @@ def analyse(ds: xr.Dataset) -> xr.Dataset:
     est = ds["est_turbulence_intensity"]
     n_est = est.count(("seed", "update"))
     within = (np.abs(est - true_ti) <= TI_BAND + 1e-12).sum(("seed", "update"))
-    out["ti_within_band"] = (within / n_est.where(n_est > 0)).assign_attrs(
+    estimating = xr.DataArray([c in ESTIMATING for c in ds["controller"].values],
+                              coords={"controller": ds["controller"]})
+    out["ti_within_band"] = (within / n_est.where((n_est > 0) & estimating)).assign_attrs(
         units="1", band=TI_BAND)
     out["true_turbulence_intensity"] = xr.DataArray(true_ti, attrs={"units": "1"})
     paper = _paper_table(list(ds["window"].values), list(ds["controller"].values))
