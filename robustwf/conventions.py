@@ -34,7 +34,10 @@ ROSCO / OpenFAST frame
     ``NacHeading + NacVane + ZMQ_YawOffset``: in steady state the nacelle yaw minus the flow
     angle, counter-clockwise, equals the offset, which is FLORIS's yaw (rotor counter-clockwise
     of the wind). So ``ZMQ_YawOffset = +gamma`` (:data:`ROSCO_YAW_OFFSET_SIGN`), relative to
-    each turbine's own measured wind direction.
+    each turbine's own measured wind direction. A compass heading ``H`` is reached from a
+    reading ``phi_k`` (``270 - (NacHeading + NacVane)``) with ``ZMQ_YawOffset = phi_k - H``
+    (:func:`rosco_yaw_offset_from_heading`), which is how the ROSCO server's heading-referenced
+    mode sends SOWFA's absolute setpoint.
 The paper / FLORISSE_M frames
     The paper's yaw has FLORIS's sign (``gamma_paper = gamma``): its controller sent the compass
     setpoint ``270 - gamma``, which is the heading relation above. Its wind direction ``phi`` is
@@ -70,6 +73,7 @@ __all__ = [
     "paper_wind_direction",
     "ROSCO_YAW_OFFSET_SIGN",
     "rosco_yaw_offset_from_yaw",
+    "rosco_yaw_offset_from_heading",
     "yaw_from_rosco_yaw_offset",
     "wind_direction_from_rosco",
     "heading_from_rosco",
@@ -265,6 +269,24 @@ def yaw_from_rosco_yaw_offset(offset: ArrayLike) -> np.ndarray:
         ``ZMQ_YawOffset`` [deg], OpenFAST sign.
     """
     return ROSCO_YAW_OFFSET_SIGN * np.asarray(offset, dtype=float)
+
+
+def rosco_yaw_offset_from_heading(heading: ArrayLike, reading: ArrayLike) -> np.ndarray:
+    """ROSCO's ``ZMQ_YawOffset`` [deg] that turns a nacelle to a compass ``heading``.
+
+    ROSCO steers to its wind direction reading turned by the offset: the offset is the yaw
+    misalignment of ``heading`` in the wind direction ``reading``,
+    ``ROSCO_YAW_OFFSET_SIGN * (reading - heading)`` in [-180, 180).
+
+    Parameters
+    ----------
+    heading
+        Target nacelle heading [deg, compass: the way the rotor faces].
+    reading
+        The turbine's wind direction reading [deg, meteorological]
+        (:func:`wind_direction_from_rosco` of its ``NacHeading`` and ``NacVane``).
+    """
+    return rosco_yaw_offset_from_yaw(yaw_from_heading(heading, reading))
 
 
 def wind_direction_from_rosco(nacelle_heading: ArrayLike, nacelle_vane: ArrayLike) -> np.ndarray:

@@ -14,11 +14,15 @@ What :class:`RoscoTurbineClient` imitates, per call (ROSCO fc11f43):
 
 Unlike ROSCO it does not block forever: a receive waits at most ``timeout_s`` and then raises
 :class:`~robustwf.errors.LinkError`. :class:`RoscoStandIn` drives N turbines one call each per
-step, the interface a plant driver uses (like :class:`~robustwf.link.sowfa_standin.SowfaStandIn`).
+step, the interface a plant driver uses (like :class:`~robustwf.link.sowfa_standin.SowfaStandIn`):
+one after another (a FAST.Farm without OpenMP), or with ``concurrent=True`` all at the same time,
+as FAST.Farm's OpenMP threads or AMR-Wind's ranks call (every call still a connection of its
+own: all N connect and send, then all N receive and close).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from types import TracebackType
 from typing import Self
@@ -35,9 +39,44 @@ from robustwf.link.rosco_protocol import (
     parse_rosco_reply,
 )
 
-__all__ = ["RoscoStandIn", "RoscoTurbineClient"]
+__all__ = ["RoscoCall", "RoscoStandIn", "RoscoTurbineClient"]
 
 _N_MEASUREMENTS = len(ROSCO_MEASUREMENT_FIELDS)
+
+
+class RoscoCall:
+    """One open ROSCO call: its own context and REQ socket, connected (``zmq_client.c``'s).
+
+    Parameters
+    ----------
+    connect_to
+        The endpoint to connect to (with a source address, if any).
+    timeout_s
+        Send and receive timeout [s].
+
+    Raises
+    ------
+    LinkError
+        If the socket cannot connect.
+    """
+
+    __slots__ = ("context", "socket")
+
+    def __init__(self, connect_to: str, timeout_s: float):
+        self.context = zmq.Context()
+        self.socket = self.context.socket(zmq.REQ)
+        self.socket.linger = 0
+        self.socket.rcvtimeo = self.socket.sndtimeo = int(timeout_s * 1000)
+        try:
+            self.socket.connect(connect_to)
+        except zmq.ZMQError as err:
+            self.close()
+            raise LinkError(f"cannot talk to {connect_to!r}: {err}") from err
+
+    def close(self) -> None:
+        """Close the socket and destroy the context, as ROSCO does after every call."""
+        self.socket.close(linger=0)
+        self.context.term()
 
 
 class RoscoTurbineClient:
@@ -124,26 +163,65 @@ class RoscoTurbineClient:
         LinkError
             If the connection fails or no reply arrives within ``timeout_s``.
         """
-        context = zmq.Context()
+        call = self.start_call(payload)
         try:
-            sock = context.socket(zmq.REQ)
-            sock.linger = 0
-            sock.rcvtimeo = sock.sndtimeo = int(self.timeout_s * 1000)
-            try:
-                sock.connect(self._connect_to)
-                sock.send(payload)
-                reply = sock.recv()
-            except zmq.Again:
-                raise LinkError(
-                    f"no reply from {self.address} within {self.timeout_s:g} s "
-                    "(ROSCO would hang here forever)"
-                ) from None
-            except zmq.ZMQError as err:
-                raise LinkError(f"cannot talk to {self._connect_to!r}: {err}") from err
-            finally:
-                sock.close(linger=0)
+            return self.finish_call(call)
         finally:
-            context.term()
+            call.close()
+
+    def start_call(self, payload: bytes) -> RoscoCall:
+        """The first half of a call: a fresh context and REQ socket, connected, ``payload`` sent.
+
+        Parameters
+        ----------
+        payload
+            The request bytes.
+
+        Returns
+        -------
+        RoscoCall
+            The open call; :meth:`finish_call` receives its reply (close it in any case).
+
+        Raises
+        ------
+        LinkError
+            If the connection or the send fails.
+        """
+        call = RoscoCall(self._connect_to, self.timeout_s)
+        try:
+            call.socket.send(payload)
+        except zmq.Again:
+            call.close()
+            raise LinkError(
+                f"cannot send to {self.address} within {self.timeout_s:g} s"
+            ) from None
+        except zmq.ZMQError as err:
+            call.close()
+            raise LinkError(f"cannot talk to {self._connect_to!r}: {err}") from err
+        return call
+
+    def finish_call(self, call: RoscoCall) -> bytes:
+        """The second half of a call: wait at most ``timeout_s`` for the reply; return it raw.
+
+        Parameters
+        ----------
+        call
+            What :meth:`start_call` returned (still open; the caller closes it).
+
+        Raises
+        ------
+        LinkError
+            If no reply arrives within ``timeout_s``.
+        """
+        try:
+            reply = call.socket.recv()
+        except zmq.Again:
+            raise LinkError(
+                f"no reply from {self.address} within {self.timeout_s:g} s "
+                "(ROSCO would hang here forever)"
+            ) from None
+        except zmq.ZMQError as err:
+            raise LinkError(f"cannot talk to {self._connect_to!r}: {err}") from err
         self.last_reply = reply
         return reply
 
@@ -211,6 +289,9 @@ class RoscoStandIn:
         Longest wait for each reply [s].
     seed
         Seed of the stale receive-buffer bytes (turbine ``k`` uses ``seed + k``).
+    concurrent
+        Whether the N calls of a step are made at the same time (all connect and send, then
+        all receive), as FAST.Farm's OpenMP threads make them; default one after another.
 
     Examples
     --------
@@ -227,11 +308,16 @@ class RoscoStandIn:
         turbine_ids: Sequence[int] | None = None,
         timeout_s: float = 10.0,
         seed: int = 0,
+        concurrent: bool = False,
     ):
         if isinstance(n_turbines, bool) or not isinstance(n_turbines, (int, np.integer)):
             raise InputError("n_turbines", "a positive integer", n_turbines)
         if n_turbines < 1:
             raise InputError("n_turbines", "a positive integer", n_turbines)
+        if not isinstance(concurrent, bool):
+            raise InputError("concurrent", "True or False", concurrent)
+        self.concurrent = concurrent
+        self.timeout_s = float(timeout_s)
         ids = tuple(range(1, n_turbines + 1)) if turbine_ids is None else tuple(turbine_ids)
         if len(ids) != n_turbines:
             raise InputError("turbine_ids", f"{n_turbines} ZMQ_IDs", turbine_ids)
@@ -288,12 +374,50 @@ class RoscoStandIn:
                 "measurements_t14", f"shape ({self.n_turbines}, {_N_MEASUREMENTS})", values.shape
             )
         out = np.empty((self.n_turbines, 8))
-        for k, turbine in enumerate(self.turbines):
-            out[k] = turbine.call(status, time_s, values[k])
+        if self.concurrent:
+            self._step_concurrently(status, time_s, values, out)
+        else:
+            for k, turbine in enumerate(self.turbines):
+                out[k] = turbine.call(status, time_s, values[k])
         self._status = 1
         self.n_exchanges += 1
         self.latest_t8 = out
         return out
+
+    def _step_concurrently(
+        self, status: int, time_s: float, values: np.ndarray, out: np.ndarray
+    ) -> None:
+        payloads = [
+            turbine.format_request(status, time_s, values[k])
+            for k, turbine in enumerate(self.turbines)
+        ]
+        calls: list[RoscoCall] = []
+        try:
+            for turbine, payload in zip(self.turbines, payloads, strict=True):
+                calls.append(turbine.start_call(payload))
+            poller = zmq.Poller()
+            for call in calls:
+                poller.register(call.socket, zmq.POLLIN)
+            pending = {call.socket: k for k, call in enumerate(calls)}
+            deadline = time.monotonic() + self.timeout_s
+            while pending:
+                left_ms = int((deadline - time.monotonic()) * 1000)
+                ready = dict(poller.poll(max(left_ms, 0))) if left_ms > 0 else {}
+                if not ready:
+                    ids = sorted(self.turbines[k].zmq_id for k in pending.values())
+                    raise LinkError(
+                        f"no reply from {self.address} within {self.timeout_s:g} s for "
+                        f"ZMQ_IDs {ids} (ROSCO would hang here forever)"
+                    )
+                for sock in ready:
+                    k = pending.pop(sock)
+                    poller.unregister(sock)
+                    turbine = self.turbines[k]
+                    out[k] = turbine.read_reply(turbine.finish_call(calls[k]))
+                    turbine.n_calls += 1
+        finally:
+            for call in calls:
+                call.close()
 
     def close(self) -> None:
         """Nothing stays open between calls; further exchanges are refused."""

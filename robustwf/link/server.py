@@ -379,7 +379,7 @@ class LinkServer:
         self._context = zmq.Context()
         self._auth = None
         self._monitor: zmq.Socket | None = None
-        self._socket = self._context.socket(zmq.REP)
+        self._socket = self._context.socket(self._socket_type)
         try:
             self._socket.linger = 0
             self._socket.setsockopt(zmq.MAXMSGSIZE, self.max_message_bytes)
@@ -433,6 +433,8 @@ class LinkServer:
     _per_turbine_records = False
     #: Log level of connection and disconnection events.
     _connection_log_level = logging.INFO
+    #: ZeroMQ socket type served on (ROSCO's server: ``ROUTER``, to answer out of order).
+    _socket_type = zmq.REP
 
     # ------------------------------------------------------------------ public API
     @property
@@ -539,7 +541,7 @@ class LinkServer:
             if self._stop.is_set():
                 return "stopped"
             try:
-                ready = dict(poller.poll(poll_ms))
+                ready = dict(poller.poll(self._poll_ms(poll_ms)))
             except zmq.ZMQError as err:
                 if err.errno == zmq.EINTR:
                     continue
@@ -547,6 +549,7 @@ class LinkServer:
                 self._stats.n_internal_errors += 1
                 time.sleep(self.poll_interval_s)
                 continue
+            self._after_poll()
             if self._monitor in ready:
                 self._drain_monitor()
             if self._socket in ready:
@@ -851,6 +854,13 @@ class LinkServer:
     def _fallback_reply(self) -> bytes:
         """The reply when handling a request failed unexpectedly."""
         return self._held.reply
+
+    def _poll_ms(self, poll_ms: int) -> int:
+        """How long [ms] the loop's next poll may wait (at most ``poll_ms``)."""
+        return poll_ms
+
+    def _after_poll(self) -> None:
+        """Called after every poll of the loop (ROSCO: replies whose budget ran out go out)."""
 
     # ------------------------------------------------------------------ helpers
     def _make_held(self, setpoints: Any) -> _Held:

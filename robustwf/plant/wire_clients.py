@@ -180,11 +180,15 @@ class RoscoWire:
     degrees; both act from the next step on. The run's last step is ROSCO's last call
     (``iStatus`` -1), which ends the server's run (``all_finished``).
 
-    Timing against the SOWFA wire: the server completes a step, and runs the controller, when
-    the last turbine of the step calls; the turbines that called before it get the set-points
-    of the step before (zero-order hold), one plant step later than over SOWFA. And the offset
-    is relative to each turbine's own reading, so a nacelle follows its wind direction, where
-    SOWFA's compass heading holds it against the controller's reference direction.
+    The N calls of a step are made at the same time (:class:`~robustwf.link.rosco_standin.
+    RoscoStandIn` with ``concurrent=True``, as FAST.Farm's OpenMP threads make them), each on a
+    connection of its own. Against the server of ``robustwf run --link rosco``
+    (:class:`~robustwf.link.rosco_server.LockstepRoscoServer`: replies held until the step is
+    complete, offsets that turn each nacelle to the controller's absolute heading) the plant
+    gets SOWFA's set-points at SOWFA's steps. Against a plain
+    :class:`~robustwf.link.rosco_server.RoscoServer` (answers at once, offsets relative to each
+    turbine's reading) the turbines whose calls arrive before the last of a step get the
+    set-points of the step before, and a nacelle follows its own wind direction.
 
     Parameters
     ----------
@@ -219,7 +223,9 @@ class RoscoWire:
                 isinstance(value, (int, float)) and np.isfinite(value) and value > 0
             ):
                 raise InputError(name, "a positive number", value)
-        self.rosco = RoscoStandIn(address, n_turbines, timeout_s=timeout_s, seed=seed)
+        self.rosco = RoscoStandIn(
+            address, n_turbines, timeout_s=timeout_s, seed=seed, concurrent=True
+        )
         self.n_turbines = int(n_turbines)
         self.rotor_radius_m = float(rotor_radius_m)
         self.air_density = float(air_density)

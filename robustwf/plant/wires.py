@@ -12,7 +12,8 @@ process. The clients are in :mod:`robustwf.plant.wire_clients`.
     against :class:`~robustwf.link.server.LinkServer`: one request per step.
 ``rosco``
     One ROSCO per turbine (:func:`robustwf.plant.wire_clients.rosco_client`) against
-    :class:`~robustwf.link.rosco_server.RoscoServer`: one call per turbine and step.
+    :class:`~robustwf.link.rosco_server.LockstepRoscoServer`: one call per turbine and step,
+    answered when the step is complete, with absolute headings (SOWFA's set-points).
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ WIRES: dict[str, WireEntry] = {
     ),
     "rosco": WireEntry(
         "rosco",
-        server="robustwf.link.rosco_server:RoscoServer",
+        server="robustwf.link.rosco_server:LockstepRoscoServer",
         connect="robustwf.plant.wire_clients:rosco_client",
         per_turbine_calls=True,
         summary="ROSCO's wire (FAST.Farm, OpenFAST: one call per turbine and step)",

@@ -1,6 +1,9 @@
 """One plant, two wires: the plant emulator in closed loop over SOWFA's and ROSCO's wire.
 
-Over real loopback sockets, the same seed and controller. What must agree, and how closely:
+Over real loopback sockets, the same seed and controller; ``--link rosco`` serves with
+:class:`~robustwf.link.rosco_server.LockstepRoscoServer` (every call of a step answered when the
+step is complete, offsets that turn each nacelle to the controller's absolute heading) and the
+plant calls its turbines at the same time. What must agree, and how closely:
 
 * **Set-points**: the controller computes them from the generator powers alone. SOWFA's wire
   prints a power with ``%g`` (6 significant digits, relative rounding <= 5e-6), ROSCO's with
@@ -9,16 +12,12 @@ Over real loopback sockets, the same seed and controller. What must agree, and h
   that much, so the tolerances are 1e-4 relative on the estimate and 1e-3 deg on the
   optimised yaw: 100 times what was measured (3e-6 deg), and a thousand times below what a
   wiring error (sign, column, frame, a lost step) gives, which is degrees.
-* **Powers and headings**: the plant's physics does not see the wire, only the headings and
-  pitch it is sent. They agree exactly (bit for bit) while the set-points hold still and once the
-  nacelles have turned; while the nacelles turn, the turbines that call ROSCO before the last
-  one of a step get the held set-points of the step before (the step is complete, and the
-  controller runs, with the last call), so their headings are SOWFA's one step later: tested
-  exactly.
-* Only while the plant's direction reading equals the controller's reference direction: a
-  ROSCO yaw offset is relative to each turbine's own reading, SOWFA's heading is absolute
-  (tested on its own with a held controller). The runs here have a steady 270 deg inflow; the
-  open-loop controller is given phi = 0 so its reference is 270 deg too.
+* **Headings and powers**: the plant's physics does not see the wire, only the headings and
+  pitch it is sent, at the same steps over both wires. With a steady 270 deg reading the
+  ROSCO offsets are exact and the runs are equal bit for bit; with a noisy, heterogeneous
+  direction the heading sent back is the turbine's reading (``NacHeading + NacVane``, each
+  ``%.6e``: <= 1e-4 deg) minus the offset (``%.6f``), so headings agree to 1e-3 deg and powers
+  to 1e-4 relative (``test_rosco_equivalence.py``).
 """
 
 from __future__ import annotations
@@ -41,7 +40,7 @@ from robustwf.conventions import heading_from_rosco, wind_direction_from_rosco
 from robustwf.errors import ConfigError, InputError
 from robustwf.link import HoldController, LinkServer, Setpoints, SowfaStandIn
 from robustwf.link.rosco_protocol import ROSCO_MEASUREMENT_FIELDS
-from robustwf.link.rosco_server import RoscoServer
+from robustwf.link.rosco_server import LockstepRoscoServer, RoscoServer
 from robustwf.plant.base import RunSettings
 from robustwf.plant.driver import sowfa_client
 from robustwf.plant.registry import PLANTS
@@ -88,7 +87,8 @@ def closed_loop():
 
 def test_the_wire_registry_and_an_unknown_wire():
     assert sorted(WIRES) == ["rosco", "sowfa"]
-    assert get_wire("rosco").server_class() is RoscoServer
+    assert get_wire("rosco").server_class() is LockstepRoscoServer
+    assert issubclass(LockstepRoscoServer, RoscoServer)
     assert get_wire("sowfa").server_class() is LinkServer
     assert get_wire("rosco").connect_function() is rosco_client
     assert get_wire("sowfa").connect_function() is sowfa_client
@@ -192,7 +192,7 @@ def test_both_wires_run_every_step_and_rosco_ends_with_all_finished(open_loop):
         assert r.plant.sizes == {"time": run.n_steps, "turbine": 3}
 
 
-def test_open_loop_same_setpoints_and_powers_up_to_the_rosco_step_timing(open_loop):
+def test_open_loop_same_setpoints_headings_and_powers_bit_for_bit(open_loop):
     runs, _ = open_loop
     sowfa, rosco = runs["sowfa"], runs["rosco"]
     assert len(sowfa.updates) == len(rosco.updates) == 2
@@ -201,25 +201,13 @@ def test_open_loop_same_setpoints_and_powers_up_to_the_rosco_step_timing(open_lo
         np.testing.assert_array_equal(a.yaw_deg, b.yaw_deg)
         np.testing.assert_array_equal(a.pitch_deg, b.pitch_deg)
     assert np.any(np.abs(sowfa.updates[0].yaw_deg) > 5.0)  # the nacelles do turn
-    ha, hb = sowfa.plant["heading_deg"].values, rosco.plant["heading_deg"].values
-    turning = np.flatnonzero(np.any(ha != hb, axis=1))
-    assert turning.size > 0
-    first, last = turning[0], turning[-1]
-    # greedy until the first update, and bit for bit equal until the nacelles turn
+    assert np.ptp(sowfa.plant["heading_deg"].values[:, 0]) > 5.0
+    # every turbine gets its step's set-points: the same turns at the same steps
     for key in ("true_power_W", "power_W", "heading_deg", "pitch_deg", "yaw_deg"):
-        np.testing.assert_array_equal(sowfa.plant[key].values[:first],
-                                      rosco.plant[key].values[:first], err_msg=key)
-    # the last caller of each step gets the new set-points at once, the others a step later
-    np.testing.assert_allclose(hb[:, -1], ha[:, -1], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(hb[1:, :-1], ha[:-1, :-1], rtol=0, atol=1e-9)
-    # once turned, the same headings and powers again
-    assert last < len(ha) - 10
-    np.testing.assert_allclose(hb[last + 1:], ha[last + 1:], rtol=0, atol=1e-9)
-    pa = sowfa.plant["true_power_W"].values
-    pb = rosco.plant["true_power_W"].values
-    settled = np.flatnonzero(np.any(np.abs(pb - pa) > 1e-9 * pa, axis=1))[-1] + 1
-    assert settled < len(pa) - 5
-    np.testing.assert_allclose(pb[settled:], pa[settled:], rtol=1e-9)
+        np.testing.assert_array_equal(sowfa.plant[key].values, rosco.plant[key].values,
+                                      err_msg=key)
+    # the replies of the ROSCO steps went out fresh, none held
+    assert rosco.statistics["n_held"] == 0
 
 
 def test_closed_loop_estimates_and_optimises_the_same_up_to_the_number_format(closed_loop):
