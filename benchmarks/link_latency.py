@@ -25,6 +25,11 @@ calls, one turbine after another (as FAST.Farm calls its turbines' controllers).
 region of a call is all of it, **connect and close included**; the server is
 :class:`~robustwf.link.rosco_server.RoscoServer` with the same two controllers (it updates
 once per complete step). The floor is a bare REP echo answered by connection-per-call clients.
+The last ROSCO row is the wire of ``robustwf run --link rosco``:
+:class:`~robustwf.link.rosco_server.LockstepRoscoServer` (every call of a step held until the
+step is complete, heading-referenced offsets) against N turbines calling at the same time
+(:class:`~robustwf.link.rosco_standin.RoscoStandIn` with ``concurrent=True``); its timed region
+is a whole step (N calls, connects and closes, and the formatting and parsing of the stand-in).
 
 Usage::
 
@@ -50,9 +55,13 @@ from robustwf.link.protocol import decode_request, encode_reply
 
 try:  # the ROSCO wire (absent from older checkouts, which then measure SOWFA only)
     from robustwf.link.rosco_server import RoscoServer
-    from robustwf.link.rosco_standin import RoscoTurbineClient
+    from robustwf.link.rosco_standin import RoscoStandIn, RoscoTurbineClient
 except ImportError:
-    RoscoServer = RoscoTurbineClient = None
+    RoscoServer = RoscoStandIn = RoscoTurbineClient = None
+try:  # step replies (absent from older checkouts, which then skip that row)
+    from robustwf.link.rosco_server import LockstepRoscoServer
+except ImportError:
+    LockstepRoscoServer = None
 
 
 class FreshController:
@@ -115,6 +124,22 @@ def rosco_client_process(
     conn.close()
 
 
+def rosco_concurrent_client_process(
+    endpoint: str, n_turbines: int, steps: int, warmup: int, conn: Any
+) -> None:
+    """Child process: ``steps + warmup`` steps of N concurrent calls; per-step times [s]."""
+    rng = np.random.default_rng(1)
+    farm = RoscoStandIn(endpoint, n_turbines, timeout_s=10.0, concurrent=True)
+    rtt = np.empty(steps + warmup)
+    for k in range(steps + warmup):
+        values = rng.uniform(0.0, 1e6, (n_turbines, 14))
+        start = time.perf_counter()
+        farm.exchange(0.5 * k, values)
+        rtt[k] = time.perf_counter() - start
+    conn.send(rtt[warmup:])
+    conn.close()
+
+
 def rosco_echo_client(endpoint: str, steps: int, warmup: int, conn: Any) -> None:
     """Child process of the connection-per-call baseline: context, socket, connect, close."""
     payload = b"1" * 357
@@ -160,9 +185,14 @@ def _serve_and_time(server_class, client, n_turbines: int, controller_name: str,
     return rtt, server
 
 
-def bench_rosco(n_turbines: int, controller_name: str, steps: int, warmup: int) -> np.ndarray:
-    rtt, server = _serve_and_time(RoscoServer, rosco_client_process, n_turbines,
-                                  controller_name, steps, warmup)
+def bench_rosco(n_turbines: int, controller_name: str, steps: int, warmup: int,
+                lockstep: bool = False) -> np.ndarray:
+    if lockstep:
+        rtt, server = _serve_and_time(LockstepRoscoServer, rosco_concurrent_client_process,
+                                      n_turbines, controller_name, steps, warmup)
+    else:
+        rtt, server = _serve_and_time(RoscoServer, rosco_client_process, n_turbines,
+                                      controller_name, steps, warmup)
     stats = server.statistics()
     if stats.n_rejected_total or stats.n_replies != (steps + warmup) * n_turbines:
         raise RuntimeError(f"unexpected server statistics: {stats}")
@@ -317,6 +347,7 @@ ROSCO_CASES = (
     "ROSCO: bare pyzmq echo, connection per call (floor)",
     "ROSCO: server, hold controller",
     "ROSCO: server, fresh setpoints each step",
+    "ROSCO: lockstep server, fresh setpoints, N concurrent calls (per step)",
 )
 
 
@@ -331,7 +362,7 @@ def _run_case(case: str, n_turbines: int, steps: int, warmup: int) -> np.ndarray
     if case == ROSCO_CASES[0]:
         return bench_rosco_echo(steps * n_turbines, warmup * n_turbines)
     controller = "hold" if case == ROSCO_CASES[1] else "fresh"
-    return bench_rosco(n_turbines, controller, steps, warmup)
+    return bench_rosco(n_turbines, controller, steps, warmup, lockstep=case == ROSCO_CASES[3])
 
 
 def main() -> None:
@@ -357,7 +388,8 @@ def main() -> None:
     args = parser.parse_args()
     cases = [(case, args.steps, args.warmup) for case in CASES] if args.sowfa else []
     if args.rosco_steps > 0 and RoscoServer is not None:
-        cases += [(case, args.rosco_steps, args.rosco_warmup) for case in ROSCO_CASES]
+        rosco = ROSCO_CASES if LockstepRoscoServer is not None else ROSCO_CASES[:3]
+        cases += [(case, args.rosco_steps, args.rosco_warmup) for case in rosco]
 
     print("# SOWFA and ROSCO link latency, loopback, client in a separate process\n")
     print(

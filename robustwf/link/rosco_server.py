@@ -37,10 +37,11 @@ ROSCO needs.
   that replies go out in any order. A call still waiting ``budget_s`` after it arrived (a
   turbine of its step stopped reporting) is answered with the held set-points and logged, so
   a lost turbine never hangs the others. It needs turbines that call at the same time
-  (FAST.Farm with OpenMP, AMR-Wind's ranks, the plant's :class:`~robustwf.link.rosco_standin.
-  RoscoStandIn` with ``concurrent=True``): one after another, each but the last would wait the
-  budget. :class:`LockstepRoscoServer` is the server of ``robustwf run --link rosco``
-  (``"step"``, ``"heading"``): it reproduces the SOWFA wire's run.
+  (FAST.Farm's OpenMP threads, AMR-Wind's ranks, the plant's
+  :class:`~robustwf.link.rosco_standin.RoscoStandIn` with ``concurrent=True``): one after
+  another, each but the last would wait the budget. :class:`LockstepRoscoServer` is the
+  server of ``robustwf run --link rosco`` (``"step"``, ``"heading"``): it reproduces the SOWFA
+  wire's run.
 * **End of run**: when every turbine has sent ``iStatus`` -1 (``"all_finished"``) or after the
   idle timeout.
 """

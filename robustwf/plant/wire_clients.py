@@ -180,12 +180,13 @@ class RoscoWire:
     degrees; both act from the next step on. The run's last step is ROSCO's last call
     (``iStatus`` -1), which ends the server's run (``all_finished``).
 
-    The N calls of a step are made at the same time (:class:`~robustwf.link.rosco_standin.
-    RoscoStandIn` with ``concurrent=True``, as FAST.Farm's OpenMP threads make them), each on a
-    connection of its own. Against the server of ``robustwf run --link rosco``
-    (:class:`~robustwf.link.rosco_server.LockstepRoscoServer`: replies held until the step is
-    complete, offsets that turn each nacelle to the controller's absolute heading) the plant
-    gets SOWFA's set-points at SOWFA's steps. Against a plain
+    The N calls of a step are made at the same time
+    (:class:`~robustwf.link.rosco_standin.RoscoStandIn` with ``concurrent=True``, as FAST.Farm's
+    OpenMP threads make them), each on a connection of its own. Against the server of
+    ``robustwf run --link rosco`` (:class:`~robustwf.link.rosco_server.LockstepRoscoServer`:
+    replies held until the step is complete, offsets that turn each nacelle to the
+    controller's absolute heading) the plant gets SOWFA's set-points at SOWFA's steps. Against
+    a plain
     :class:`~robustwf.link.rosco_server.RoscoServer` (answers at once, offsets relative to each
     turbine's reading) the turbines whose calls arrive before the last of a step get the
     set-points of the step before, and a nacelle follows its own wind direction.
