@@ -29,7 +29,8 @@ The last ROSCO row is the wire of ``robustwf run --link rosco``:
 :class:`~robustwf.link.rosco_server.LockstepRoscoServer` (every call of a step held until the
 step is complete, heading-referenced offsets) against N turbines calling at the same time
 (:class:`~robustwf.link.rosco_standin.RoscoStandIn` with ``concurrent=True``); its timed region
-is a whole step (N calls, connects and closes, and the formatting and parsing of the stand-in).
+is a whole step (N calls, connects and closes, and the formatting and parsing of the stand-in),
+with a budget of 10 s so that no call of a step is answered before the step is complete.
 
 Usage::
 
@@ -161,7 +162,7 @@ def rosco_echo_client(endpoint: str, steps: int, warmup: int, conn: Any) -> None
 
 
 def _serve_and_time(server_class, client, n_turbines: int, controller_name: str, steps: int,
-                    warmup: int):
+                    warmup: int, budget_s: float = 0.1):
     """Round trips [s] of ``client`` against a ``server_class`` serving a hold or fresh-set-point
     controller, and the closed server (for its statistics)."""
     controller = (
@@ -173,7 +174,7 @@ def _serve_and_time(server_class, client, n_turbines: int, controller_name: str,
         controller,
         n_turbines,
         bind="tcp://127.0.0.1:0",
-        budget_s=0.1,
+        budget_s=budget_s,
         idle_timeout_s=600.0,
         poll_interval_s=0.05,
     )
@@ -188,8 +189,12 @@ def _serve_and_time(server_class, client, n_turbines: int, controller_name: str,
 def bench_rosco(n_turbines: int, controller_name: str, steps: int, warmup: int,
                 lockstep: bool = False) -> np.ndarray:
     if lockstep:
+        # the budget must cover a step's N connects; run --link rosco gives it its whole run
         rtt, server = _serve_and_time(LockstepRoscoServer, rosco_concurrent_client_process,
-                                      n_turbines, controller_name, steps, warmup)
+                                      n_turbines, controller_name, steps, warmup, budget_s=10.0)
+        held = server.statistics().n_held
+        if held:
+            raise RuntimeError(f"{held} lockstep replies held: the budget was too short")
     else:
         rtt, server = _serve_and_time(RoscoServer, rosco_client_process, n_turbines,
                                       controller_name, steps, warmup)

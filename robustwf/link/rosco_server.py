@@ -482,9 +482,10 @@ class RoscoServer(LinkServer):
     def _expired(self, waiting: _Waiting) -> None:
         self._n_expired += 1
         step = self._steps.get(waiting.time_s)
-        missing = (
-            [self._name(int(i)) for i in np.flatnonzero(~step.reported)] if step is not None else []
-        )
+        missing = [] if step is None else np.flatnonzero(~step.reported).tolist()
+        named = [self._name(i) for i in missing[:3]]
+        if len(missing) > 3:
+            named.append(f"{len(missing) - 3} more")
         count = self._n_expired
         if count <= _LOG_FIRST or count % _LOG_EVERY == 0:
             logger.warning(
@@ -493,7 +494,7 @@ class RoscoServer(LinkServer):
                 waiting.time_s,
                 self.budget_s,
                 self._name(waiting.index),
-                ", ".join(missing) or "none",
+                ", ".join(named) or "none",
                 count,
             )
 
