@@ -1,4 +1,4 @@
-"""The ZeroMQ REP server ROSCO's wind-farm-control interface talks to (FAST.Farm, OpenFAST).
+"""The ZeroMQ server ROSCO's wind-farm-control interface talks to (FAST.Farm, OpenFAST).
 
 :class:`RoscoServer` is a :class:`~robustwf.link.server.LinkServer` with ROSCO's wire: it keeps
 the server's guarantees (one reply per request within ``budget_s``, zero-order hold while an
@@ -167,7 +167,9 @@ def _split_envelope(parts: list[bytes]) -> tuple[list[bytes], list[bytes]]:
 
 
 class RoscoServer(LinkServer):
-    """ZeroMQ REP server speaking ROSCO's wind-farm-control protocol to N turbines.
+    """ZeroMQ server speaking ROSCO's wind-farm-control protocol to N turbines.
+
+    A ``ROUTER`` socket: to ROSCO's REQ clients a REP server that can answer out of order.
 
     Parameters
     ----------

@@ -188,3 +188,36 @@ def test_a_concurrent_standin_reports_the_turbines_without_a_reply(rng):
             some.exchange(1.0, readings(2, rng))
     finally:
         server.close(timeout_s=WAIT_S)
+
+
+class Slow(Stepwise):
+    """Stepwise, but the first update takes longer than the budget."""
+
+    runs_inline = False
+
+    def __init__(self, n: int, release: threading.Event):
+        super().__init__(n)
+        self.release = release
+
+    def update(self, time_s, measurements):
+        if not self.times:
+            self.release.wait(WAIT_S)
+        return super().update(time_s, measurements)
+
+
+def test_step_replies_hold_a_late_update_and_use_it_next_step(serve, rng):
+    release = threading.Event()
+    ctrl = Slow(N, release)
+    server = serve(ctrl, replies="step", budget_s=0.05)
+    farm = RoscoStandIn(server.endpoint, N, timeout_s=WAIT_S, concurrent=True)
+    out = farm.exchange(1.0, readings(N, rng))
+    np.testing.assert_allclose(out[:, 1], 0.0, atol=1e-6)  # the update is late: held, all
+    stats = server.statistics()
+    assert stats.n_held == N and stats.n_controller_late >= 1
+    release.set()
+    assert wait_until(lambda: server._pending is None or server._pending.done())
+    server.budget_s = 5.0  # from now on far above the update's cost, so load cannot hold it
+    out = farm.exchange(2.0, readings(N, rng))
+    # the late result (step 1's) was taken; step 2's own update went out to every turbine
+    np.testing.assert_allclose(out[:, 1], 2.0, atol=1e-6)
+    assert ctrl.times == [1.0, 2.0]
