@@ -134,10 +134,10 @@ def test_step_replies_do_not_wait_for_a_lost_turbine_longer_than_the_budget(serv
     alive._status = 1
     with caplog.at_level(logging.WARNING, logger="robustwf.link"):
         out = alive.exchange(2.0, readings(N - 1, rng))  # turbine 4 stopped
-    np.testing.assert_allclose(out[:, 1], 1.0, atol=1e-6)  # held: step 2 never completed
-    assert "incomplete after the budget" in caplog.text and "ZMQ_ID 4" in caplog.text
-    for k in (3, 4, 5):
-        out = alive.exchange(float(k), readings(N - 1, rng))
+        np.testing.assert_allclose(out[:, 1], 1.0, atol=1e-6)  # held: step 2 never completed
+        assert "incomplete after the budget" in caplog.text and "ZMQ_ID 4" in caplog.text
+        for k in (3, 4, 5):
+            out = alive.exchange(float(k), readings(N - 1, rng))
     # turbine 4 is taken as stopped: the steps complete without it, fresh again
     assert "stopped reporting" in caplog.text
     np.testing.assert_allclose(out[:, 1], 5.0, atol=1e-6)
