@@ -265,6 +265,10 @@ class RoscoWire:
     ) -> tuple[np.ndarray, np.ndarray]:
         """One call per turbine; return the target headings [deg] and pitch [deg].
 
+        Each turbine's ``NacHeading + NacVane`` is the plant's direction reading (its local true
+        direction plus the reading error, as a real vane measures it), the same reading the
+        SOWFA wire's ``2019+direction`` layout carries.
+
         Parameters
         ----------
         time_s
@@ -274,8 +278,11 @@ class RoscoWire:
         last
             Whether this is the run's last step (sent as ``iStatus`` -1).
         """
-        reading = wrap_360(np.asarray(outputs["heading_deg"], dtype=float)
-                           + np.asarray(outputs["yaw_deg"], dtype=float))
+        if "direction_reading" in outputs:  # the plant's measured reading, error included
+            reading = wrap_360(np.asarray(outputs["direction_reading"], dtype=float))
+        else:  # the local true direction
+            reading = wrap_360(np.asarray(outputs["heading_deg"], dtype=float)
+                               + np.asarray(outputs["yaw_deg"], dtype=float))
         values = rosco_measurements(outputs, reading, self._azimuth, self.rotor_radius_m,
                                     self.air_density)
         call = self.rosco.finish if last else self.rosco.exchange

@@ -59,7 +59,8 @@ ROW3 = {
 }
 
 #: steady direction: the plant's direction reading is 270 deg at every turbine and step (no
-#: reading error either, so that both wires give the controller the same readings)
+#: reading error either: with it both wires carry the same readings, but in their own number
+#: formats, and the ROSCO heading round trip through the reading rounds at 1e-7 — not bit for bit)
 STEADY = {"seed": 6, "direction_std": 0.0, "direction_heterogeneity": 0.0,
           "direction_reading_std": 0.0}
 
