@@ -12,10 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from robustwf.datafiles import data_path
-from robustwf.errors import ConfigError
+from robustwf.errors import ConfigError, read_yaml
 from robustwf.farm import Farm
 from robustwf.solver import Inflow
 from robustwf.turbine import Turbine, load_windio_turbine, nrel5mw
@@ -149,7 +147,7 @@ def load_case(source: str | Path | dict) -> Case:
                     "case", "a shipped case name ('acc2019') or an existing YAML file", str(source)
                 )
             path = shipped
-        data = yaml.safe_load(path.read_text())
+        data = read_yaml(path, "case")
     if not isinstance(data, dict):
         raise ConfigError("case", "a mapping", type(data).__name__)
     unknown = set(data) - _TOP_KEYS
@@ -165,7 +163,8 @@ def load_case(source: str | Path | dict) -> Case:
     ):
         raise ConfigError("case.farm", "a mapping with exactly x and y [m]", farm_spec)
     turbine = _turbine(data.get("turbine"), path)
-    farm = Farm(farm_spec["x"], farm_spec["y"], turbine, name=str(data.get("name", "case")))
+    farm = Farm(farm_spec["x"], farm_spec["y"], turbine, name=str(data.get("name", "case")),
+                allow_close=False)
     inflow_spec = data.get("inflow", {}) or {}
     if not isinstance(inflow_spec, dict):
         raise ConfigError("case.inflow", "a mapping", inflow_spec)

@@ -12,10 +12,13 @@ The checks
     bounds may be required to lie within an interval (``within``). Each raises ``error``
     (:class:`InputError` by default, or a subclass such as :class:`ConfigError` for case files)
     naming the field, and returns the value as a float (a scalar) or a float array.
+    :func:`read_yaml` is the check of a YAML input file: missing, unreadable, not UTF-8 text
+    or not YAML, it raises the error naming the file.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -34,6 +37,7 @@ __all__ = [
     "check_finite",
     "check_positive",
     "check_range",
+    "read_yaml",
 ]
 
 
@@ -51,14 +55,14 @@ class InputError(RobustWFError, ValueError):
     expected
         What was expected, in words (``"a finite number in [0, 1]"``).
     received
-        What was received (its ``repr`` is shown, shortened).
+        What was received (its ``repr`` is shown on one line, shortened).
     """
 
     def __init__(self, field: str, expected: str, received: Any):
         self.field = field
         self.expected = expected
         self.received = received
-        text = repr(received)
+        text = re.sub(r"\s*\n\s*", " ", repr(received))
         if len(text) > 200:
             text = text[:197] + "..."
         super().__init__(f"{field}: expected {expected}, received {text}")
@@ -278,3 +282,42 @@ def check_count(field: str, value: Any, low: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         raise InputError(field, f"an integer >= {low}", value)
     return int(value)
+
+
+def read_yaml(path: Any, field: str, error: type[InputError] = ConfigError) -> Any:
+    """The content of a YAML file, or ``error`` naming ``field`` and the file if it is missing,
+    a folder, unreadable, not UTF-8 text or not valid YAML.
+
+    Parameters
+    ----------
+    path
+        The file (a path or a string).
+    field
+        Name of the option or key that gave the file, shown in the error.
+    error
+        The error class raised (:class:`ConfigError` by default).
+
+    Returns
+    -------
+    Any
+        What ``yaml.safe_load`` returns (``None`` for an empty file).
+    """
+    from pathlib import Path
+
+    import yaml
+
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as err:
+        raise error(field, "a readable YAML file", f"{path}: {err.strerror or err}") from err
+    except UnicodeDecodeError as err:
+        raise error(field, "a YAML file of UTF-8 text",
+                    f"{path}: byte {err.object[err.start:err.start + 1]!r} at {err.start}"
+                    ) from err
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        where = getattr(err, "problem_mark", None)
+        at = f" at line {where.line + 1}, column {where.column + 1}" if where else ""
+        problem = getattr(err, "problem", None) or type(err).__name__
+        raise error(field, "valid YAML", f"{path}: {problem}{at}") from err

@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robustwf.errors import ConfigError, check_finite
+from robustwf.errors import ConfigError, check_finite, read_yaml
 from robustwf.turbine import Turbine, nrel5mw
 
-__all__ = ["Farm", "load_windio_farm"]
+__all__ = ["COLOCATED_D", "Farm", "load_windio_farm"]
 
 
 @dataclass(frozen=True)
@@ -27,12 +27,19 @@ class Farm:
         The turbine type of every turbine.
     name
         Identifier.
+    allow_close
+        Accept turbines closer than one rotor diameter, whose rotors would sweep into each
+        other as they yaw (default, for studies of the near wake); ``False`` refuses such a
+        layout, as the loaders of user layouts (case and windIO files, the command line) do.
+        Turbines closer than :data:`COLOCATED_D` diameters, two rotors on one spot, are refused
+        either way.
     """
 
     x: np.ndarray
     y: np.ndarray
     turbine: Turbine = field(default_factory=nrel5mw)
     name: str = "farm"
+    allow_close: bool = True
 
     def __post_init__(self) -> None:
         x = np.atleast_1d(np.asarray(self.x, dtype=float))
@@ -44,6 +51,8 @@ class Farm:
                 (x.shape, y.shape),
             )
         check_finite("farm.x/farm.y", (x, y), error=ConfigError, unit="m")
+        d = float(self.turbine.rotor_diameter)
+        _check_spacing(x, y, COLOCATED_D * d if self.allow_close else d)
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
 
@@ -90,10 +99,42 @@ class Farm:
         turbine
             The new turbine type.
         """
-        return Farm(self.x, self.y, turbine, self.name)
+        return Farm(self.x, self.y, turbine, self.name, self.allow_close)
 
 
-def load_windio_farm(source: str | Path | dict, turbine: Turbine | None = None) -> Farm:
+#: turbines closer than this many rotor diameters stand on one spot: refused by every Farm
+COLOCATED_D = 1e-3
+
+#: above this many turbines the closest pair is found with a k-d tree, not all pairs
+_ALL_PAIRS_MAX = 1000
+
+
+def _check_spacing(x: np.ndarray, y: np.ndarray, spacing: float) -> None:
+    """``ConfigError`` if two turbines at ``x``, ``y`` [m] are closer than ``spacing`` [m]."""
+    if x.size < 2:
+        return
+    if x.size <= _ALL_PAIRS_MAX:
+        d = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
+        d[np.diag_indices(x.size)] = np.inf
+        i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+        closest = float(d[i, j])
+    else:
+        from scipy.spatial import cKDTree
+
+        dist, idx = cKDTree(np.c_[x, y]).query(np.c_[x, y], k=2)
+        i = int(np.argmin(dist[:, 1]))
+        j, closest = int(idx[i, 1]), float(dist[i, 1])
+    if closest < spacing:
+        i, j = sorted((int(i), int(j)))
+        raise ConfigError(
+            "farm.x/farm.y",
+            f"turbines at least {spacing:g} m apart (closer rotors overlap)",
+            f"turbines {i} and {j} at {closest:.6g} m",
+        )
+
+
+def load_windio_farm(source: str | Path | dict, turbine: Turbine | None = None,
+                     allow_close: bool = False) -> Farm:
     """Load a layout from a windIO ``wind_farm`` YAML file or mapping.
 
     Reads ``layouts.coordinates.x``/``y`` (or ``layouts`` as a list of such), optional
@@ -107,15 +148,15 @@ def load_windio_farm(source: str | Path | dict, turbine: Turbine | None = None) 
     turbine
         The turbine type, overriding the file's ``turbines``; without either it is the
         NREL 5-MW.
+    allow_close
+        Accept turbines closer than one rotor diameter (see :class:`Farm`).
     """
     from robustwf.turbine import load_windio_turbine
 
     if isinstance(source, dict):
         data: Any = source
     else:
-        import yaml
-
-        data = yaml.safe_load(Path(source).read_text())
+        data = read_yaml(source, "wind_farm")
     if not isinstance(data, dict):
         raise ConfigError("wind_farm", "a mapping", type(data).__name__)
     known = {
@@ -158,6 +199,7 @@ def load_windio_farm(source: str | Path | dict, turbine: Turbine | None = None) 
         y=_floats(coords["y"], "y"),
         turbine=turbine,
         name=str(data.get("name", "windio")),
+        allow_close=allow_close,
     )
 
 

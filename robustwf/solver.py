@@ -40,8 +40,19 @@ __all__ = [
 ]
 
 
+#: largest |wind direction| accepted [deg]: ten turns. A compass direction beyond that is no
+#: reading (1e20 deg keeps no digit of its angle); within it, directions are wrapped to [0, 360)
+MAX_WIND_DIRECTION_DEG = 3600.0
+
+#: largest |blade pitch| [deg]: a blade is feathered at 90 deg, so a larger angle is no pitch
+MAX_PITCH_DEG = 90.0
+
+
 def _as_1d(name: str, value: ArrayLike) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError) as err:
+        raise InputError(name, "numbers", value) from err
     if arr.ndim != 1:
         raise InputError(name, "a scalar or a 1-D array over scenarios", np.shape(value))
     if not np.all(np.isfinite(arr)):
@@ -58,7 +69,8 @@ class Inflow:
     wind_speed
         Free-stream speed at the reference height [m/s], shape (S,) or scalar.
     wind_direction
-        Meteorological wind direction [deg] (270 = from the west), (S,) or scalar.
+        Meteorological wind direction [deg] (270 = from the west), (S,) or scalar; within
+        +-:data:`MAX_WIND_DIRECTION_DEG`, wrapped to [0, 360) by :meth:`arrays`.
     turbulence_intensity
         Ambient turbulence intensity [-] in [0, 1], (S,) or scalar.
     air_density
@@ -77,7 +89,8 @@ class Inflow:
     reference_height: float | None = None
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Validated, broadcast (S,) arrays of speed [m/s], direction [deg] and TI [-]."""
+        """Validated, broadcast (S,) arrays of speed [m/s], direction [deg] (wrapped to
+        [0, 360)) and TI [-]."""
         u = _as_1d("wind_speed", self.wind_speed)
         wd = _as_1d("wind_direction", self.wind_direction)
         ti = _as_1d("turbulence_intensity", self.turbulence_intensity)
@@ -85,6 +98,16 @@ class Inflow:
             raise InputError("wind_speed", "non-negative speeds [m/s]", self.wind_speed)
         if np.any((ti < 0) | (ti > 1)):
             raise InputError("turbulence_intensity", "values in [0, 1]", self.turbulence_intensity)
+        if np.any(np.abs(wd) > MAX_WIND_DIRECTION_DEG):
+            raise InputError(
+                "wind_direction",
+                f"compass directions in [-{MAX_WIND_DIRECTION_DEG:g}, {MAX_WIND_DIRECTION_DEG:g}] "
+                "[deg] (wrapped to [0, 360))",
+                self.wind_direction,
+            )
+        outside = (wd < 0.0) | (wd >= 360.0)
+        if np.any(outside):
+            wd = np.where(outside, np.mod(wd, 360.0), wd)
         if not (np.isfinite(self.air_density) and self.air_density > 0):
             raise InputError("air_density", "a positive number [kg/m^3]", self.air_density)
         if not np.isfinite(self.shear_exponent):
@@ -116,7 +139,7 @@ class Controls:
         Yaw [deg]: the misalignment relative to the wind (FLORIS sign) when
         ``yaw_frame == "wind"``, or the nacelle heading [deg, compass] when ``"heading"``.
     pitch
-        Collective blade pitch above the optimal schedule [deg].
+        Collective blade pitch above the optimal schedule [deg], |pitch| <= 90.
     yaw_frame
         ``"wind"`` (default) or ``"heading"``.
     """
@@ -283,6 +306,9 @@ def _controls(
         raise InputError("yaw_frame", "'wind' or 'heading'", controls.yaw_frame)
     if np.any(np.abs(yaw) >= 90.0):
         raise InputError("yaw", "misalignments with |yaw| < 90 deg", yaw)
+    if np.any(np.abs(pitch) > MAX_PITCH_DEG):
+        raise InputError("pitch", f"blade pitch angles with |pitch| <= {MAX_PITCH_DEG:g} [deg]",
+                         controls.pitch)
     return yaw, pitch
 
 

@@ -32,7 +32,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robustwf.datafiles import data_path
-from robustwf.errors import ConfigError, InputError, check_finite, check_positive
+from robustwf.errors import (
+    ConfigError,
+    InputError,
+    check_finite,
+    check_positive,
+    read_yaml,
+)
 
 __all__ = [
     "Turbine",
@@ -43,6 +49,10 @@ __all__ = [
     "nrel5mw",
     "load_windio_turbine",
     "read_table",
+    "power_coefficient",
+    "BETZ_LIMIT",
+    "BETZ_TOLERANCE",
+    "CT_MAX",
 ]
 
 
@@ -225,6 +235,7 @@ class Turbine:
         for name, unit in (("rotor_diameter", "m"), ("hub_height", "m"),
                            ("ref_air_density", "kg/m^3")):
             check_positive(f"turbine.{name}", getattr(self, name), error=ConfigError, unit=unit)
+        _check_physics(self)
 
     @property
     def rotor_area(self) -> float:
@@ -242,6 +253,59 @@ class Turbine:
         from dataclasses import replace
 
         return replace(self, **changes)
+
+
+#: the Betz limit: no rotor extracts more than 16/27 of the kinetic energy flux through it
+BETZ_LIMIT = 16.0 / 27.0
+
+#: relative tolerance of the Betz check: tabulated curves are rounded and interpolated, and a
+#: power curve measured at another density than ``ref_air_density`` reads a little high
+BETZ_TOLERANCE = 0.02
+
+#: largest thrust coefficient [-]: momentum theory with Glauert's empirical correction (Buhl
+#: 2005) reaches Ct = 2 at full axial induction (a = 1)
+CT_MAX = 2.0
+
+
+def power_coefficient(turbine: Turbine) -> np.ndarray:
+    """The power coefficient of the table, ``P / (rho A u^3 / 2)`` [-] at ``ref_air_density``,
+    0 where the table's wind speed is 0.
+
+    Parameters
+    ----------
+    turbine
+        The turbine type.
+
+    Returns
+    -------
+    numpy.ndarray
+        Cp at each table wind speed, shape of ``turbine.wind_speed``.
+    """
+    u = turbine.wind_speed
+    flux = 0.5 * turbine.ref_air_density * turbine.rotor_area * u**3
+    return np.divide(turbine.power, flux, out=np.zeros_like(turbine.power), where=flux > 0)
+
+
+def _check_physics(turbine: Turbine) -> None:
+    """``ConfigError`` unless the tables can be right: power >= 0, Cp <= Betz (within
+    :data:`BETZ_TOLERANCE`), 0 <= Ct <= :data:`CT_MAX`."""
+    if np.any(turbine.power < 0):
+        raise ConfigError("turbine.power", "non-negative powers [W]", turbine.power)
+    if np.any(turbine.wind_speed < 0):
+        raise ConfigError("turbine.wind_speed", "non-negative wind speeds [m/s]",
+                          turbine.wind_speed)
+    cp = power_coefficient(turbine)
+    limit = BETZ_LIMIT * (1.0 + BETZ_TOLERANCE)
+    if np.any(cp > limit):
+        k = int(np.argmax(cp))
+        raise ConfigError(
+            "turbine.power",
+            f"a power coefficient within the Betz limit 16/27 (+{BETZ_TOLERANCE:.0%}) for the "
+            f"rotor diameter {turbine.rotor_diameter:g} m",
+            f"Cp = {cp[k]:.4g} at {turbine.wind_speed[k]:g} m/s",
+        )
+    if np.any((turbine.ct < 0) | (turbine.ct > CT_MAX)):
+        raise ConfigError("turbine.ct", f"thrust coefficients in [0, {CT_MAX:g}]", turbine.ct)
 
 
 def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, fill: float) -> np.ndarray:
@@ -422,9 +486,7 @@ def load_windio_turbine(source: str | Path | dict, ref_air_density: float = 1.22
     if isinstance(source, dict):
         data = source
     else:
-        import yaml
-
-        data = yaml.safe_load(Path(source).read_text())
+        data = read_yaml(source, "turbine")
     if not isinstance(data, dict):
         raise ConfigError("turbine", "a mapping", type(data).__name__)
     unknown = set(data) - _WINDIO_TURBINE_KEYS

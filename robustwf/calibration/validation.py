@@ -15,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 from robustwf.calibration.common import Progress, no_progress
-from robustwf.errors import DataError, InputError
+from robustwf.errors import DataError, InputError, check_positive
 from robustwf.farm import Farm
 from robustwf.wake.models import get_model, param_vector
 from robustwf.wake.params import WakeParams
@@ -79,6 +79,7 @@ def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
     from robustwf.turbine import nrel5mw
 
     validate(farm_flow, FARM_FLOW)
+    stations_D = np.atleast_1d(check_positive("stations_D", list(stations_D), unit="D"))
     for name in ("turbine_x", "turbine_y", "yaw", "power"):
         if name not in farm_flow:
             raise DataError(name, "a per-turbine variable of the farm flow", "missing")
@@ -120,6 +121,9 @@ def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
     keep = (st_x >= xs.min()) & (st_x <= xs.max())
     st_x = st_x[keep]
     st_label = [lab for lab, kp in zip(st_label, keep, strict=False) if kp]
+    if st_x.size == 0:
+        raise InputError("stations_D", f"distances [D] that put a profile inside the plane "
+                         f"(x in [{xs.min():g}, {xs.max():g}] m)", stations_D.tolist())
     ix = [int(np.argmin(np.abs(xs - x))) for x in st_x]
     prof_model = u_plane[:, :, ix].transpose(0, 2, 1)
     prof_hifi = hifi[:, ix].T
@@ -138,6 +142,10 @@ def validate_farm(farm_flow: xr.Dataset, param_sets: Mapping[str, WakeParams],
             "plane_rmse_m_s": float(np.sqrt(np.nanmean(r_plane**2))),
             "profile_rmse_m_s": float(np.sqrt(np.nanmean((prof_model[i] - prof_hifi) ** 2))),
         }
+        for key, value in summary[n].items():
+            if not np.all(np.isfinite(value)):
+                raise DataError(f"{n}: {key}", "a finite error (finite high-fidelity samples "
+                                "and powers)", value)
         progress(f"{n}: farm power {res.power[i].sum() / 1e6:.3f} MW vs high-fidelity "
                  f"{p_hifi.sum() / 1e6:.3f} MW, plane RMSE "
                  f"{summary[n]['plane_rmse_m_s']:.3f} m/s")

@@ -93,17 +93,15 @@ def run_calibrate(args: argparse.Namespace) -> int:
     args
         The parsed command-line arguments.
     """
-    import yaml
-
     from robustwf.calibration import CALIBRATED_NAMES, SliceProblem, calibrate
-    from robustwf.errors import ConfigError
+    from robustwf.errors import ConfigError, read_yaml
     from robustwf.hifi.schema import SLICES, load
 
     progress = _progress(args.quiet)
     ds = load(args.data, SLICES)
     bounds: dict[str, Any] | None = None
     if args.bounds is not None:
-        bounds = yaml.safe_load(args.bounds.read_text()) or {}
+        bounds = read_yaml(args.bounds, "--bounds") or {}
         if not isinstance(bounds, dict):
             raise ConfigError(str(args.bounds), "a mapping of name: [lower, upper]", bounds)
     problem = SliceProblem.from_dataset(ds, reference=args.reference, cases=args.cases,
@@ -167,12 +165,10 @@ def register_validate(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 
 def _load_params(path: Path, model: str):
-    import yaml
-
-    from robustwf.errors import ConfigError
+    from robustwf.errors import ConfigError, read_yaml
     from robustwf.wake.params import WakeParams
 
-    data = yaml.safe_load(path.read_text())
+    data = read_yaml(path, "--params")
     if not isinstance(data, dict) or "params" not in data:
         raise ConfigError(str(path), "a mapping with 'params' (as written by robustwf "
                           "calibrate)", type(data).__name__)

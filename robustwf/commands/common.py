@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from robustwf.errors import ConfigError, InputError
+from robustwf.errors import ConfigError, InputError, check_finite, check_positive, read_yaml
 from robustwf.wake.registry import names as formulation_names
 
 __all__ = ["add_farm_options", "farm_and_model", "float_list", "inflow_from_args", "print_json"]
@@ -30,8 +30,8 @@ def float_list(text: str) -> list[float]:
 
 
 def add_farm_options(parser: argparse.ArgumentParser) -> None:
-    """``--case``, ``--farm``, ``--x``/``--y``, ``--turbine``, ``--rotor-diameter``, ``--model``,
-    ``--params``.
+    """``--case``, ``--farm``, ``--x``/``--y``, ``--turbine``, ``--rotor-diameter``,
+    ``--allow-close``, ``--model``, ``--params``.
 
     Parameters
     ----------
@@ -47,6 +47,8 @@ def add_farm_options(parser: argparse.ArgumentParser) -> None:
         "--turbine", default="nrel5mw", help="turbine: 'nrel5mw' or a windIO turbine YAML file"
     )
     g.add_argument("--rotor-diameter", type=float, help="override the rotor diameter [m]")
+    g.add_argument("--allow-close", action="store_true",
+                   help="accept turbines closer than one rotor diameter (refused by default)")
     g.add_argument(
         "--model",
         choices=formulation_names(),
@@ -67,7 +69,6 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     args
         The parsed command-line arguments.
     """
-    import yaml
 
     from robustwf.cases import build_model, load_case
     from robustwf.farm import Farm, load_windio_farm
@@ -93,18 +94,19 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         if turbine is not None:
             farm = farm.with_turbine(turbine)
     elif args.farm is not None:
-        farm = load_windio_farm(args.farm, turbine)
+        farm = load_windio_farm(args.farm, turbine, allow_close=args.allow_close)
     else:
         if args.y is None or len(args.y) != len(args.x):
             raise InputError("--y", f"{len(args.x)} coordinates like --x", args.y)
-        farm = Farm(args.x, args.y, turbine or nrel5mw())
+        farm = Farm(args.x, args.y, turbine or nrel5mw(), allow_close=args.allow_close)
     if args.rotor_diameter is not None:
-        farm = farm.with_turbine(farm.turbine.replace(rotor_diameter=args.rotor_diameter))
+        diameter = check_positive("--rotor-diameter", args.rotor_diameter, unit="m")
+        farm = farm.with_turbine(farm.turbine.replace(rotor_diameter=diameter))
     if args.model is not None:
         model_spec = {"name": args.model}
     overrides = None
     if args.params is not None:
-        overrides = yaml.safe_load(args.params.read_text()) or {}
+        overrides = read_yaml(args.params, "--params") or {}
         if not isinstance(overrides, dict):
             raise ConfigError(str(args.params), "a mapping of parameter overrides", overrides)
     if overrides is not None:
@@ -115,6 +117,8 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         if "base" in overrides:
             overrides = dict(overrides)
             params = build_model({"name": model.name, "params": overrides.pop("base")}).params
+        overrides = {k: check_finite(f"--params {args.params}: {k}", v, error=ConfigError)
+                     for k, v in overrides.items()}
         model = build_model({"name": model.name, "params": params.with_overrides(overrides)})
     else:
         model = build_model(model_spec)
