@@ -122,6 +122,13 @@ class _Parser(argparse.ArgumentParser):
     #: the program name of error lines (``robustwf CMD`` once the command is known)
     error_prog: str | None = None
 
+    def _get_values(self, action: argparse.Action, arg_strings: list[str]):
+        """argparse's conversion, except that ``--x=--`` is refused: argparse drops the
+        ``--`` and would give the option an empty list without calling its type."""
+        if action.nargs is None and action.option_strings and list(arg_strings) == ["--"]:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected one argument")
+        return super()._get_values(action, arg_strings)
+
     def error(self, message: str) -> None:  # type: ignore[override]
         """Print the one-line error and exit with :data:`EXIT_USER_ERROR`.
 

@@ -265,8 +265,9 @@ def check_bounds(field: str, value: Any, error: type[InputError] = InputError, *
     return low, high
 
 
-def check_count(field: str, value: Any, low: int = 1) -> int:
-    """An integer count >= ``low`` as an int (``bool`` is rejected).
+def check_count(field: str, value: Any, low: int = 1, high: int | None = None,
+                reason: str = "") -> int:
+    """An integer count in ``[low, high]`` as an int (``bool`` is rejected).
 
     Parameters
     ----------
@@ -276,11 +277,24 @@ def check_count(field: str, value: Any, low: int = 1) -> int:
         The count.
     low
         The smallest count allowed.
+    high
+        The largest count allowed (a resource limit); ``None`` for no upper limit.
+    reason
+        Why ``high`` is the limit, shown in the error (``"the machine's 16 cores"``).
+
+    Returns
+    -------
+    int
+        The count.
     """
     import numpy as np
 
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise InputError(field, f"an integer >= {low}", value)
+    expected = f"an integer >= {low}" if high is None else f"an integer in [{low}, {high}]"
+    if reason:
+        expected += f" ({reason})"
+    if (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low
+            or (high is not None and value > high)):
+        raise InputError(field, expected, value)
     return int(value)
 
 

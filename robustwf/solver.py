@@ -44,6 +44,10 @@ __all__ = [
 #: reading (1e20 deg keeps no digit of its angle); within it, directions are wrapped to [0, 360)
 MAX_WIND_DIRECTION_DEG = 3600.0
 
+#: largest free-stream wind speed [m/s]: the strongest surface gust ever measured (113 m/s,
+#: Barrow Island, 1996); a faster mean inflow is a typo or a unit error
+MAX_WIND_SPEED = 113.0
+
 #: largest |blade pitch| [deg]: a blade is feathered at 90 deg, so a larger angle is no pitch
 MAX_PITCH_DEG = 90.0
 
@@ -94,8 +98,9 @@ class Inflow:
         u = _as_1d("wind_speed", self.wind_speed)
         wd = _as_1d("wind_direction", self.wind_direction)
         ti = _as_1d("turbulence_intensity", self.turbulence_intensity)
-        if np.any(u < 0):
-            raise InputError("wind_speed", "non-negative speeds [m/s]", self.wind_speed)
+        if np.any((u < 0) | (u > MAX_WIND_SPEED)):
+            raise InputError("wind_speed", f"speeds in [0, {MAX_WIND_SPEED:g}] [m/s]",
+                             self.wind_speed)
         if np.any((ti < 0) | (ti > 1)):
             raise InputError("turbulence_intensity", "values in [0, 1]", self.turbulence_intensity)
         if np.any(np.abs(wd) > MAX_WIND_DIRECTION_DEG):

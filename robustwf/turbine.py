@@ -234,6 +234,8 @@ class Turbine:
             raise ConfigError("turbine.wind_speed", "strictly increasing values", self.wind_speed)
         for name, unit in (("rotor_diameter", "m"), ("hub_height", "m"),
                            ("ref_air_density", "kg/m^3")):
+            if np.ndim(getattr(self, name)) != 0:
+                raise ConfigError(f"turbine.{name}", f"one number [{unit}]", getattr(self, name))
             check_positive(f"turbine.{name}", getattr(self, name), error=ConfigError, unit=unit)
         _check_physics(self)
 

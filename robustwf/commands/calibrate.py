@@ -17,6 +17,12 @@ __all__ = ["register", "register_calibrate", "register_validate", "run_calibrate
            "run_validate"]
 
 
+#: largest --popsize: the population (popsize x parameters) is evaluated in one batched call,
+#: whose memory grows with popsize x parameters x data points (10^8 asked for 27 GiB; 100 x 6
+#: parameters x the shipped slices is 0.3 GB per array); scipy's default is 15
+MAX_POPSIZE = 100
+
+
 def _names(text: str) -> list[str]:
     return [v.strip() for v in text.split(",") if v.strip()]
 
@@ -94,23 +100,35 @@ def run_calibrate(args: argparse.Namespace) -> int:
         The parsed command-line arguments.
     """
     from robustwf.calibration import CALIBRATED_NAMES, SliceProblem, calibrate
-    from robustwf.errors import ConfigError, read_yaml
+    from robustwf.errors import ConfigError, check_count, read_yaml
     from robustwf.hifi.schema import SLICES, load
 
-    progress = _progress(args.quiet)
-    ds = load(args.data, SLICES)
+    check_count("--popsize", args.popsize, 1, MAX_POPSIZE,
+                "the whole population is evaluated in one batched call")
+    check_count("--maxiter", args.maxiter, 0)
+    check_count("--seed", args.seed, 0)
+    if args.out.is_dir():
+        raise ConfigError("--out", "a YAML file to write, not a folder", str(args.out))
     bounds: dict[str, Any] | None = None
     if args.bounds is not None:
         bounds = read_yaml(args.bounds, "--bounds") or {}
         if not isinstance(bounds, dict):
             raise ConfigError(str(args.bounds), "a mapping of name: [lower, upper]", bounds)
+    progress = _progress(args.quiet)
+    ds = load(args.data, SLICES)
+    for option, values, coord in (("--cases", args.cases, "case"), ("--x-d", args.x_d, "x_D")):
+        known = ds[coord].values.tolist()
+        if values is not None and not set(values) <= set(known):
+            raise ConfigError(option, f"values among the data's {known}", values)
     problem = SliceProblem.from_dataset(ds, reference=args.reference, cases=args.cases,
                                         x_D=args.x_d, blockage=not args.no_blockage)
+    _check_velocities(problem.u_cn)
     result = calibrate(problem, params=args.params or CALIBRATED_NAMES, model=args.model,
                        initial=args.initial, bounds=bounds, popsize=args.popsize,
                        maxiter=args.maxiter, seed=args.seed, polish=not args.no_polish,
                        progress=progress, reference=args.reference,
                        blockage=not args.no_blockage)
+    _check_fit(result.rmse, problem.u_cn)
     result.extra["data"] = str(args.data)
     result.extra["data_source"] = str(ds.attrs.get("source", ""))
     result.save_yaml(args.out)
@@ -126,6 +144,31 @@ def run_calibrate(args: argparse.Namespace) -> int:
           f"{result.n_batched_calls} batched calls; CPU {result.cpu_time:.1f} s, wall "
           f"{result.wall_time:.1f} s; wrote {args.out}")
     return 0
+
+
+def _check_velocities(u: Any) -> None:
+    """``DataError`` unless the slices' velocities [m/s] are wind speeds a wake can have."""
+    import numpy as np
+
+    from robustwf.errors import DataError, check_range
+    from robustwf.solver import MAX_WIND_SPEED
+
+    check_range("u (the slices' streamwise velocity)", u[np.isfinite(u)], -MAX_WIND_SPEED,
+                MAX_WIND_SPEED, error=DataError, unit="m/s")
+
+
+def _check_fit(rmse: float, u: Any) -> None:
+    """``DataError`` (nothing is written) when the calibrated surrogate is no closer to the data
+    than their mean: the data are not a wake the model can describe."""
+    import numpy as np
+
+    from robustwf.errors import DataError
+
+    spread = float(np.sqrt(np.nanmean((u - np.nanmean(u)) ** 2)))
+    if not rmse < spread:
+        raise DataError("data", "slices the surrogate fits better than their mean (calibrated "
+                        f"RMSE below the data's spread, {spread:.4g} m/s)",
+                        f"calibrated RMSE {rmse:.4g} m/s")
 
 
 def register_validate(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -187,9 +230,12 @@ def run_validate(args: argparse.Namespace) -> int:
     """
     from robustwf.calibration import validate_farm
     from robustwf.commands.common import print_json
+    from robustwf.errors import ConfigError
     from robustwf.hifi.schema import FARM_FLOW, load, save
     from robustwf.wake.params import parameter_set
 
+    if args.out is not None and args.out.is_dir():
+        raise ConfigError("--out", "a NetCDF file to write, not a folder", str(args.out))
     progress = _progress(args.quiet)
     ds = load(args.data, FARM_FLOW)
     sets = {}

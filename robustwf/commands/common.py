@@ -4,13 +4,29 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 from typing import Any
 
-from robustwf.errors import ConfigError, InputError, check_finite, check_positive, read_yaml
+from robustwf.errors import (
+    ConfigError,
+    InputError,
+    check_finite,
+    check_positive,
+    check_range,
+    read_yaml,
+)
 from robustwf.wake.registry import names as formulation_names
 
-__all__ = ["add_farm_options", "farm_and_model", "float_list", "inflow_from_args", "print_json"]
+__all__ = [
+    "add_farm_options",
+    "available_cpus",
+    "check_pitch",
+    "farm_and_model",
+    "float_list",
+    "inflow_from_args",
+    "print_json",
+]
 
 
 def float_list(text: str) -> list[float]:
@@ -141,6 +157,49 @@ def inflow_from_args(args: argparse.Namespace, inflow: Any) -> Any:
     changes = {"wind_speed": args.wind_speed, "wind_direction": args.wind_direction,
                "turbulence_intensity": args.ti}
     return replace(inflow, **{k: v for k, v in changes.items() if v is not None})
+
+
+def available_cpus() -> int:
+    """The CPU cores this process may run on (its affinity mask, else ``os.cpu_count()``)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def check_pitch(field: str, values: Any, turbine: Any) -> Any:
+    """Blade pitch values [deg] within the turbine's pitch table, as floats.
+
+    The surrogate clamps pitch to its table (and ignores it without one), so a value outside
+    would be computed as the table's edge without a word.
+
+    Parameters
+    ----------
+    field
+        Name of the option, shown in the error.
+    values
+        The pitch values [deg] (``None`` passes through).
+    turbine
+        The :class:`~robustwf.turbine.Turbine`.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        The values as a float array.
+    """
+    import numpy as np
+
+    if values is None:
+        return None
+    table = turbine.pitch_table
+    if table is None:
+        pitch = np.atleast_1d(check_finite(field, values, unit="deg"))
+        if np.any(pitch != 0):
+            raise InputError(field, f"0 [deg] (turbine {turbine.name} has no pitch table)",
+                             values)
+        return pitch
+    low, high = float(table.pitch_deg[0]), float(table.pitch_deg[-1])
+    return np.atleast_1d(check_range(f"{field} (the pitch table of {turbine.name})", values,
+                                     low, high, unit="deg"))
 
 
 def print_json(payload: dict[str, Any]) -> None:

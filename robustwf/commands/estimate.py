@@ -16,7 +16,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from robustwf.commands.common import float_list, print_json
+from robustwf.commands.common import check_pitch, float_list, print_json
 
 if TYPE_CHECKING:
     import numpy as np
@@ -79,8 +79,14 @@ def _per_turbine(name: str, value: list[float] | None, n: int, default: float | 
 
 
 def _settings(args: argparse.Namespace) -> dict:
-    from robustwf.errors import InputError
+    from robustwf.errors import InputError, check_count, check_positive
 
+    if args.window_s is not None:
+        check_positive("--window-s", args.window_s, unit="s")
+    if args.window_samples is not None:
+        check_count("--window-samples", args.window_samples)
+    if args.power_std is not None:
+        check_positive("--power-std", args.power_std, unit="W")
     settings: dict = {}
     if args.window_s is not None or args.window_samples is not None:
         if args.estimator != "batch":
@@ -96,6 +102,21 @@ def _settings(args: argparse.Namespace) -> dict:
     return settings
 
 
+def _read_series(path: Path, n: int):
+    """:func:`~robustwf.estimation.read_series`, with the readers' own errors on a corrupt file
+    (xarray's, netCDF's, pandas') as a :class:`~robustwf.errors.DataError` naming it."""
+    from robustwf.errors import DataError, RobustWFError
+    from robustwf.estimation import read_series
+
+    try:
+        return read_series(path, n)
+    except RobustWFError:
+        raise
+    except (OSError, ValueError, KeyError) as err:
+        raise DataError("--series", "a readable NetCDF or CSV series",
+                        f"{path}: {type(err).__name__}: {err}") from err
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``robustwf estimate``; returns the exit code.
 
@@ -106,8 +127,8 @@ def run(args: argparse.Namespace) -> int:
     """
 
     from robustwf.cases import load_case
-    from robustwf.errors import InputError
-    from robustwf.estimation import feed_series, make_estimator, read_series
+    from robustwf.errors import InputError, check_finite
+    from robustwf.estimation import feed_series, make_estimator
 
     case = load_case(args.case)
     n = case.n_turbines
@@ -116,15 +137,17 @@ def run(args: argparse.Namespace) -> int:
         if args.powers is not None or args.wind_directions is not None:
             raise InputError("--series", "either --series or --powers/--wind-directions",
                              str(args.series))
-        feed_series(estimator, read_series(args.series, n))
+        feed_series(estimator, _read_series(args.series, n))
     else:
         powers = _per_turbine("powers", args.powers, n, None)
         directions = _per_turbine("wind-directions", args.wind_directions, n, None)
         if powers is None and (args.estimator != "wind-direction" or directions is None):
             raise InputError("--powers", f"{n} comma-separated turbine powers [W] (or --series)",
                              None)
-        estimator.update(args.time, powers, _per_turbine("yaw", args.yaw, n, 0.0),
-                         _per_turbine("pitch", args.pitch, n, 0.0), directions)
+        pitch = check_pitch("--pitch", _per_turbine("pitch", args.pitch, n, 0.0),
+                            case.farm.turbine)
+        estimator.update(check_finite("--time", args.time, unit="s"), powers,
+                         _per_turbine("yaw", args.yaw, n, 0.0), pitch, directions)
     estimate = estimator.estimate()
     if args.history is not None:
         estimator.history().to_netcdf(args.history)

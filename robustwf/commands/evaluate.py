@@ -6,6 +6,7 @@ import argparse
 
 from robustwf.commands.common import (
     add_farm_options,
+    check_pitch,
     farm_and_model,
     float_list,
     inflow_from_args,
@@ -66,7 +67,9 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and len(value) not in (1, n):
             raise InputError(f"--{name}", f"1 or {n} comma-separated values", value)
-    controls = Controls(yaw=np.asarray(args.yaw or [0.0]), pitch=np.asarray(args.pitch or [0.0]))
+    pitch = check_pitch("--pitch", args.pitch, farm.turbine)
+    controls = Controls(yaw=np.asarray(args.yaw or [0.0]),
+                        pitch=np.asarray([0.0] if pitch is None else pitch))
     r = evaluate(farm, inflow, controls, model)
     payload = {
         "model": model.name,

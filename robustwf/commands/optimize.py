@@ -16,7 +16,12 @@ from robustwf.commands.common import (
 from robustwf.optimization.objectives import OBJECTIVES
 from robustwf.optimization.settings import SOLVERS, YAW_FRAMES
 
-__all__ = ["register", "run"]
+__all__ = ["MAX_POINTS", "register", "run"]
+
+#: most wind-direction scenarios of one optimisation: every candidate yaw is evaluated in every
+#: scenario at once, so memory and time grow with the count (1,000,000 ran > 20 min at 8-10 GB);
+#: the paper uses 5, and Gauss-Hermite quadrature of a normal is exact to 1e-6 long before 1000
+MAX_POINTS = 1000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -102,14 +107,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _pair(name: str, values: list[float] | None) -> tuple[float, float] | None:
-    from robustwf.errors import InputError
+def _pair(name: str, values: list[float] | None, within: tuple[float, float],
+          closed: str = "both") -> tuple[float, float] | None:
+    from robustwf.errors import InputError, check_bounds
 
     if values is None:
         return None
     if len(values) != 2:
         raise InputError(name, "two comma-separated numbers low,high [deg]", values)
-    return float(values[0]), float(values[1])
+    return check_bounds(name, values, within=within, closed=closed)
+
+
+def _checked_args(args: argparse.Namespace, farm) -> dict:
+    """The solver's bounds, after checking ``--sigma``, ``--points`` and the bounds."""
+    from robustwf.errors import check_count, check_positive
+
+    check_positive("--sigma", args.sigma, allow_zero=True, unit="deg")
+    check_count("--points", args.points, 1, MAX_POINTS,
+                "scenarios are evaluated together, so memory grows with the count")
+    table = farm.turbine.pitch_table
+    pitch_range = (0.0, 0.0) if table is None else (float(table.pitch_deg[0]),
+                                                     float(table.pitch_deg[-1]))
+    return {"bounds": _pair("--bounds", args.bounds, (-90.0, 90.0), "neither"),
+            "pitch_bounds": _pair("--pitch-bounds", args.pitch_bounds, pitch_range)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -125,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
 
     farm, model, inflow = farm_and_model(args)
     inflow = inflow_from_args(args, inflow)
+    bounds = _checked_args(args, farm)
     scenarios = wind_direction_scenarios(
         inflow, args.sigma, n=args.points, method=args.discretisation
     )
@@ -134,8 +155,7 @@ def run(args: argparse.Namespace) -> int:
         scenarios,
         args.objective,
         alpha=args.alpha,
-        bounds=_pair("--bounds", args.bounds),
-        pitch_bounds=_pair("--pitch-bounds", args.pitch_bounds),
+        **bounds,
         yaw_frame=args.yaw_frame,
         solver=args.solver,
     )

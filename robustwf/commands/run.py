@@ -8,6 +8,10 @@ from pathlib import Path
 
 from robustwf.commands.common import print_json
 
+#: longest simulated run [s]: the plant and the controllers keep every step in memory, and
+#: 10^6 s (11.6 days, 2 million steps of 0.5 s) is far beyond the paper's 2000 s
+MAX_DURATION_S = 1.0e6
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``run`` subcommand to an ``argparse`` subparsers object.
@@ -105,10 +109,13 @@ def run(args: argparse.Namespace) -> int:
     from robustwf.closed_loop import WINDOWS, run_benchmark
     from robustwf.control import VARIANTS
     from robustwf.conventions import paper_wind_direction
-    from robustwf.errors import InputError
+    from robustwf.errors import InputError, check_count, check_range
     from robustwf.plant.emulator import EmulatorPhysics
     from robustwf.plant.registry import plant_settings_from_case
 
+    if args.duration is not None:
+        check_range("--duration", args.duration, 0.0, MAX_DURATION_S, closed="right", unit="s")
+    check_count("--seed", args.seed, 0)
     names = tuple(n.strip() for n in args.controllers.split(",") if n.strip())
     if args.jobs is not None and args.jobs < 1:
         raise InputError("--jobs", "a positive integer", args.jobs)

@@ -27,7 +27,7 @@ from robustwf.link.rosco_server import (
 from robustwf.link.security import SecurityConfig
 from robustwf.link.server import DEFAULT_BIND, DEFAULT_MAX_MESSAGE_BYTES, LinkServer
 
-__all__ = ["CONTROLLERS", "PROTOCOLS", "main", "register", "serve_command"]
+__all__ = ["CONTROLLERS", "MAX_TURBINES", "PROTOCOLS", "main", "register", "serve_command"]
 
 logger = logging.getLogger(__name__)
 
@@ -37,6 +37,29 @@ CONTROLLERS = ("greedy", "hold", "open-loop", "closed-loop", "robust")
 
 #: wire protocols: SOWFA's super controller (default) and ROSCO's ZeroMQ interface
 PROTOCOLS = ("sowfa", "rosco")
+
+#: most turbines of one link: the largest farms have a few hundred, and every request and reply
+#: carries fields per turbine (10^8 turbines would allocate gigabytes before the first request)
+MAX_TURBINES = 10_000
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    """``InputError`` for a set-point, count or time that cannot be right, before serving."""
+    from robustwf.errors import check_count, check_positive, check_range
+
+    if args.n_turbines is not None:
+        check_count("--n-turbines", args.n_turbines, 1, MAX_TURBINES,
+                    "every message carries fields per turbine")
+    check_range("--yaw", args.yaw, -90.0, 90.0, closed="neither", unit="deg")
+    check_range("--pitch", args.pitch, -90.0, 90.0, unit="deg")
+    if args.generator_torque is not None:
+        check_positive("--generator-torque", args.generator_torque, allow_zero=True, unit="N m")
+    if args.wind_direction is not None:
+        check_range("--wind-direction", args.wind_direction, -3600.0, 3600.0, unit="deg")
+    check_positive("--budget", args.budget, unit="s")
+    check_positive("--flush-interval", args.flush_interval, unit="s")
+    check_count("--lost-after-steps", args.lost_after_steps)
+
 
 class _DefaultBind(str):
     """The ``--bind`` default (SOWFA's); told apart from the same address given explicitly."""
@@ -343,6 +366,7 @@ def serve_command(args: argparse.Namespace) -> int:
     if not logging.getLogger().handlers:
         logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     logging.getLogger("robustwf").setLevel(level)
+    _check_args(args)
     n_turbines, wind = _farm(args)
     server = _server(args, n_turbines, _controller(args, n_turbines, wind))
     previous = None

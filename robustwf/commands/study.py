@@ -77,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.name is None:
         raise InputError("name", f"a study among {sorted(STUDIES)} (or --list)", None)
+    _check_resources(args)
     out = args.out or Path("out") / "studies" / f"{args.name}-{args.size}"
     named = run_named(args.name, args.size, out, scheduler=args.scheduler,
                       progress=not (args.quiet or args.json), make_figures=not args.no_figures,
@@ -94,6 +95,20 @@ def run(args: argparse.Namespace) -> int:
         print(f"\n{r.n_cases} cases ({r.n_run} run, {r.n_cached} stored before, {r.n_failed} "
               f"failed) in {r.wall_s:.0f} s; results in {out}/")
     return 1 if r.n_failed else 0
+
+
+def _check_resources(args: argparse.Namespace) -> None:
+    """``InputError`` for more LocalCluster workers than this machine's cores, or threads per
+    worker beyond twice its cores (every worker process is a full Python with the model)."""
+    from robustwf.commands.common import available_cpus
+    from robustwf.errors import check_count
+
+    cores = available_cpus()
+    if args.scheduler is None and args.workers is not None:
+        check_count("--workers", args.workers, 1, cores,
+                    f"the {cores} cores this process may use; an existing cluster: --scheduler")
+    check_count("--threads", args.threads, 1, max(2, 2 * cores),
+                f"cases at a time per worker, at most twice the {cores} cores")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -134,21 +134,22 @@ def endpoint_host(endpoint: str) -> tuple[str, str]:
         A ``tcp://``, ``ipc://`` or ``inproc://`` endpoint.
     """
     if not isinstance(endpoint, str) or "://" not in endpoint:
-        raise LinkError(f"bind: expected an endpoint like 'tcp://127.0.0.1:1876', got {endpoint!r}")
+        raise LinkError(
+            f"bind: expected an endpoint like 'tcp://127.0.0.1:1876', received {endpoint!r}")
     transport, rest = endpoint.split("://", 1)
     if transport not in ("tcp", "ipc", "inproc"):
-        raise LinkError(f"bind: transport {transport!r} is not supported (tcp, ipc, inproc)")
+        raise LinkError(f"bind: expected a tcp, ipc or inproc endpoint, received {endpoint!r}")
     if transport != "tcp":
         return transport, rest
     if rest.startswith("["):
         host, sep, tail = rest[1:].partition("]")
         if not sep or not tail.startswith(":"):
-            raise LinkError(f"bind: malformed IPv6 endpoint {endpoint!r}")
+            raise LinkError(f"bind: expected 'tcp://[IPv6]:PORT', received {endpoint!r}")
         port = tail[1:]
     else:
         host, sep, port = rest.rpartition(":")
         if not sep or not host or not port:
-            raise LinkError(f"bind: expected 'tcp://HOST:PORT', got {endpoint!r}")
+            raise LinkError(f"bind: expected 'tcp://HOST:PORT', received {endpoint!r}")
     if port != "*" and not (port.isascii() and port.isdigit() and int(port) <= MAX_PORT):
         raise LinkError(
             f"bind: port: expected 1 to {MAX_PORT} (0 or * for any free port), "
@@ -197,8 +198,9 @@ def check_bind(endpoint: str, security: SecurityConfig) -> None:
     """
     if not is_loopback_endpoint(endpoint) and not security.allow:
         raise LinkError(
-            f"bind: {endpoint!r} is reachable from other machines; give an explicit allow-list "
-            "of client addresses (allow=..., --allow IP) or bind to tcp://127.0.0.1:PORT"
+            "bind: expected a loopback endpoint (tcp://127.0.0.1:PORT) or an explicit allow-list "
+            f"of client addresses (allow=..., --allow IP), received {endpoint!r}, which is "
+            "reachable from other machines"
         )
 
 

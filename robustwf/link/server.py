@@ -391,7 +391,8 @@ class LinkServer:
             self.endpoint: str = self._socket.getsockopt_string(zmq.LAST_ENDPOINT)
         except (zmq.ZMQError, InputError) as err:
             self._close_sockets()
-            raise LinkError(f"bind: cannot serve on {bind!r}: {err}") from err
+            raise LinkError(f"bind: expected an endpoint this server can bind, received "
+                            f"{bind!r}: {err}") from err
 
         self._recorder: ExchangeRecorder | None = None
         if record is not None:
