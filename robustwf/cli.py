@@ -66,7 +66,7 @@ NEGATIVE_NUMBERS = re.compile(rf"^-{_NUMBER}(,\s*-?{_NUMBER})*$", re.IGNORECASE)
 #: argparse's messages -> (field, expected, received) of the one-line form
 _ARGPARSE_MESSAGES = (
     (re.compile(r"^argument (?P<f>\S+): invalid (?P<t>\w+) value: (?P<r>.*)$"), None),
-    (re.compile(r"^argument (?P<f>\S+): invalid choice: (?P<r>\S+) \(choose from (?P<c>.*)\)$"),
+    (re.compile(r"^argument (?P<f>\S+): (?P<r>invalid choice: \S+) \(choose from (?P<c>.*)\)$"),
      "one of {c}"),
     (re.compile(r"^argument (?P<f>\S+): expected (?P<e>.+ arguments?)$"), "{e}"),
     (re.compile(r"^argument (?P<f>\S+): not allowed with argument (?P<o>\S+)$"),

@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robustwf.errors import ConfigError, check_finite, read_yaml
+from robustwf.errors import ConfigError, check_range, read_yaml
 from robustwf.turbine import Turbine, nrel5mw
 
-__all__ = ["COLOCATED_D", "Farm", "load_windio_farm"]
+__all__ = ["COLOCATED_D", "MAX_COORDINATE_M", "Farm", "load_windio_farm"]
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,8 @@ class Farm:
                 "two 1-D coordinate lists of equal, non-zero length",
                 (x.shape, y.shape),
             )
-        check_finite("farm.x/farm.y", (x, y), error=ConfigError, unit="m")
+        check_range("farm.x/farm.y", (x, y), -MAX_COORDINATE_M, MAX_COORDINATE_M,
+                    error=ConfigError, unit="m")
         d = float(self.turbine.rotor_diameter)
         _check_spacing(x, y, COLOCATED_D * d if self.allow_close else d)
         object.__setattr__(self, "x", x)
@@ -101,6 +102,9 @@ class Farm:
         """
         return Farm(self.x, self.y, turbine, self.name, self.allow_close)
 
+
+#: largest |coordinate| [m]: the Earth's circumference (UTM coordinates are below 10^7 m)
+MAX_COORDINATE_M = 4.0e7
 
 #: turbines closer than this many rotor diameters stand on one spot: refused by every Farm
 COLOCATED_D = 1e-3

@@ -37,6 +37,7 @@ from robustwf.errors import (
     InputError,
     check_finite,
     check_positive,
+    check_range,
     read_yaml,
 )
 
@@ -53,6 +54,7 @@ __all__ = [
     "BETZ_LIMIT",
     "BETZ_TOLERANCE",
     "CT_MAX",
+    "MAX_SIZE_M",
 ]
 
 
@@ -237,6 +239,9 @@ class Turbine:
             if np.ndim(getattr(self, name)) != 0:
                 raise ConfigError(f"turbine.{name}", f"one number [{unit}]", getattr(self, name))
             check_positive(f"turbine.{name}", getattr(self, name), error=ConfigError, unit=unit)
+        for name in ("rotor_diameter", "hub_height"):
+            check_range(f"turbine.{name}", getattr(self, name), 0.0, MAX_SIZE_M, closed="right",
+                        error=ConfigError, unit="m")
         _check_physics(self)
 
     @property
@@ -257,6 +262,9 @@ class Turbine:
         return replace(self, **changes)
 
 
+#: largest rotor diameter and hub height [m]: four times today's largest rotors (~260 m)
+MAX_SIZE_M = 1000.0
+
 #: the Betz limit: no rotor extracts more than 16/27 of the kinetic energy flux through it
 BETZ_LIMIT = 16.0 / 27.0
 
@@ -270,8 +278,9 @@ CT_MAX = 2.0
 
 
 def power_coefficient(turbine: Turbine) -> np.ndarray:
-    """The power coefficient of the table, ``P / (rho A u^3 / 2)`` [-] at ``ref_air_density``,
-    0 where the table's wind speed is 0.
+    """The power coefficient of the table, ``P / (rho A u^3 / 2)`` [-] at ``ref_air_density``;
+    where the energy flux is 0 (no wind, or a rotor too small to have an area in floating
+    point), 0 for no power and infinite for some.
 
     Parameters
     ----------
@@ -285,7 +294,8 @@ def power_coefficient(turbine: Turbine) -> np.ndarray:
     """
     u = turbine.wind_speed
     flux = 0.5 * turbine.ref_air_density * turbine.rotor_area * u**3
-    return np.divide(turbine.power, flux, out=np.zeros_like(turbine.power), where=flux > 0)
+    none = np.where(turbine.power > 0, np.inf, 0.0)  # power from no energy flux
+    return np.divide(turbine.power, flux, out=none, where=flux > 0)
 
 
 def _check_physics(turbine: Turbine) -> None:

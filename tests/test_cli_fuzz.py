@@ -203,6 +203,11 @@ SPECS = {
                                        "case_direction.yaml", "case_colocated.yaml"]),
         "--farm": bad_file(YAML_NO_MAPPING + ["farm_text.yaml", "farm_close.yaml"]),
     }),
+    "evaluate-xy": (["--y", "0,0"], {
+        "--x": st.one_of(_numbers_outside(-4.0e7, 4.0e7).map(lambda v: f"0,{v}"),
+                         st.sampled_from(["0,0", "0,5", "0,125", "0", "0,1e3,2e3", "nan,632",
+                                          "abc"])),
+    }),
     "optimize": (["--case", "acc2019", "--sigma", "2"], {
         "--sigma": bad_float(0.0, None),
         "--points": bad_int(1, 1000),
@@ -401,7 +406,7 @@ def test_valid_invocations_still_exit_0(argv):
     ("argument --x: invalid float value: 'a'", "--x: expected a number, received 'a'"),
     ("argument --n: invalid int value: '1.5'", "--n: expected an integer, received '1.5'"),
     ("argument --m: invalid choice: 'z' (choose from 'a', 'b')",
-     "--m: expected one of 'a', 'b', received 'z'"),
+     "--m: expected one of 'a', 'b', received invalid choice: 'z'"),
     ("argument --x: expected one argument", "--x: expected one value, received none"),
     ("the following arguments are required: --out", "--out: expected a value (required), "
      "received none"),

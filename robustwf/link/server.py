@@ -392,7 +392,7 @@ class LinkServer:
         except (zmq.ZMQError, InputError) as err:
             self._close_sockets()
             raise LinkError(f"bind: expected an endpoint this server can bind, received "
-                            f"{bind!r}: {err}") from err
+                            f"{bind!r} (cannot serve on it: {err})") from err
 
         self._recorder: ExchangeRecorder | None = None
         if record is not None:
