@@ -4,13 +4,29 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 from typing import Any
 
-from robustwf.errors import ConfigError, InputError
+from robustwf.errors import (
+    ConfigError,
+    InputError,
+    check_finite,
+    check_positive,
+    check_range,
+    read_yaml,
+)
 from robustwf.wake.registry import names as formulation_names
 
-__all__ = ["add_farm_options", "farm_and_model", "float_list", "inflow_from_args", "print_json"]
+__all__ = [
+    "add_farm_options",
+    "available_cpus",
+    "check_pitch",
+    "farm_and_model",
+    "float_list",
+    "inflow_from_args",
+    "print_json",
+]
 
 
 def float_list(text: str) -> list[float]:
@@ -30,8 +46,8 @@ def float_list(text: str) -> list[float]:
 
 
 def add_farm_options(parser: argparse.ArgumentParser) -> None:
-    """``--case``, ``--farm``, ``--x``/``--y``, ``--turbine``, ``--rotor-diameter``, ``--model``,
-    ``--params``.
+    """``--case``, ``--farm``, ``--x``/``--y``, ``--turbine``, ``--rotor-diameter``,
+    ``--allow-close``, ``--model``, ``--params``.
 
     Parameters
     ----------
@@ -49,6 +65,8 @@ def add_farm_options(parser: argparse.ArgumentParser) -> None:
         "dtu_10mw) or a windIO turbine YAML file (default: the case's, else nrel5mw)",
     )
     g.add_argument("--rotor-diameter", type=float, help="override the rotor diameter [m]")
+    g.add_argument("--allow-close", action="store_true",
+                   help="accept turbines closer than one rotor diameter (refused by default)")
     g.add_argument(
         "--model",
         choices=formulation_names(),
@@ -69,7 +87,6 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     args
         The parsed command-line arguments.
     """
-    import yaml
 
     from robustwf.cases import build_model, load_case
     from robustwf.farm import Farm, load_windio_farm
@@ -94,18 +111,19 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         if turbine is not None:
             farm = farm.with_turbine(turbine)
     elif args.farm is not None:
-        farm = load_windio_farm(args.farm, turbine)
+        farm = load_windio_farm(args.farm, turbine, allow_close=args.allow_close)
     else:
         if args.y is None or len(args.y) != len(args.x):
             raise InputError("--y", f"{len(args.x)} coordinates like --x", args.y)
-        farm = Farm(args.x, args.y, turbine or nrel5mw())
+        farm = Farm(args.x, args.y, turbine or nrel5mw(), allow_close=args.allow_close)
     if args.rotor_diameter is not None:
-        farm = farm.with_turbine(farm.turbine.replace(rotor_diameter=args.rotor_diameter))
+        diameter = check_positive("--rotor-diameter", args.rotor_diameter, unit="m")
+        farm = farm.with_turbine(farm.turbine.replace(rotor_diameter=diameter))
     if args.model is not None:
         model_spec = {"name": args.model}
     overrides = None
     if args.params is not None:
-        overrides = yaml.safe_load(args.params.read_text()) or {}
+        overrides = read_yaml(args.params, "--params") or {}
         if not isinstance(overrides, dict):
             raise ConfigError(str(args.params), "a mapping of parameter overrides", overrides)
     if overrides is not None:
@@ -116,6 +134,8 @@ def farm_and_model(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         if "base" in overrides:
             overrides = dict(overrides)
             params = build_model({"name": model.name, "params": overrides.pop("base")}).params
+        overrides = {k: check_finite(f"--params {args.params}: {k}", v, error=ConfigError)
+                     for k, v in overrides.items()}
         model = build_model({"name": model.name, "params": params.with_overrides(overrides)})
     else:
         model = build_model(model_spec)
@@ -138,6 +158,49 @@ def inflow_from_args(args: argparse.Namespace, inflow: Any) -> Any:
     changes = {"wind_speed": args.wind_speed, "wind_direction": args.wind_direction,
                "turbulence_intensity": args.ti}
     return replace(inflow, **{k: v for k, v in changes.items() if v is not None})
+
+
+def available_cpus() -> int:
+    """The CPU cores this process may run on (its affinity mask, else ``os.cpu_count()``)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def check_pitch(field: str, values: Any, turbine: Any) -> Any:
+    """Blade pitch values [deg] within the turbine's pitch table, as floats.
+
+    The surrogate clamps pitch to its table (and ignores it without one), so a value outside
+    would be computed as the table's edge without a word.
+
+    Parameters
+    ----------
+    field
+        Name of the option, shown in the error.
+    values
+        The pitch values [deg] (``None`` passes through).
+    turbine
+        The :class:`~robustwf.turbine.Turbine`.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        The values as a float array.
+    """
+    import numpy as np
+
+    if values is None:
+        return None
+    table = turbine.pitch_table
+    if table is None:
+        pitch = np.atleast_1d(check_finite(field, values, unit="deg"))
+        if np.any(pitch != 0):
+            raise InputError(field, f"0 [deg] (turbine {turbine.name} has no pitch table)",
+                             values)
+        return pitch
+    low, high = float(table.pitch_deg[0]), float(table.pitch_deg[-1])
+    return np.atleast_1d(check_range(f"{field} (the pitch table of {turbine.name})", values,
+                                     low, high, unit="deg"))
 
 
 def print_json(payload: dict[str, Any]) -> None:
