@@ -135,7 +135,7 @@ def load_params_file(path: str | Path, model: str) -> Any:
     if not path.is_file():
         raise ConfigError("params.file", "an existing parameter YAML (written by robustwf "
                           "calibrate)", str(path))
-    data = yaml.safe_load(path.read_text())
+    data = read_yaml(path, "params.file")
     if not isinstance(data, dict) or not isinstance(data.get("params"), dict):
         raise ConfigError(str(path), "a mapping with 'model' and a 'params' mapping (as written "
                           "by robustwf calibrate)", type(data).__name__)

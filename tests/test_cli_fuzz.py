@@ -31,6 +31,9 @@ from robustwf.datafiles import data_path
 ONE_LINE = re.compile(r"^robustwf( [a-z]+)?: error: .+: expected .+, received .+$")
 
 N9 = ",".join(["1.5e6"] * 9)
+#: a waked farm's powers [W] (the SOWFA LES greedy powers of data/acc2019_les_powers.csv): an
+#: estimate within the bounds (nine equal powers put the TI at its upper bound: exit 3)
+WAKED9 = "1994700,1857100,1605100,681100,603300,713600,694200,655700,633400"
 CORES = available_cpus()
 
 
@@ -394,7 +397,7 @@ def test_an_interrupt_ends_in_one_line(monkeypatch):
     ["evaluate", "--x", "0,632", "--y", "0,0", "--json"],
     ["evaluate", "--x", "0,60", "--y", "0,0", "--allow-close", "--json"],
     ["optimize", "--case", "acc2019", "--sigma", "2", "--points", "3", "--json"],
-    ["estimate", "--powers", N9, "--json"],
+    ["estimate", "--powers", WAKED9, "--json"],
 ])
 def test_valid_invocations_still_exit_0(argv):
     code, out, err = invoke(argv)

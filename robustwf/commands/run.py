@@ -133,8 +133,13 @@ def run(args: argparse.Namespace) -> int:
     args
         The parsed command-line arguments.
     """
+    from robustwf.errors import check_count, check_range
     from robustwf.io import locked_folder
 
+    # the numbers checked before the folder is made or locked: a refused run leaves nothing
+    if args.duration is not None:
+        check_range("--duration", args.duration, 0.0, MAX_DURATION_S, closed="right", unit="s")
+    check_count("--seed", args.seed, 0)
     with locked_folder(args.out):
         return _run(args)
 
@@ -146,13 +151,10 @@ def _run(args: argparse.Namespace) -> int:
     from robustwf.closed_loop import WINDOWS, run_benchmark
     from robustwf.control import VARIANTS
     from robustwf.conventions import paper_wind_direction
-    from robustwf.errors import InputError, check_count, check_range
+    from robustwf.errors import InputError
     from robustwf.plant.emulator import EmulatorPhysics
     from robustwf.plant.registry import plant_settings_from_case
 
-    if args.duration is not None:
-        check_range("--duration", args.duration, 0.0, MAX_DURATION_S, closed="right", unit="s")
-    check_count("--seed", args.seed, 0)
     names = tuple(n.strip() for n in args.controllers.split(",") if n.strip())
     if args.jobs is not None and args.jobs < 1:
         raise InputError("--jobs", "a positive integer", args.jobs)
