@@ -95,6 +95,10 @@ def files(tmp_path_factory) -> dict[str, str]:
         "series_empty.csv": "",
         "series_text.csv": "time,turbine,power,yaw\n0,0,abc,0\n",
         "series_columns.csv": "a,b\n1,2\n",
+        "rose.csv": "wind_direction,wind_speed,frequency\n270,8,1\n",
+        "rose_text.csv": "wind_direction,wind_speed,frequency\n270,fast,1\n",
+        "rose_negative.csv": "wind_direction,wind_speed,frequency\n270,8,-1\n",
+        "rose_columns.csv": "a,b\n1,2\n",
     }
     out = {}
     for name, content in contents.items():
@@ -297,6 +301,26 @@ SPECS = {
         "--curve-cert": bad_file(["syntax.yaml", "missing"]),
         "--curve-clients": bad_file(["syntax.yaml"]),
     }),
+    "aep": (["--case", "acc2019", "--rose", "{rose}"], {
+        "--rose": bad_file(YAML_NO_MAPPING + ["series_empty.csv", "rose_text.csv",
+                                              "rose_negative.csv", "rose_columns.csv"]),
+        "--ti": bad_float(0.0, 1.0),
+        "--sigma": bad_float(0.0, None),
+        "--workers": bad_int(1, CORES),
+        "--out": bad_file(["folder"]),
+    }),
+    "lut": (["--case", "acc2019", "--directions", "270", "--speeds", "8", "--tis", "0.06",
+             "--out", "{out}/lut.nc"], {
+        "--directions": st.sampled_from(["abc", "nan", "0:360:0", "1:2:3:4", "inf"]),
+        "--speeds": st.one_of(bad_float(0.0, 113.0, "right"), st.sampled_from(["8,abc"])),
+        "--tis": st.one_of(bad_float(0.0, 1.0), st.sampled_from(["0.06,abc"])),
+        "--sigma": bad_float(0.0, None),
+        "--n-points": bad_int(1, 1000),
+        "--smooth": bad_float(0.0, None),
+        "--workers": bad_int(1, CORES),
+        "--rose": bad_file(YAML_NO_MAPPING + ["rose_text.csv", "rose_columns.csv"]),
+        "--out": bad_file(["folder"]),
+    }),
     "serve-case": (["--bind", "tcp://127.0.0.1:0", "--first-request-timeout", "0.2",
                     "--idle-timeout", "0.2"], {
         "--case": bad_file(YAML_NO_MAPPING + ["case_text_speed.yaml", "case_colocated.yaml"]),
@@ -318,7 +342,7 @@ def invalid_invocations(draw) -> tuple[str, str, object]:
 def argv_of(name: str, option: str, value: object, files: dict[str, str]) -> list[str]:
     """The command line of a generated invocation."""
     base, _ = SPECS[name]
-    paths = {"slices": files["slices.nc"],
+    paths = {"slices": files["slices.nc"], "rose": files["rose.csv"],
              "farm_flow": str(data_path("hifi/validation_farm_rans.nc")), "out": files["out"]}
     argv = [COMMAND[name], *(a.format(**paths) for a in base)]
     text = files[value[1]] if isinstance(value, tuple) else str(value)
@@ -345,7 +369,7 @@ def test_the_fuzzed_subcommands_exist():
     commands = build_parser()._subparsers._group_actions[0].choices
     assert set(COMMAND.values()) <= set(commands)
     assert {"evaluate", "serve", "run", "optimize", "estimate", "study", "calibrate",
-            "validate"} <= set(COMMAND.values())
+            "validate", "aep", "lut"} <= set(COMMAND.values())
 
 
 def test_a_fast_sample_of_invalid_invocations_fails_in_one_line(files):

@@ -11,6 +11,7 @@ import pytest
 from robustwf.cases import load_case
 from robustwf.control import ControllerSettings, WindFarmController
 from robustwf.estimation.base import PowerModel
+from robustwf.link.protocol import get_layout
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +28,8 @@ def _controller(case, estimator, period_s=5.0):
 def _feed(ctrl, powers, t0, n=5):
     out = None
     for k in range(n):
-        out = ctrl.update(float(t0 + k), SimpleNamespace(generator_power_W=powers))
+        out = ctrl.update(float(t0 + k), SimpleNamespace(generator_power_W=powers,
+                                                      layout=get_layout("2019")))
     return out
 
 
