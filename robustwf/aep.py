@@ -242,9 +242,12 @@ class WindRose:
         if isinstance(source, dict):
             data, name = source, "windio"
         else:
-            import yaml
+            from robustwf.errors import read_yaml
 
-            data, name = yaml.safe_load(Path(source).read_text()), Path(source).stem
+            data, name = read_yaml(source, "rose"), Path(source).stem
+            if not isinstance(data, dict):
+                raise ConfigError(str(source), "a windIO energy-resource mapping",
+                                  type(data).__name__)
         res = _find_resource(data)
         if "wind_direction" not in res:
             raise ConfigError("wind_resource.wind_direction", "a list [deg] (missing)", sorted(res))
@@ -332,10 +335,13 @@ def load_wind_rose(source: str | Path | dict | WindRose, ti: float = 0.06) -> Wi
             raise ConfigError("rose", "an existing CSV or YAML file", str(source))
         if path.suffix.lower() == ".csv":
             return WindRose.from_csv(path, ti)
-        import yaml
+        from robustwf.errors import read_yaml
 
-        data = yaml.safe_load(path.read_text())
-        if isinstance(data, dict) and {"wind_directions", "freq_table"} <= set(data):
+        data = read_yaml(path, "rose")
+        if not isinstance(data, dict):
+            raise ConfigError(str(path), "a windIO energy-resource or FLORIS WindRose mapping",
+                              type(data).__name__)
+        if {"wind_directions", "freq_table"} <= set(data):
             return replace(WindRose.from_floris(data), name=path.stem)
         return replace(WindRose.from_windio(data, ti), name=path.stem)
     if {"wind_directions", "freq_table"} <= set(source):

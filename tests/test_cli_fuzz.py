@@ -312,8 +312,11 @@ SPECS = {
     "lut": (["--case", "acc2019", "--directions", "270", "--speeds", "8", "--tis", "0.06",
              "--out", "{out}/lut.nc"], {
         "--directions": st.sampled_from(["abc", "nan", "0:360:0", "1:2:3:4", "inf"]),
-        "--speeds": st.one_of(bad_float(0.0, 113.0, "right"), st.sampled_from(["8,abc"])),
-        "--tis": st.one_of(bad_float(0.0, 1.0), st.sampled_from(["0.06,abc"])),
+        # lists: "1,2" is valid here, so the invalid values are drawn without it
+        "--speeds": st.one_of(_numbers_outside(0.0, 113.0, "right"),
+                              st.sampled_from([*NON_FINITE, "abc", "8,abc", "8,nan", "8,-1"])),
+        "--tis": st.one_of(_numbers_outside(0.0, 1.0),
+                           st.sampled_from([*NON_FINITE, "abc", "0.06,abc", "0.06,2"])),
         "--sigma": bad_float(0.0, None),
         "--n-points": bad_int(1, 1000),
         "--smooth": bad_float(0.0, None),

@@ -52,8 +52,13 @@ def run(args: argparse.Namespace) -> int:
         The parsed command-line arguments.
     """
     from robustwf.aep import annual_energy, load_wind_rose
-    from robustwf.errors import InputError
+    from robustwf.commands.common import available_cpus
+    from robustwf.errors import InputError, check_count, check_positive, check_range
 
+    check_range("--ti", args.ti, 0.0, 1.0)
+    check_positive("--sigma", args.sigma, allow_zero=True, unit="deg")
+    check_count("--workers", args.workers, 1, available_cpus(),
+                "the processes this machine offers")
     if args.case_name is not None:
         if args.case is not None:
             raise InputError("CASE/--case", "one of them", (args.case_name, args.case))

@@ -112,9 +112,20 @@ def run(args: argparse.Namespace) -> int:
     args
         The parsed command-line arguments.
     """
-    from robustwf.errors import InputError
+    from robustwf.commands.common import available_cpus
+    from robustwf.errors import InputError, check_count, check_positive, check_range
     from robustwf.lut import build_table
+    from robustwf.solver import MAX_WIND_SPEED
 
+    check_range("--speeds", args.speeds, 0.0, MAX_WIND_SPEED, closed="right", unit="m/s")
+    check_range("--tis", args.tis, 0.0, 1.0)
+    check_range("--directions", args.directions, -3600.0, 3600.0, unit="deg")
+    check_positive("--sigma", args.sigma, allow_zero=True, unit="deg")
+    check_count("--n-points", args.n_points, 1, 1000, "scenarios per node, each evaluated")
+    if args.smooth is not None:
+        check_positive("--smooth", args.smooth, allow_zero=True, unit="deg")
+    check_count("--workers", args.workers, 1, available_cpus(),
+                "the processes this machine offers")
     if args.case_name is not None:
         if args.case is not None:
             raise InputError("CASE/--case", "one of them", (args.case_name, args.case))
