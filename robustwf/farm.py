@@ -103,7 +103,7 @@ class Farm:
         return Farm(self.x, self.y, turbine, self.name, self.allow_close)
 
 
-#: largest |coordinate| [m]: the Earth's circumference (UTM coordinates are below 10^7 m)
+#: largest absolute coordinate [m]: the Earth's circumference (UTM coordinates are below 10^7 m)
 MAX_COORDINATE_M = 4.0e7
 
 #: turbines closer than this many rotor diameters stand on one spot: refused by every Farm

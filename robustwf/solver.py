@@ -144,7 +144,7 @@ class Controls:
         Yaw [deg]: the misalignment relative to the wind (FLORIS sign) when
         ``yaw_frame == "wind"``, or the nacelle heading [deg, compass] when ``"heading"``.
     pitch
-        Collective blade pitch above the optimal schedule [deg], |pitch| <= 90.
+        Collective blade pitch above the optimal schedule [deg], at most 90 in magnitude.
     yaw_frame
         ``"wind"`` (default) or ``"heading"``.
     """

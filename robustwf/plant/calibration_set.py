@@ -281,8 +281,8 @@ def emulator_slices(turbine: Turbine, run: RunSettings | None = None, physics: A
     turbine
         The turbine.
     run
-        Run settings (shear exponent, air density; default :class:`~robustwf.plant.base.
-        RunSettings`).
+        Run settings (shear exponent, air density; default
+        :class:`~robustwf.plant.base.RunSettings`).
     physics
         The emulator's own settings (default: the plant registry's defaults).
     spec
@@ -358,8 +358,8 @@ def plant_slices(plant: str, case: str | Case = "acc2019",
                  progress: Callable[[str], None] = _no_progress,
                  **overrides: Any) -> xr.Dataset:
     """The calibration set of a registered plant for a case: the case's turbine and the
-    plant's settings from its ``plant`` section (:func:`robustwf.plant.registry.
-    plant_settings_from_case`).
+    plant's settings from its ``plant`` section
+    (:func:`~robustwf.plant.registry.plant_settings_from_case`).
 
     Parameters
     ----------
