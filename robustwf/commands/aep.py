@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from robustwf.commands.common import add_farm_options, farm_and_model, print_json
+from robustwf.commands.common import (
+    add_case_positional,
+    add_farm_options,
+    farm_and_model,
+    print_json,
+    take_case_positional,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,8 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "WindRose layout), per wind direction and in total; with --steering the yaw is "
         "optimised per condition and the gain is reported.",
     )
-    p.add_argument("case_name", nargs="?", metavar="CASE",
-                   help="shipped case name or case YAML file (same as --case)")
+    add_case_positional(p)
     add_farm_options(p)
     p.add_argument("--rose", type=Path, required=True,
                    help="wind rose: windIO energy-resource YAML, CSV (wind_direction, "
@@ -53,16 +58,13 @@ def run(args: argparse.Namespace) -> int:
     """
     from robustwf.aep import annual_energy, load_wind_rose
     from robustwf.commands.common import available_cpus
-    from robustwf.errors import InputError, check_count, check_positive, check_range
+    from robustwf.errors import check_count, check_positive, check_range
 
     check_range("--ti", args.ti, 0.0, 1.0)
     check_positive("--sigma", args.sigma, allow_zero=True, unit="deg")
     check_count("--workers", args.workers, 1, available_cpus(),
                 "the processes this machine offers")
-    if args.case_name is not None:
-        if args.case is not None:
-            raise InputError("CASE/--case", "one of them", (args.case_name, args.case))
-        args.case = args.case_name
+    take_case_positional(args)
     farm, model, inflow = farm_and_model(args)
     rose = load_wind_rose(args.rose, ti=args.ti)
     options = {}

@@ -45,6 +45,33 @@ def float_list(text: str) -> list[float]:
         ) from err
 
 
+def add_case_positional(p: argparse.ArgumentParser) -> None:
+    """Add an optional positional ``CASE`` (the same as ``--case``; read by
+    :func:`take_case_positional`).
+
+    Parameters
+    ----------
+    p
+        The subcommand's parser.
+    """
+    p.add_argument("case_name", nargs="?", metavar="CASE",
+                   help="shipped case name or case YAML file (same as --case)")
+
+
+def take_case_positional(args: argparse.Namespace) -> None:
+    """Move a positional ``CASE`` into ``args.case``; both given is an error.
+
+    Parameters
+    ----------
+    args
+        The parsed arguments (of a parser with :func:`add_case_positional`).
+    """
+    if args.case_name is not None:
+        if args.case is not None:
+            raise InputError("CASE/--case", "one of them", (args.case_name, args.case))
+        args.case = args.case_name
+
+
 def add_farm_options(parser: argparse.ArgumentParser) -> None:
     """``--case``, ``--farm``, ``--x``/``--y``, ``--turbine``, ``--rotor-diameter``,
     ``--allow-close``, ``--model``, ``--params``.

@@ -7,7 +7,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
-from robustwf.commands.common import add_farm_options, farm_and_model, float_list, print_json
+from robustwf.commands.common import (
+    add_case_positional,
+    add_farm_options,
+    farm_and_model,
+    float_list,
+    print_json,
+    take_case_positional,
+)
 
 
 def direction_grid(text: str) -> list[float]:
@@ -46,8 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(expected power over a wind-direction uncertainty --sigma) and write the table as "
         "NetCDF; optionally smooth it, score it on a wind rose and draw its figures.",
     )
-    p.add_argument("case_name", nargs="?", metavar="CASE",
-                   help="shipped case name or case YAML file (same as --case)")
+    add_case_positional(p)
     add_farm_options(p)
     p.add_argument("--directions", type=direction_grid, default=direction_grid("0:360:2"),
                    help="wind directions [deg]: START:STOP:STEP or a list (default 0:360:2)")
@@ -113,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         The parsed command-line arguments.
     """
     from robustwf.commands.common import available_cpus
-    from robustwf.errors import InputError, check_count, check_positive, check_range
+    from robustwf.errors import check_count, check_positive, check_range
     from robustwf.lut import build_table
     from robustwf.solver import MAX_WIND_SPEED
 
@@ -126,10 +132,7 @@ def run(args: argparse.Namespace) -> int:
         check_positive("--smooth", args.smooth, allow_zero=True, unit="deg")
     check_count("--workers", args.workers, 1, available_cpus(),
                 "the processes this machine offers")
-    if args.case_name is not None:
-        if args.case is not None:
-            raise InputError("CASE/--case", "one of them", (args.case_name, args.case))
-        args.case = args.case_name
+    take_case_positional(args)
     farm, model, inflow = farm_and_model(args)
     with executor_for(args) as executor:
         table = build_table(farm, model, args.directions, args.speeds, args.tis,
