@@ -22,6 +22,8 @@ from robustwf.link.protocol import LAYOUTS, FieldLayout
 from robustwf.link.rosco_server import (
     DEFAULT_ROSCO_BIND,
     DEFAULT_ROSCO_MAX_MESSAGE_BYTES,
+    REPLY_MODES,
+    YAW_REFERENCES,
     RoscoServer,
 )
 from robustwf.link.security import SecurityConfig
@@ -123,6 +125,22 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         default=None,
         help="SOWFA field layout: 2019, 2020, or a YAML/JSON file with name, inputs, "
         "outputs (default 2019; not with --protocol rosco)",
+    )
+    parser.add_argument(
+        "--replies",
+        choices=REPLY_MODES,
+        default=None,
+        help="--protocol rosco: immediate (default: answer every call at once) or step (hold "
+        "the calls of a time step until every turbine has reported it, then answer all with "
+        "that step's set-points; for a FAST.Farm that calls its turbines concurrently)",
+    )
+    parser.add_argument(
+        "--yaw-reference",
+        choices=YAW_REFERENCES,
+        default=None,
+        help="--protocol rosco: relative (default: the yaw offset from each turbine's own "
+        "measured direction, as ROSCO applies it) or heading (the offset that turns each "
+        "nacelle to the controller's absolute heading from the reading of that call)",
     )
     parser.add_argument(
         "--zmq-ids",
@@ -418,8 +436,10 @@ def _server(args: argparse.Namespace, n_turbines: int, controller: Any) -> LinkS
         else args.max_message_bytes,
     )
     if protocol == "sowfa":
-        if getattr(args, "zmq_ids", None) is not None:
-            raise ConfigError("--zmq-ids", "--protocol rosco", "--protocol sowfa")
+        for option in ("zmq_ids", "replies", "yaw_reference"):
+            if getattr(args, option, None) is not None:
+                raise ConfigError(f"--{option.replace('_', '-')}", "--protocol rosco",
+                                  "--protocol sowfa")
         return LinkServer(controller, n_turbines, layout=_load_layout(args.layout), **common)
     if args.layout is not None:
         raise ConfigError("--layout", "no --layout with --protocol rosco", args.layout)
@@ -428,6 +448,8 @@ def _server(args: argparse.Namespace, n_turbines: int, controller: Any) -> LinkS
         n_turbines,
         turbine_ids=_zmq_ids(args.zmq_ids, n_turbines),
         lost_after_steps=args.lost_after_steps,
+        replies=getattr(args, "replies", None),
+        yaw_reference=getattr(args, "yaw_reference", None),
         **common,
     )
 

@@ -16,10 +16,13 @@ import pytest
 from link_helpers import WAIT_S, values_2019, wait_until
 
 from robustwf.commands.serve import main, register
+from robustwf.conventions import rosco_yaw_offset_from_heading, wind_direction_from_rosco
 from robustwf.errors import ConfigError
 from robustwf.link import SowfaStandIn, open_record
+from robustwf.link.rosco_protocol import ROSCO_MEASUREMENT_FIELDS
 
 N = 3
+COLUMN = {name: k for k, name in enumerate(ROSCO_MEASUREMENT_FIELDS)}
 
 
 def start_serve(*args: str) -> tuple[subprocess.Popen, str]:
@@ -263,10 +266,39 @@ def test_serve_rosco_runs_until_every_turbine_finished(tmp_path, rng):
     assert ds.attrs["complete"] == 1 and ds.attrs["zmq_ids"] == "5 6 7"
 
 
+def test_serve_rosco_step_replies_and_heading_offsets_from_the_command_line(tmp_path, rng):
+    from robustwf.link.rosco_standin import RoscoStandIn
+
+    proc, endpoint = start_serve(
+        "--protocol", "rosco", "--controller", "hold", "--yaw", "4", "--replies", "step",
+        "--yaw-reference", "heading",
+    )
+    try:
+        farm = RoscoStandIn(endpoint, N, timeout_s=WAIT_S, concurrent=True)
+        values = np.ones((N, 14))
+        values[:, COLUMN["nacelle_vane_deg"]] = [1.0, 3.0, -2.0]
+        for k in range(3):
+            reply = farm.exchange(float(k), values)
+        farm.finish(3.0, values)
+    finally:
+        code, out, err = finish(proc)
+    assert code == 0, err
+    assert " 0 held" in out  # every call of a step answered with that step's set-points
+    # heading-referenced: the offset turns each nacelle to the controller's absolute heading
+    # (yaw 4 deg in its 270 deg wind: compass 266) from the reading the turbine sent
+    reading = wind_direction_from_rosco(values[:, COLUMN["nacelle_heading_deg"]],
+                                        values[:, COLUMN["nacelle_vane_deg"]])
+    np.testing.assert_allclose(reply[:, 1], rosco_yaw_offset_from_heading(266.0, reading),
+                               atol=1e-5)
+    assert not np.allclose(reply[:, 1], 4.0)  # not the plain relative offset
+
+
 @pytest.mark.parametrize(
     "extra",
     [
         ["--protocol", "rosco", "--layout", "2019"],
+        ["--replies", "step"],
+        ["--yaw-reference", "heading"],
         ["--zmq-ids", "1,2"],
         ["--protocol", "rosco", "--zmq-ids", "1,1"],
         ["--protocol", "rosco", "--zmq-ids", "1,x"],
