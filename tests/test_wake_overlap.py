@@ -29,3 +29,9 @@ def test_bounded_and_continuous(d, r1, r2):
     f = wake_overlap_fraction(d, r1, r2)
     assert 0.0 <= f <= 1.0
     assert abs(wake_overlap_fraction(d + 1e-6, r1, r2) - f) < 1e-4
+
+
+def test_concentric_equal_circles_stay_at_one():
+    # a wake centre a denormal away from the hub of an equal rotor: rounding gave 1 + 2e-16
+    assert wake_overlap_fraction(5e-324, 50.0, 50.0) == 1.0
+    assert wake_overlap_fraction(1e-12, 63.0, 63.0) <= 1.0

@@ -147,7 +147,7 @@ def wake_overlap_fraction(distance, rotor_radius, wake_radius):
     c2 = min(max((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2), -1.0), 1.0)
     kite = (-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2)
     area = r1 * r1 * math.acos(c1) + r2 * r2 * math.acos(c2) - 0.5 * math.sqrt(max(kite, 0.0))
-    return area / (math.pi * r1 * r1)
+    return min(area / (math.pi * r1 * r1), 1.0)  # rounding may exceed 1 for concentric circles
 
 
 @elementwise
