@@ -429,6 +429,13 @@ class WindFarmController:
         self._readings = (readings, source)
         return readings
 
+    def _readings_used(self) -> dict[str, Any]:
+        """The :class:`UpdateRecord` fields of the readings the estimator got at this update."""
+        if self._readings is None:
+            return {"direction_readings_deg": None, "direction_readings_source": ""}
+        readings, source = self._readings
+        return {"direction_readings_deg": readings.copy(), "direction_readings_source": source}
+
     def _hold(self, t: float, est: Any, start: float) -> None:
         """Keep the set-points in force (an estimate that is not credible) and record why."""
         reason = f"{est.status}: {est.reason}"
@@ -439,8 +446,7 @@ class WindFarmController:
             sigma_deg=self.settings.robust_sigma(self.n_turbines), yaw_deg=self._target.copy(),
             pitch_deg=self._pitch.copy(), expected_power_W=float("nan"),
             wall_s=time.perf_counter() - start, held=True, hold_reason=reason,
-            direction_readings_deg=None if self._readings is None else self._readings[0].copy(),
-            direction_readings_source="" if self._readings is None else self._readings[1]))
+            **self._readings_used()))
         log.warning("t=%.0f s: set-points held, the estimate is not credible (%s)", t, reason)
 
     def _control_update(self, t: float) -> None:
@@ -499,8 +505,7 @@ class WindFarmController:
             pitch_deg=self._pitch.copy(),
             expected_power_W=float(result.expected_farm_power),
             wall_s=time.perf_counter() - start,
-            direction_readings_deg=None if self._readings is None else self._readings[0].copy(),
-            direction_readings_source="" if self._readings is None else self._readings[1],
+            **self._readings_used(),
         )
         self.updates.append(record)
         log.info(

@@ -57,13 +57,12 @@ def run(args: argparse.Namespace) -> int:
         The parsed command-line arguments.
     """
     from robustwf.aep import annual_energy, load_wind_rose
-    from robustwf.commands.common import available_cpus
-    from robustwf.errors import check_count, check_positive, check_range
+    from robustwf.commands.common import check_workers
+    from robustwf.errors import check_positive, check_range
 
     check_range("--ti", args.ti, 0.0, 1.0)
     check_positive("--sigma", args.sigma, allow_zero=True, unit="deg")
-    check_count("--workers", args.workers, 1, available_cpus(),
-                "the processes this machine offers")
+    check_workers("--workers", args.workers)
     take_case_positional(args)
     farm, model, inflow = farm_and_model(args)
     rose = load_wind_rose(args.rose, ti=args.ti)

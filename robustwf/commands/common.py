@@ -194,6 +194,24 @@ def available_cpus() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+def check_workers(field: str, value: Any, hint: str = "") -> int:
+    """A count of local worker processes in [1, the cores this process may use], as an int.
+
+    Parameters
+    ----------
+    field
+        The option, shown in the error (``"--workers"``).
+    value
+        The count asked for.
+    hint
+        Appended to the reason (e.g. where more workers can be had).
+    """
+    from robustwf.errors import check_count
+
+    cores = available_cpus()
+    return check_count(field, value, 1, cores, f"the {cores} cores this process may use{hint}")
+
+
 def check_pitch(field: str, values: Any, turbine: Any) -> Any:
     """Blade pitch values [deg] within the turbine's pitch table, as floats.
 

@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     args
         The parsed command-line arguments.
     """
-    from robustwf.commands.common import available_cpus
+    from robustwf.commands.common import check_workers
     from robustwf.errors import check_count, check_positive, check_range
     from robustwf.lut import build_table
     from robustwf.solver import MAX_WIND_SPEED
@@ -130,8 +130,7 @@ def run(args: argparse.Namespace) -> int:
     check_count("--n-points", args.n_points, 1, 1000, "scenarios per node, each evaluated")
     if args.smooth is not None:
         check_positive("--smooth", args.smooth, allow_zero=True, unit="deg")
-    check_count("--workers", args.workers, 1, available_cpus(),
-                "the processes this machine offers")
+    check_workers("--workers", args.workers)
     take_case_positional(args)
     farm, model, inflow = farm_and_model(args)
     with executor_for(args) as executor:

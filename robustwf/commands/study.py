@@ -100,13 +100,12 @@ def run(args: argparse.Namespace) -> int:
 def _check_resources(args: argparse.Namespace) -> None:
     """``InputError`` for more LocalCluster workers than this machine's cores, or threads per
     worker beyond twice its cores (every worker process is a full Python with the model)."""
-    from robustwf.commands.common import available_cpus
+    from robustwf.commands.common import available_cpus, check_workers
     from robustwf.errors import check_count
 
     cores = available_cpus()
     if args.scheduler is None and args.workers is not None:
-        check_count("--workers", args.workers, 1, cores,
-                    f"the {cores} cores this process may use; an existing cluster: --scheduler")
+        check_workers("--workers", args.workers, "; an existing cluster: --scheduler")
     check_count("--threads", args.threads, 1, max(2, 2 * cores),
                 f"cases at a time per worker, at most twice the {cores} cores")
 
