@@ -181,18 +181,15 @@ def test_an_executor_gives_the_same_table():
     np.testing.assert_array_equal(parallel.values, serial.values)
 
 
-def test_the_table_gains_at_least_floriss_serial_refine():
+def test_the_table_gains_at_least_floriss_serial_refine(floris_factory):
     """FLORIS 4.7's YawOptimizationSR on the same grid: our batched refine's AEP gain (computed
     by our evaluator, which equals FLORIS's to 1e-14) is at least FLORIS's minus 0.05 points."""
-    pytest.importorskip("floris")
     from floris.optimization.yaw_optimization.yaw_optimizer_sr import YawOptimizationSR
-
-    from tests.conftest import FlorisOracle
 
     farm = Farm([0.0, 5 * D, 10 * D, 0.0, 5 * D, 10 * D], [0.0, 0.0, 0.0, 3 * D, 3 * D, 3 * D],
                 nrel5mw())
     wd = np.arange(255.0, 290.0, 5.0)
-    fm = FlorisOracle().model
+    fm = floris_factory().model
     fm.set(layout_x=farm.x, layout_y=farm.y, wind_directions=wd,
            wind_speeds=np.full(wd.size, 8.0), turbulence_intensities=np.full(wd.size, 0.06))
     with contextlib.redirect_stdout(io.StringIO()):
