@@ -13,7 +13,10 @@ connection of its own. robustwf is the server. Modules:
 :mod:`~robustwf.link.server`
     :class:`LinkServer`: one reply per request, always, within a time budget.
 :mod:`~robustwf.link.recorder`
-    Every exchange to a NetCDF time series, written atomically and periodically.
+    Every exchange to a NetCDF time series, written atomically and periodically. Imported on
+    first use of :class:`ExchangeRecorder` or :func:`open_record` (and by a server only when it
+    records), so that a process that talks over the link without recording loads neither
+    h5netcdf nor xarray.
 :mod:`~robustwf.link.security`
     Loopback by default, ZAP allow-lists, optional CURVE.
 :mod:`~robustwf.link.sowfa_standin`
@@ -26,6 +29,8 @@ connection of its own. robustwf is the server. Modules:
 :mod:`~robustwf.link.rosco_standin`
     :class:`RoscoStandIn`, N turbines' ROSCO clients byte for byte.
 """
+
+from typing import TYPE_CHECKING, Any
 
 from robustwf.link.controller import (
     GreedyController,
@@ -42,12 +47,14 @@ from robustwf.link.protocol import (
     decode_request,
     encode_reply,
 )
-from robustwf.link.recorder import ExchangeRecorder, open_record
 from robustwf.link.rosco_server import RoscoServer
 from robustwf.link.rosco_standin import RoscoStandIn
 from robustwf.link.security import SecurityConfig
 from robustwf.link.server import LinkServer, LinkStatistics
 from robustwf.link.sowfa_standin import SowfaStandIn
+
+if TYPE_CHECKING:
+    from robustwf.link.recorder import ExchangeRecorder, open_record
 
 __all__ = [
     "LAYOUTS",
@@ -70,3 +77,20 @@ __all__ = [
     "encode_reply",
     "open_record",
 ]
+
+_LAZY = {"ExchangeRecorder", "open_record"}
+
+
+def __getattr__(name: str) -> Any:
+    """The recorder's names, imported on first access (h5netcdf, xarray).
+
+    Parameters
+    ----------
+    name
+        The attribute asked for.
+    """
+    if name in _LAZY:
+        from robustwf.link import recorder
+
+        return getattr(recorder, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,6 +8,7 @@ from SOWFA's compass frame and nothing else does.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -16,7 +17,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robustwf.conventions import compass_from_standard, compass_from_yaw, yaw_from_compass
+from robustwf.conventions import compass_from_standard, yaw_from_compass
 from robustwf.errors import InputError
 from robustwf.link.protocol import YAW_INPUT_FIELDS, FieldLayout, get_layout
 
@@ -31,13 +32,24 @@ __all__ = [
 ]
 
 
+# Up to this many values, finiteness is checked on a list (cheaper than two NumPy calls).
+_SMALL = 64
+
+
+def _all_finite(arr: np.ndarray) -> bool:
+    """Whether every value of the 1-D float array ``arr`` is finite."""
+    if arr.shape[0] <= _SMALL:
+        return all(map(math.isfinite, arr.tolist()))
+    return bool(np.isfinite(arr).all())
+
+
 def _frozen_1d(name: str, value: ArrayLike, n: int | None = None) -> np.ndarray:
     arr = np.array(value, dtype=np.float64, copy=True)
     if arr.ndim != 1:
         raise InputError(name, "a 1-D array (one value per turbine)", value)
     if n is not None and arr.shape[0] != n:
         raise InputError(name, f"{n} values (one per turbine)", value)
-    if not np.isfinite(arr).all():
+    if not _all_finite(arr):
         raise InputError(name, "finite numbers (no NaN or inf)", value)
     arr.setflags(write=False)
     return arr
@@ -83,9 +95,13 @@ class Setpoints:
         wd = self.wind_direction_deg
         if isinstance(wd, bool) or not isinstance(wd, (int, float, np.floating, np.integer)):
             raise InputError("wind_direction_deg", "a finite number [deg]", wd)
-        if not np.isfinite(wd):
+        try:
+            wd_deg = float(wd)
+        except OverflowError:  # an integer beyond float's range
+            raise InputError("wind_direction_deg", "a finite number [deg]", wd) from None
+        if not math.isfinite(wd_deg):
             raise InputError("wind_direction_deg", "a finite number [deg]", wd)
-        object.__setattr__(self, "wind_direction_deg", float(wd))
+        object.__setattr__(self, "wind_direction_deg", wd_deg)
 
     @property
     def n_turbines(self) -> int:
@@ -240,12 +256,16 @@ def wire_values_from_setpoints(setpoints: Setpoints, layout: str | FieldLayout) 
         If the layout sends a field the setpoints do not carry (generator torque).
     """
     lay = get_layout(layout)
-    columns = []
-    for name in lay.outputs:
+    out = np.empty((setpoints.n_turbines, lay.n_outputs))
+    for j, name in enumerate(lay.outputs):
+        column = out[:, j]
         if name == "yaw_compass_deg":
-            columns.append(compass_from_yaw(setpoints.yaw_deg, setpoints.wind_direction_deg))
+            # compass_from_yaw's operations, written into the reply array
+            np.subtract(setpoints.wind_direction_deg, setpoints.yaw_deg, out=column)
+            np.mod(column, 360.0, out=column)
+            column[column >= 360.0] = 0.0
         elif name == "pitch_deg":
-            columns.append(setpoints.pitch_deg)
+            column[:] = setpoints.pitch_deg
         elif name == "generator_torque_Nm":
             if setpoints.generator_torque_Nm is None:
                 raise InputError(
@@ -253,8 +273,8 @@ def wire_values_from_setpoints(setpoints: Setpoints, layout: str | FieldLayout) 
                     f"a torque per turbine [N m] (layout {lay.name!r} sends it)",
                     None,
                 )
-            columns.append(setpoints.generator_torque_Nm)
-    return np.column_stack(columns)
+            column[:] = setpoints.generator_torque_Nm
+    return out
 
 
 @runtime_checkable

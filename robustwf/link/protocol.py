@@ -474,15 +474,28 @@ def encode_reply(values_to: ArrayLike, *, max_bytes: int = MAX_MESSAGE_BYTES) ->
     flat = np.asarray(values_to, dtype=np.float64).ravel()
     if flat.size == 0:
         raise ProtocolError("reply", "at least one value", "no values")
-    if not np.isfinite(flat).all():
-        raise ProtocolError("reply", "finite values (no NaN or inf)", flat)
-    if np.abs(flat).max() >= _REPLY_MAX_ABS:
+    # one reduction for both checks on the common path: NaN fails the comparison too
+    if not np.maximum.reduce(np.abs(flat)) < _REPLY_MAX_ABS:
+        if not np.isfinite(flat).all():
+            raise ProtocolError("reply", "finite values (no NaN or inf)", flat)
         raise ProtocolError("reply", f"values below {_REPLY_MAX_ABS:g} in magnitude", flat)
-    text = ("%.6f " * flat.size) % tuple(flat.tolist())
-    out = (text[:-1] + _REPLY_TERMINATOR).encode("ascii")
+    out = (_reply_format(flat.size) % tuple(flat.tolist())).encode("ascii")
     if len(out) > max_bytes:
         raise ProtocolError("reply", f"at most {max_bytes} bytes", f"{len(out)} bytes")
     return out
+
+
+_REPLY_FORMATS: dict[int, str] = {}
+
+
+def _reply_format(n: int) -> str:
+    """The ``%`` format of an ``n``-number reply: ``"%.6f %.6f ... %.6f \\0"`` (built once)."""
+    fmt = _REPLY_FORMATS.get(n)
+    if fmt is None:
+        fmt = "%.6f " * (n - 1) + "%.6f" + _REPLY_TERMINATOR
+        if len(_REPLY_FORMATS) < 64:
+            _REPLY_FORMATS[n] = fmt
+    return fmt
 
 
 def encode_request(time_s: float, values_tm: ArrayLike) -> str:

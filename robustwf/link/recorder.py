@@ -41,16 +41,18 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5netcdf
 import numpy as np
-import xarray as xr
 
 from robustwf.conventions import compass_from_yaw
 from robustwf.errors import InputError, check_range
 from robustwf.link.controller import Setpoints
 from robustwf.link.protocol import FieldLayout, RejectReason, get_layout
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["RECORD_MODES", "ExchangeRecord", "ExchangeRecorder", "open_record"]
 
@@ -564,5 +566,7 @@ def open_record(path: str | os.PathLike[str]) -> xr.Dataset:
     path
         The recording (NetCDF).
     """
+    import xarray as xr  # only where a recording is read: recording itself needs h5netcdf alone
+
     with xr.open_dataset(path, engine=ENGINE) as dataset:
         return dataset.load()

@@ -35,11 +35,9 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Future
-from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field, replace
 from os import PathLike
-from typing import Any, NamedTuple, Self
+from typing import TYPE_CHECKING, Any, NamedTuple, Self
 
 import numpy as np
 import zmq
@@ -65,8 +63,10 @@ from robustwf.link.protocol import (
     warm_up,
 )
 from robustwf.link.protocol import _decode as _decode_request
-from robustwf.link.recorder import ExchangeRecord, ExchangeRecorder
 from robustwf.link.security import SecurityConfig, apply_security, check_bind, endpoint_host
+
+if TYPE_CHECKING:
+    from robustwf.link.recorder import ExchangeRecorder
 
 __all__ = [
     "DEFAULT_BIND",
@@ -189,8 +189,54 @@ class _Held(NamedTuple):
     reply: bytes
 
 
+class _Call:
+    """One call handed to the :class:`_Worker`: done once the worker has run it.
+
+    Lighter than a :class:`concurrent.futures.Future` (no condition variable, nothing
+    allocated per wait): the worker releases one lock when the call has finished, and the
+    serving thread waits on that lock with a timeout.
+    """
+
+    __slots__ = ("args", "error", "fn", "finished", "value")
+
+    def __init__(self, fn: Callable[..., Any], args: tuple[Any, ...]):
+        self.fn = fn
+        self.args = args
+        self.value: Any = None
+        self.error: BaseException | None = None
+        self.finished = threading.Lock()
+        self.finished.acquire()
+
+    def done(self) -> bool:
+        """Whether the call has finished (returned or raised)."""
+        return not self.finished.locked()
+
+    def wait(self, timeout_s: float) -> bool:
+        """Wait at most ``timeout_s`` [s] for the call to finish; whether it has.
+
+        Parameters
+        ----------
+        timeout_s
+            Longest wait [s]; zero or less only looks.
+        """
+        if not self.finished.locked():
+            return True
+        if self.finished.acquire(timeout=min(max(0.0, timeout_s), threading.TIMEOUT_MAX)):
+            self.finished.release()
+            return True
+        return False
+
+    def exception(self) -> BaseException | None:
+        """What the finished call raised, or ``None``."""
+        return self.error
+
+    def result(self) -> Any:
+        """What the finished call returned."""
+        return self.value
+
+
 class _Worker:
-    """One daemon thread running submitted calls in order; returns :class:`Future` objects.
+    """One daemon thread running submitted calls in order; returns :class:`_Call` handles.
 
     A daemon thread (unlike :class:`concurrent.futures.ThreadPoolExecutor`'s) cannot keep the
     interpreter from exiting when a controller hangs forever.
@@ -203,28 +249,25 @@ class _Worker:
         )
         self._thread.start()
 
-    def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
-        future: Future = Future()
-        self._queue.put((future, fn, args))
-        return future
+    def submit(self, fn: Callable[..., Any], *args: Any) -> _Call:
+        call = _Call(fn, args)
+        self._queue.put(call)
+        return call
 
     def shutdown(self) -> None:
         self._queue.put(None)
 
     def _run(self) -> None:
+        get = self._queue.get
         while True:
-            item = self._queue.get()
-            if item is None:
+            call = get()
+            if call is None:
                 return
-            future, fn, args = item
-            if not future.set_running_or_notify_cancel():
-                continue
             try:
-                result = fn(*args)
-            except BaseException as err:  # noqa: BLE001 - every outcome must reach the future
-                future.set_exception(err)
-            else:
-                future.set_result(result)
+                call.value = call.fn(*call.args)
+            except BaseException as err:  # noqa: BLE001 - every outcome must reach the call
+                call.error = err
+            call.finished.release()
 
 
 def _session_of(parts: list[zmq.Frame]) -> int | None:
@@ -236,14 +279,6 @@ def _session_of(parts: list[zmq.Frame]) -> int | None:
         return int(parts[0].get(zmq.SRCFD)) if parts else None
     except zmq.ZMQError:
         return None
-
-
-def _wait(future: Future, timeout_s: float) -> None:
-    """Wait at most ``timeout_s`` [s] for ``future`` (cheaper than ``concurrent.futures.wait``)."""
-    try:
-        future.exception(timeout=max(0.0, timeout_s))
-    except FutureTimeout:
-        pass
 
 
 class LinkServer:
@@ -367,7 +402,7 @@ class LinkServer:
         self._serving = False
         self._closed = False
         self._thread: threading.Thread | None = None
-        self._pending: Future | None = None
+        self._pending: _Call | None = None
         # last accepted simulation time [s] per client session (socket fd; None: no socket)
         self._session_times: dict[int | None, float] = {}
         self._session: int | None = None
@@ -397,6 +432,10 @@ class LinkServer:
         self._recorder: ExchangeRecorder | None = None
         if record is not None:
             try:
+                # imported here: a server that does not record loads neither h5netcdf nor xarray
+                from robustwf.link.recorder import ExchangeRecord, ExchangeRecorder
+
+                self._record_type = ExchangeRecord
                 self._recorder = ExchangeRecorder(
                     record,
                     self.layout,
@@ -666,7 +705,7 @@ class LinkServer:
             time_s, values, rejected, held, late, error = partial[:6]
             try:
                 self._recorder.append(
-                    ExchangeRecord(
+                    self._record_type(
                         wall_time_s=time.time() - (time.perf_counter() - start),
                         time_s=time_s,
                         values_tm=values,
@@ -745,8 +784,7 @@ class LinkServer:
         ok = True
         fresh = False
         if self._pending is not None:
-            _wait(self._pending, deadline - time.perf_counter())
-            if self._pending.done():
+            if self._pending.wait(deadline - time.perf_counter()):
                 ok = self._absorb()
         if self._pending is None:
             self._stats.n_controller_updates += 1
@@ -764,8 +802,7 @@ class LinkServer:
                 return taken, taken and ok
             else:
                 self._pending = self._worker.submit(self.controller.update, time_s, measurements)
-                _wait(self._pending, deadline - time.perf_counter())
-            if self._pending.done():
+            if self._pending.wait(deadline - time.perf_counter()):
                 absorbed = self._absorb()
                 ok = absorbed and ok
                 fresh = absorbed

@@ -3,7 +3,10 @@
 What it imitates (see SOWFA's ``zeromqSSC.C`` and the protocol notes):
 
 * every request is **9,900 bytes**: the text, a NUL, then whatever bytes lie behind it in
-  memory (here: random bytes from a seeded generator, digits, spaces and NULs included);
+  memory. As in SOWFA, the send buffer is one block of memory for the whole run: it starts as
+  random bytes from a seeded generator (digits, spaces and NULs included), drawn once, and
+  every request overwrites only its text and NUL, so what follows is the start-up garbage and
+  the stale tails of earlier, longer requests;
 * numbers are C++ ``float`` printed with the default stream format (``%g``, 6 significant
   digits: ``20000.2``, ``6.41776e+06``);
 * the reply is copied into a 9,900-byte receive buffer that is **never cleared** (at most 9,900
@@ -148,7 +151,8 @@ class SowfaStandIn:
         self._rng = np.random.default_rng(seed)
         self._own_context = context is None
         self._context = zmq.Context() if context is None else context
-        self._send_buffer = bytearray(self._rng.integers(1, 256, request_bytes, dtype=np.uint8))
+        # drawn once: later requests overwrite their text and NUL only (SOWFA's memory)
+        self._send_buffer = bytearray(self._rng.integers(0, 256, request_bytes, dtype=np.uint8))
         self._recv_buffer = bytearray(self._rng.integers(1, 256, MAX_MESSAGE_BYTES, dtype=np.uint8))
         self._socket: zmq.Socket | None = None
         self._closed = False
@@ -190,7 +194,10 @@ class SowfaStandIn:
 
     # ------------------------------------------------------------------ messages
     def format_request(self, time_s: float, values_tm: ArrayLike) -> bytes:
-        """The exact bytes SOWFA would send: text, NUL, then stale/garbage bytes to 9,900.
+        """The exact bytes SOWFA would send: text, NUL, then stale or garbage bytes to 9,900.
+
+        Only the text and its NUL are written into the run's send buffer; the bytes behind
+        them are what the buffer held (no random draw per request).
 
         Parameters
         ----------
@@ -214,8 +221,6 @@ class SowfaStandIn:
         buf = self._send_buffer
         buf[: len(text)] = text
         buf[len(text)] = 0
-        tail = len(buf) - len(text) - 1
-        buf[len(text) + 1 :] = self._rng.integers(0, 256, tail, dtype=np.uint8).tobytes()
         return bytes(buf)
 
     def exchange_raw(self, payload: bytes) -> bytes:
