@@ -82,6 +82,9 @@ YAW_INPUT_FIELDS: Mapping[str, str] = {
 # "-9999999.999999" (15 characters), plus one separator.
 _REPLY_CHARS_PER_NUMBER = 16
 _REPLY_MAX_ABS = 1.0e7
+# Room the compiled formatter asks for per number: a value just below 1e7 rounds up to
+# "-10000000.000000" (16 characters), plus the separator.
+_FORMAT_BYTES_PER_NUMBER = 17
 _REPLY_TERMINATOR = " \x00"
 
 
@@ -419,9 +422,24 @@ def _parse_numbers() -> Any:
     return _PARSER
 
 
+_FORMATTER: Any = None
+
+
+def _format_fixed6() -> Any:
+    """The compiled reply formatter (:mod:`robustwf.link._fastformat`), loaded on first use."""
+    global _FORMATTER
+    if _FORMATTER is None:
+        from robustwf.link._fastformat import format_fixed6
+
+        _FORMATTER = format_fixed6
+    return _FORMATTER
+
+
 def warm_up() -> None:
-    """Load (or compile) the compiled request parser now, so no request waits for it."""
+    """Load (or compile) the compiled request parser and reply formatter now, so no request
+    waits for them."""
     _parse_numbers()(np.frombuffer(b"1 2", np.uint8), np.empty(2))
+    _format_fixed6()(np.zeros(1), np.empty(_FORMAT_BYTES_PER_NUMBER, np.uint8))
 
 
 def _is_float(token: str) -> bool:
@@ -463,39 +481,31 @@ def encode_reply(values_to: ArrayLike, *, max_bytes: int = MAX_MESSAGE_BYTES) ->
     -------
     bytes
         Space-separated fixed-point numbers with 6 decimals (resolution 1e-6 of the unit, finer
-        than SOWFA's ``float``), turbine-major, ending in ``" \\0"`` so the last number cannot
-        merge with stale bytes in SOWFA's receive buffer.
+        than SOWFA's ``float``), byte for byte what ``"%.6f"`` writes (a compiled formatter,
+        :mod:`robustwf.link._fastformat`), turbine-major, ending in ``" \\0"`` so the last
+        number cannot merge with stale bytes in SOWFA's receive buffer.
 
     Raises
     ------
     ProtocolError
         If a value is not finite, too large, or the reply would exceed ``max_bytes``.
     """
-    flat = np.asarray(values_to, dtype=np.float64).ravel()
+    flat = np.ascontiguousarray(np.asarray(values_to, dtype=np.float64).ravel())
     if flat.size == 0:
         raise ProtocolError("reply", "at least one value", "no values")
-    # one reduction for both checks on the common path: NaN fails the comparison too
-    if not np.maximum.reduce(np.abs(flat)) < _REPLY_MAX_ABS:
+    # the compiled formatter writes what "%.6f " % v writes, for every value; it refuses
+    # (-1) a value that is not finite or not below the limit, and the checks below say which
+    buf = np.empty(_FORMAT_BYTES_PER_NUMBER * flat.size + 1, np.uint8)
+    n = _format_fixed6()(flat, buf)
+    if n < 0:
         if not np.isfinite(flat).all():
             raise ProtocolError("reply", "finite values (no NaN or inf)", flat)
         raise ProtocolError("reply", f"values below {_REPLY_MAX_ABS:g} in magnitude", flat)
-    out = (_reply_format(flat.size) % tuple(flat.tolist())).encode("ascii")
+    buf[n] = 0  # after the space that follows the last number: " \0"
+    out = buf[: n + 1].tobytes()
     if len(out) > max_bytes:
         raise ProtocolError("reply", f"at most {max_bytes} bytes", f"{len(out)} bytes")
     return out
-
-
-_REPLY_FORMATS: dict[int, str] = {}
-
-
-def _reply_format(n: int) -> str:
-    """The ``%`` format of an ``n``-number reply: ``"%.6f %.6f ... %.6f \\0"`` (built once)."""
-    fmt = _REPLY_FORMATS.get(n)
-    if fmt is None:
-        fmt = "%.6f " * (n - 1) + "%.6f" + _REPLY_TERMINATOR
-        if len(_REPLY_FORMATS) < 64:
-            _REPLY_FORMATS[n] = fmt
-    return fmt
 
 
 def encode_request(time_s: float, values_tm: ArrayLike) -> str:

@@ -31,6 +31,7 @@ answered with the held setpoints and counted as ``oversize``.
 from __future__ import annotations
 
 import logging
+import math
 import queue
 import threading
 import time
@@ -268,6 +269,19 @@ class _Worker:
             except BaseException as err:  # noqa: BLE001 - every outcome must reach the call
                 call.error = err
             call.finished.release()
+
+
+def _same_wire_values(a: Setpoints, b: Setpoints) -> bool:
+    """Whether ``a`` and ``b`` hold bit for bit the same numbers (hence the same reply)."""
+    wa, wb = a.wind_direction_deg, b.wind_direction_deg
+    if wa != wb or math.copysign(1.0, wa) != math.copysign(1.0, wb):
+        return False
+    if a.yaw_deg.tobytes() != b.yaw_deg.tobytes() or a.pitch_deg.tobytes() != b.pitch_deg.tobytes():
+        return False
+    ta, tb = a.generator_torque_Nm, b.generator_torque_Nm
+    if ta is None or tb is None:
+        return ta is tb
+    return ta.tobytes() == tb.tobytes()
 
 
 def _session_of(parts: list[zmq.Frame]) -> int | None:
@@ -906,6 +920,11 @@ class LinkServer:
             raise InputError("setpoints", "a Setpoints instance", setpoints)
         if setpoints.n_turbines != self.n_turbines:
             raise InputError("setpoints", f"{self.n_turbines} turbines", setpoints.n_turbines)
+        held = self.__dict__.get("_held")
+        if held is not None and _same_wire_values(held.setpoints, setpoints):
+            # the same numbers as the reply in force: its bytes again (a controller that
+            # returns new Setpoints objects every step with values that rarely change)
+            return _Held(setpoints, held.reply)
         wire = wire_values_from_setpoints(setpoints, self.layout)
         return _Held(setpoints, encode_reply(wire, max_bytes=MAX_MESSAGE_BYTES))
 
