@@ -32,9 +32,20 @@ step is complete, heading-referenced offsets) against N turbines calling at the 
 is a whole step (N calls, connects and closes, and the formatting and parsing of the stand-in),
 with a budget of 10 s so that no call of a step is answered before the step is complete.
 
+CPU per exchange
+----------------
+``--cpu-steps N`` (0: skip) adds what an exchange costs the controller's process in
+``robustwf run``: ``--cpu-jobs`` link servers in this process (four in the main job), each
+recording to NetCDF, with a budget of 600 s and a controller that returns new set-points every
+step from the worker thread (as the closed-loop controllers do), each answering a SOWFA
+stand-in in a process of its own sending the ``2019+direction`` layout. The number is the
+user + system CPU time of this process (the serving, worker, recorder and ZeroMQ I/O threads)
+over the exchanges, beside a bare pyzmq REP echo in the same set-up (its floor).
+
 Usage::
 
     python benchmarks/link_latency.py --steps 3000 --repeat 3 --turbines 9 100
+    python benchmarks/link_latency.py --sowfa-only --cpu-steps 3000 --repeat 3
 """
 
 from __future__ import annotations
@@ -43,6 +54,8 @@ import argparse
 import multiprocessing as mp
 import os
 import platform
+import resource
+import tempfile
 import threading
 import time
 import timeit
@@ -329,6 +342,105 @@ def bench_codec(n_turbines: int) -> dict:
     }
 
 
+class _Following:
+    """New set-points every step (as the closed-loop controllers), run in the worker thread."""
+
+    def __init__(self, n_turbines: int):
+        self.n = n_turbines
+        self._pitch = np.zeros(n_turbines)
+
+    def initial_setpoints(self) -> Setpoints:
+        return Setpoints.uniform(self.n)
+
+    def update(self, time_s: float, measurements: Any) -> Setpoints:
+        power = measurements.generator_power_W
+        return Setpoints(yaw_deg=np.full(self.n, time_s % 25.0) + 0.0 * power[0],
+                         pitch_deg=self._pitch)
+
+
+_CPU_LAYOUT = "2019+direction"
+
+
+def cpu_client_process(endpoint: str, n_turbines: int, steps: int, start_at: float) -> None:
+    """Child process: a SOWFA stand-in making ``steps`` exchanges, from ``start_at`` on."""
+    rng = np.random.default_rng(1)
+    values = np.column_stack([_values(n_turbines, rng), rng.uniform(260.0, 280.0, n_turbines)])
+    with SowfaStandIn(endpoint, n_turbines, _CPU_LAYOUT, timeout_s=60.0) as sowfa:
+        time.sleep(max(0.0, start_at - time.time()))
+        for k in range(steps):
+            sowfa.exchange(0.5 * k, values)
+
+
+def _cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def bench_cpu(n_turbines: int, jobs: int, steps: int, echo: bool) -> float:
+    """CPU [s] of this process per exchange: ``jobs`` servers (or bare echoes) at once."""
+    ctx = mp.get_context("spawn")
+    folder = tempfile.TemporaryDirectory(prefix="link_cpu_")
+    servers: list[Any] = []
+    serve: list[Any] = []
+    contexts: list[Any] = []
+    endpoints = []
+    reply = encode_reply(np.zeros((n_turbines, 2)))
+    for j in range(jobs):
+        if echo:
+            context = zmq.Context()
+            sock = context.socket(zmq.REP)
+            sock.linger = 0
+            endpoints.append(f"tcp://127.0.0.1:{sock.bind_to_random_port('tcp://127.0.0.1')}")
+            contexts.append((context, sock))
+
+            def loop(sock: Any = sock) -> None:
+                poller = zmq.Poller()
+                poller.register(sock, zmq.POLLIN)
+                for _ in range(steps):
+                    if not poller.poll(60000):
+                        return
+                    sock.recv_multipart(copy=False)
+                    sock.send(reply)
+
+            serve.append(loop)
+        else:
+            server = LinkServer(_Following(n_turbines), n_turbines, bind="tcp://127.0.0.1:0",
+                                layout=_CPU_LAYOUT, budget_s=600.0, idle_timeout_s=600.0,
+                                record=os.path.join(folder.name, f"link{j}.nc"),
+                                flush_interval_s=5.0)
+            servers.append(server)
+            endpoints.append(server.endpoint)
+            serve.append(server.serve_forever)
+    start_at = time.time() + 8.0  # the clients' imports are done by then
+    procs = [ctx.Process(target=cpu_client_process, args=(e, n_turbines, steps, start_at))
+             for e in endpoints]
+    for proc in procs:
+        proc.start()
+    threads = [threading.Thread(target=f, daemon=True) for f in serve]
+    for thread in threads:
+        thread.start()
+    time.sleep(max(0.0, start_at - time.time()))
+    cpu0 = _cpu_s()
+    for proc in procs:
+        proc.join(600)
+    cpu = _cpu_s() - cpu0
+    for server in servers:
+        server.stop()
+    for thread in threads:
+        thread.join(30)
+    for context, sock in contexts:
+        sock.close()
+        context.term()
+    folder.cleanup()
+    if any(proc.exitcode != 0 for proc in procs):
+        raise RuntimeError("a CPU benchmark client failed")
+    for server in servers:
+        stats = server.statistics()
+        if stats.n_replies != steps or stats.n_rejected_total or stats.n_controller_errors:
+            raise RuntimeError(f"unexpected server statistics: {stats}")
+    return cpu / (steps * jobs)
+
+
 def _summary(rtt_s: np.ndarray) -> dict:
     us = np.asarray(rtt_s) * 1e6
     return {
@@ -390,7 +502,15 @@ def main() -> None:
     parser.add_argument("--rosco-warmup", type=int, default=5, help="untimed ROSCO steps first")
     parser.add_argument("--sowfa", action=argparse.BooleanOptionalAction, default=True,
                         help="measure the SOWFA wire (default yes)")
+    parser.add_argument("--sowfa-only", action="store_true",
+                        help="SOWFA's server rows and floors only (no ROSCO rows)")
+    parser.add_argument("--cpu-steps", type=int, default=0,
+                        help="exchanges per server of the CPU-per-exchange rows (0: skip)")
+    parser.add_argument("--cpu-jobs", type=int, default=4,
+                        help="servers at once in the CPU rows (robustwf run: 4)")
     args = parser.parse_args()
+    if args.sowfa_only:
+        args.rosco_steps = 0
     cases = [(case, args.steps, args.warmup) for case in CASES] if args.sowfa else []
     if args.rosco_steps > 0 and RoscoServer is not None:
         rosco = ROSCO_CASES if LockstepRoscoServer is not None else ROSCO_CASES[:3]
@@ -425,6 +545,23 @@ def main() -> None:
             f"| {n_t} | {case} | {r['median_us']:.0f} | {r['p99_us']:.0f} | "
             f"{r['mean_us']:.0f} | {r['max_us']:.0f} | {best:.0f} |"
         )
+    if args.cpu_steps > 0:
+        cpu: dict[tuple[int, bool], list[float]] = {}
+        for _ in range(args.repeat):
+            for n_t in args.turbines:
+                for echo in (True, False):
+                    cpu.setdefault((n_t, echo), []).append(
+                        bench_cpu(n_t, args.cpu_jobs, args.cpu_steps, echo) * 1e6)
+        print(f"\nCPU of the controller's process per exchange [µs] (user + system; "
+              f"{args.cpu_jobs} at once, {args.cpu_steps} exchanges each, {args.repeat} runs; "
+              f"load average now {os.getloadavg()[0]:.2f})\n")
+        print("| turbines | case | per run [µs] | median [µs] |")
+        print("|---:|---|---|---:|")
+        for (n_t, echo), runs in cpu.items():
+            case = ("bare pyzmq echo (floor)" if echo else
+                    "server, recording, new set-points each step (robustwf run)")
+            print(f"| {n_t} | {case} | {', '.join(f'{r:.0f}' for r in runs)} | "
+                  f"{float(np.median(runs)):.0f} |")
     if not args.sowfa:
         return
     print("\n| turbines | decode_request [µs] | encode_reply [µs] | reply [bytes] |")
