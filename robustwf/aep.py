@@ -14,7 +14,11 @@ frequencies of occurrence, normalised to sum to one. It is read from
   zero-frequency ones dropped, as FLORIS's ``WindRose`` does by default.
 
 :func:`annual_energy` evaluates the farm in all conditions in one batched call and returns
-``AEP = hours_per_year * sum_c f_c P_c`` [Wh], FLORIS's ``get_farm_AEP``. With
+``AEP = hours_per_year * sum_c f_c P_c`` [Wh], FLORIS's ``get_farm_AEP``. The call solves each
+distinct condition (direction, speed, TI and yaw) once and skips the calm ones, where even the
+undisturbed inflow at the highest rotor point is below the lowest wind speed of the power curve
+with any power, so that no turbine can make any (their power is exactly 0, as the solver would
+give it: wakes only slow the wind); every condition keeps its own row in the result. With
 ``steering=True`` the yaw is optimised per condition (:func:`robustwf.lut.steering_yaw`: a
 serial refine batched over all conditions, or the fast solver of
 :func:`robustwf.optimization.optimize_yaw` per condition; optionally robust to a wind-direction
@@ -38,6 +42,7 @@ from robustwf.farm import Farm
 from robustwf.lut import steering_yaw
 from robustwf.solver import Controls, Inflow, RotorGrid, evaluate
 from robustwf.wake.models import WakeModel, get_model
+from robustwf.wake.rotor_grids import CubatureGrid, PolarGrid
 
 __all__ = [
     "WindRose",
@@ -484,9 +489,8 @@ def annual_energy(
     check_positive("hours_per_year", hours_per_year, unit="h")
     if steering and yaw is not None:
         raise InputError("yaw", "None when steering=True (the yaw is optimised)", "an array")
-    inflow = rose.inflow(base)
     n_c, n_t = rose.n_conditions, farm.n_turbines
-    baseline = evaluate(farm, inflow, Controls(np.zeros((n_c, n_t))), model, rotor_grid).power
+    baseline = _turbine_power(farm, model, rose, np.zeros((n_c, n_t)), base, rotor_grid)
     if steering:
         yaw = steering_yaw(farm, model, rose.wind_speed, rose.wind_direction,
                            rose.turbulence_intensity, base=base, rotor_grid=rotor_grid,
@@ -500,6 +504,65 @@ def annual_energy(
         yaw = np.array(np.broadcast_to(np.asarray(yaw, dtype=float), (n_c, n_t)))
     except ValueError as err:
         raise InputError("yaw", f"({n_c}, {n_t}) or ({n_t},) [deg]", np.shape(yaw)) from err
-    power = evaluate(farm, inflow, Controls(yaw), model, rotor_grid).power
+    power = _turbine_power(farm, model, rose, yaw, base, rotor_grid)
     return AEPResult(rose, power, yaw, baseline, float(hours_per_year),
                      time.perf_counter() - start, bool(steering))
+
+
+def _turbine_power(farm: Farm, model: WakeModel, rose: WindRose, yaw: np.ndarray, base: Inflow,
+                   rotor_grid: RotorGrid | CubatureGrid | PolarGrid | None) -> np.ndarray:
+    """Turbine power [W], (C, T), at yaw (C, T) [deg]: one batched solve of the distinct
+    conditions that are not calm (:func:`_calm`, with every yaw within +-90 deg), their rows
+    copied to their repeats, and 0 for the calm ones."""
+    first, inverse = _distinct_rows(np.column_stack(
+        [rose.wind_direction, rose.wind_speed, rose.turbulence_intensity, yaw]))
+    live = ~(_calm(farm, rose.wind_speed[first], base, rotor_grid)
+             & np.all(np.abs(yaw[first]) < 90.0, axis=1))
+    if np.all(live) and first.size == rose.n_conditions:
+        return evaluate(farm, rose.inflow(base), Controls(yaw), model, rotor_grid).power
+    power = np.zeros((first.size, farm.n_turbines))
+    if np.any(live):
+        solve = first[live]
+        inflow = replace(base, wind_speed=rose.wind_speed[solve],
+                         wind_direction=rose.wind_direction[solve],
+                         turbulence_intensity=rose.turbulence_intensity[solve])
+        power[live] = evaluate(farm, inflow, Controls(yaw[solve]), model, rotor_grid).power
+    return power[inverse]
+
+
+def _distinct_rows(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first index of each distinct row of ``table`` (C, K), rows equal bit for bit, and
+    each row's position in that list, (C,)."""
+    bits = np.ascontiguousarray(table, dtype=float).view(np.int64)
+    order = np.lexsort(bits.T[::-1])
+    ranked = bits[order]
+    new = np.ones(order.size, dtype=bool)
+    new[1:] = (ranked[1:] != ranked[:-1]).any(axis=1)
+    position = np.empty(order.size, dtype=np.intp)
+    position[order] = np.cumsum(new) - 1
+    return order[new], position
+
+
+def _calm(farm: Farm, wind_speed: np.ndarray, base: Inflow,
+          rotor_grid: RotorGrid | CubatureGrid | PolarGrid | None) -> np.ndarray:
+    """Whether no turbine can make power at each reference wind speed [m/s], (C,).
+
+    The power is interpolated in the table at ``u cbrt(rho / rho_ref) cos(gamma)**(p/3)`` with
+    ``u`` the rotor's cubic mean speed, at most the undisturbed speed at its highest point (wakes
+    only slow the wind); the table gives 0 up to the speed below its first positive power. A
+    condition is calm where that bound, with a margin of 1e-6 for rounding, stays below it.
+    """
+    turbine = farm.turbine
+    on = np.flatnonzero(turbine.power > 0)
+    if turbine.cosine_loss_exponent < 0 or on.size == 0:
+        return np.full(wind_speed.shape, on.size == 0)
+    still = float(turbine.wind_speed[max(on[0] - 1, 0)])
+    _, dz = (rotor_grid or RotorGrid()).offsets(turbine.rotor_diameter)
+    hub = turbine.hub_height
+    z_ref = hub if base.reference_height is None else base.reference_height
+    shear = float(base.shear_exponent)
+    z_top = hub + float(np.max(dz) if shear >= 0 else np.min(dz))
+    if z_top <= 0.0:
+        return np.zeros(wind_speed.shape, dtype=bool)
+    top = (z_top / z_ref) ** shear * (base.air_density / turbine.ref_air_density) ** (1.0 / 3.0)
+    return wind_speed * (top * (1.0 + 1e-6)) < still

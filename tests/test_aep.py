@@ -292,3 +292,67 @@ def test_the_command_reports_a_table(tmp_path, capsys):
     assert "DTU10MW" in out and "AEP" in out
     assert main(["aep", "acc2019", "--case", "acc2019",
                  "--rose", str(tmp_path / "rose.csv")]) == 2
+
+
+# --- distinct and calm conditions ----------------------------------------------------------------
+
+def calm_rose(near: float = 2.91) -> WindRose:
+    """Calm speeds (0.5, 2.5 m/s), one near the power curve's last zero at 2.9 m/s, and
+    repeated conditions (270 deg at 8 m/s three times)."""
+    wd = [270.0, 270.0, 0.0, 270.0, 270.0, 270.0, 275.0, 270.0, 90.0]
+    ws = [0.5, 2.5, 2.5, near, 8.0, 8.0, 8.0, 8.0, 12.0]
+    ti = [0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.08]
+    return WindRose(wd, ws, ti, [1.0, 2.0, 1.0, 3.0, 1.0, 2.0, 1.0, 1.0, 1.0])
+
+
+@pytest.mark.parametrize("model", ["floris-gauss", "bastankhah2016"])
+@pytest.mark.parametrize("base, near", [
+    (Inflow(), 2.91),
+    # denser air and more shear make power at 2.85 m/s: a bound on the speed alone would drop it
+    (Inflow(air_density=1.4, shear_exponent=0.2), 2.85),
+])
+def test_distinct_and_calm_conditions_give_the_full_solve_bit_for_bit(acc2019, model, base,
+                                                                      near):
+    from robustwf.solver import Controls, evaluate
+
+    rose = calm_rose(near)
+    farm = acc2019.farm
+    rng = np.random.default_rng(4)
+    yaw = rng.uniform(-20.0, 20.0, (rose.n_conditions, farm.n_turbines))
+    yaw[5] = yaw[4]  # the repeat of condition 4 has its yaw too; 7 differs
+    zero = np.zeros_like(yaw)
+    r = annual_energy(farm, model, rose, yaw=yaw, base=base)
+    for ours, controls in ((r.baseline_turbine_power, zero), (r.turbine_power, yaw)):
+        full = evaluate(farm, rose.inflow(base), Controls(controls), model).power
+        np.testing.assert_array_equal(ours, full)
+    # not vacuous: calm rows are 0, the row near 2.9 m/s is not, repeats equal
+    np.testing.assert_array_equal(r.baseline_turbine_power[:3], 0.0)
+    assert r.baseline_turbine_power[3].max() > 0.0
+    np.testing.assert_array_equal(r.baseline_turbine_power[5], r.baseline_turbine_power[7])
+
+
+def test_repeated_and_calm_conditions_are_solved_once_or_not_at_all(acc2019, monkeypatch):
+    import robustwf.aep as aep
+
+    solved = []
+
+    def counting(farm, inflow, controls, model, rotor_grid):
+        solved.append(np.asarray(inflow.wind_speed).size)
+        return evaluate(farm, inflow, controls, model, rotor_grid)
+
+    evaluate = aep.evaluate
+    monkeypatch.setattr(aep, "evaluate", counting)
+    rose = calm_rose()
+    r = annual_energy(acc2019.farm, "floris-gauss", rose)
+    # 9 conditions: 3 calm, 270 deg at 8 m/s three times -> 4 distinct ones to solve
+    assert solved == [4]
+    yaw = np.zeros((rose.n_conditions, acc2019.farm.n_turbines))
+    yaw[7, 0] = 10.0
+    solved.clear()
+    annual_energy(acc2019.farm, "floris-gauss", rose, yaw=yaw)
+    assert solved == [4, 5]
+    all_calm = WindRose([270.0, 0.0], [1.0, 2.0], 0.06, [1.0, 1.0])
+    solved.clear()
+    assert annual_energy(acc2019.farm, "floris-gauss", all_calm).aep == 0.0
+    assert solved == []
+    assert r.aep > 0.0
