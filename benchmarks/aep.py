@@ -11,12 +11,14 @@ Cases
 -----
 a. acc2019 layout (9 NREL 5-MW), a 12-sector x 4-speed rose (48 conditions);
 b. acc2019 layout, a 72-direction x 20-speed rose (1440 conditions);
-c. a 10 x 10 farm of IEA 15-MW turbines at 7 D, the 12 x 4 rose.
+c. a 10 x 10 farm of IEA 15-MW turbines at 7 D, the 12 x 4 rose;
+d. acc2019 layout, 12 sectors x 30 speeds 0.5 .. 29.5 m/s (windIO's default Weibull bins; the
+   speeds below the power curve are calm conditions that robustwf does not solve).
 
 What is timed. FLORIS: ``fm.set(wind_data=rose)``, ``fm.run()``, ``fm.get_farm_AEP()`` on a
 model whose layout is set. robustwf: ``annual_energy(farm, "floris-gauss", rose)`` from the
 :class:`~robustwf.aep.WindRose`, input checks included. Medians of ``--repeat`` calls after one
-warm-up call each.
+warm-up call each, the two sides called alternately; wall and CPU time (``time.process_time``).
 
 Run (from the repository root)::
 
@@ -76,14 +78,24 @@ def floris_model(farm: Farm, turbine_type: str):
     return fm
 
 
-def median_time(fn, repeat: int) -> float:
+def timed(fn) -> tuple[float, float]:
+    """Wall time and CPU time (user + sys of this process) of one call [s]."""
+    wall, cpu = time.perf_counter(), time.process_time()
     fn()
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def median_times(fns: dict, repeat: int) -> dict:
+    """Median wall and CPU time [s] of each function, the functions called alternately (one
+    warm-up call each), so that both sides see the same load."""
+    for fn in fns.values():
         fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+    times = {name: [] for name in fns}
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            times[name].append(timed(fn))
+    return {name: tuple(statistics.median(t[i] for t in ts) for i in (0, 1))
+            for name, ts in times.items()}
 
 
 def run_case(label: str, farm: Farm, turbine_type: str, table, repeat: int) -> dict:
@@ -105,10 +117,11 @@ def run_case(label: str, farm: Farm, turbine_type: str, table, repeat: int) -> d
     rel = abs(ours / ref - 1.0)
     if rel > 1e-4:
         raise SystemExit(f"{label}: AEP differs from FLORIS's by {rel:.2e} (> 1e-4)")
-    t_floris, t_ours = median_time(floris_aep, repeat), median_time(ours_aep, repeat)
+    t = median_times({"floris": floris_aep, "ours": ours_aep}, repeat)
     return {"label": label, "conditions": rose.n_conditions, "turbines": farm.n_turbines,
-            "aep_GWh": ours / 1e9, "rel": rel, "floris": t_floris, "ours": t_ours,
-            "ratio": t_floris / t_ours}
+            "aep_GWh": ours / 1e9, "rel": rel, "floris": t["floris"][0], "ours": t["ours"][0],
+            "ratio": t["floris"][0] / t["ours"][0], "floris_cpu": t["floris"][1],
+            "ours_cpu": t["ours"][1], "cpu_ratio": t["floris"][1] / t["ours"][1]}
 
 
 def fmt_time(seconds: float) -> str:
@@ -129,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     big = Farm.grid(10, 10, 7 * iea.rotor_diameter, 7 * iea.rotor_diameter, iea)
     small_rose = rose_table(12, np.array([6.0, 8.0, 10.0, 12.0]))
     large_rose = rose_table(72, np.arange(4.0, 24.0))
+    full_rose = rose_table(12, np.arange(0.5, 30.0))  # windIO's default Weibull bins
     rows = [
         run_case("a. acc2019 (9 x NREL 5 MW), 12 x 4 rose", acc, "nrel_5MW", small_rose,
                  args.repeat),
@@ -136,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
                  args.repeat),
         run_case("c. 10 x 10 IEA 15 MW at 7 D, 12 x 4 rose", big, "iea_15MW", small_rose,
                  args.repeat),
+        run_case("d. acc2019 (9 x NREL 5 MW), 12 x 30 rose, 0.5-29.5 m/s", acc, "nrel_5MW",
+                 full_rose, args.repeat),
     ]
     given = shlex.join(sys.argv[1:] if argv is None else argv)
     command = f"python benchmarks/aep.py {given}".strip()
@@ -152,25 +168,39 @@ def main(argv: list[str] | None = None) -> int:
         f"- load average at the end (1, 5, 15 min): {load}",
         f"- command: `{command}`",
         "",
-        "Times are medians per AEP (all conditions of the rose) on the machine above; ratio = "
-        "FLORIS time / robustwf time. FLORIS: `set(wind_data)` + `run()` + `get_farm_AEP()`; "
-        "robustwf: `annual_energy(farm, \"floris-gauss\", rose)`. The AEPs agree to the "
-        "relative difference shown before anything is timed.",
+        "Times are medians per AEP (all conditions of the rose) on the machine above, FLORIS and "
+        "robustwf called alternately; wall time, and CPU time (user + sys of the process) that "
+        "the other jobs on a shared machine disturb less. Ratio = FLORIS time / robustwf time. "
+        "FLORIS: `set(wind_data)` + `run()` + `get_farm_AEP()`; robustwf: "
+        "`annual_energy(farm, \"floris-gauss\", rose)`. The AEPs agree to the relative "
+        "difference shown before anything is timed.",
         "",
-        "| case | conditions | AEP [GWh] | rel. difference to FLORIS | FLORIS time | "
-        "robustwf time | ratio | goal | met? |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|:---:|",
+        "| case | conditions | AEP [GWh] | rel. difference to FLORIS | FLORIS wall | robustwf wall "
+        "| ratio (wall) | FLORIS CPU | robustwf CPU | ratio (CPU) | goal | met (wall, CPU)? |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|",
     ]
     for r in rows:
+        met = ", ".join("yes" if r[k] >= GOAL else "no" for k in ("ratio", "cpu_ratio"))
         lines.append(f"| {r['label']} | {r['conditions']} | {r['aep_GWh']:.3f} | "
                      f"{r['rel']:.1e} | {fmt_time(r['floris'])} | {fmt_time(r['ours'])} | "
-                     f"{r['ratio']:.1f}x | >= {GOAL:.0f}x | "
-                     f"{'yes' if r['ratio'] >= GOAL else 'no'} |")
+                     f"{r['ratio']:.1f}x | {fmt_time(r['floris_cpu'])} | "
+                     f"{fmt_time(r['ours_cpu'])} | {r['cpu_ratio']:.1f}x | >= {GOAL:.0f}x | "
+                     f"{met} |")
     text = "\n".join(lines) + "\n"
     print(text)
     if not args.no_write:
-        args.output.write_text(text)
+        args.output.write_text(text + appended_sections(args.output))
     return 0
+
+
+def appended_sections(path: Path) -> str:
+    """The sections other scripts appended to the results file (from its first ``## ``
+    heading on, e.g. ``benchmarks/lut.py``'s), kept when this script rewrites its own."""
+    if not path.is_file():
+        return ""
+    old = path.read_text()
+    start = old.find("\n## ")
+    return "" if start < 0 else old[start:]
 
 
 if __name__ == "__main__":
