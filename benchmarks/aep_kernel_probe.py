@@ -1,4 +1,4 @@
-"""What the wake kernel needs for case c of ``benchmarks/aep.py`` (issue 18): a probe.
+"""What the wake kernel needs for cases b and c of ``benchmarks/aep.py`` (issue 18): a probe.
 
 On the 10 x 10 farm of IEA 15-MW turbines (48 conditions), :func:`robustwf.aep.annual_energy`
 spends 99 % of its time in the compiled sweep, and much of that in ``math.exp`` of the Gaussian
@@ -18,7 +18,8 @@ and times the whole AEP with each, FLORIS 4.7 called alternately:
 It is a probe of a change in ``robustwf/wake/`` (owned elsewhere): delete it once the kernel has
 the change. Run from the repository root::
 
-    python benchmarks/aep_kernel_probe.py --repeat 5
+    python benchmarks/aep_kernel_probe.py --repeat 5             # case c
+    python benchmarks/aep_kernel_probe.py --repeat 5 --case b    # case b
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from aep import floris_model, rose_table, timed  # noqa: E402
 
 from robustwf.aep import WindRose, annual_energy  # noqa: E402
+from robustwf.cases import load_case  # noqa: E402
 from robustwf.farm import Farm  # noqa: E402
 from robustwf.solver import Controls, evaluate  # noqa: E402
+from robustwf.turbine import nrel5mw  # noqa: E402
 from robustwf.turbine_library import library_turbine  # noqa: E402
 from robustwf.wake import kernel  # noqa: E402
 from robustwf.wake.deficit import near_wake_length_floris  # noqa: E402
@@ -113,15 +116,23 @@ def build(pieces, **changed):
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="timed calls per variant")
+    parser.add_argument("--case", choices=("b", "c"), default="c",
+                        help="case of benchmarks/aep.py (b: acc2019, 72 x 20 rose; c: 10 x 10 "
+                             "IEA 15 MW, 12 x 4 rose)")
     args = parser.parse_args(argv)
     from floris import WindRose as FlorisRose
 
-    iea = library_turbine("iea_15mw")
-    farm = Farm.grid(10, 10, 7 * iea.rotor_diameter, 7 * iea.rotor_diameter, iea)
-    table = rose_table(12, np.array([6.0, 8.0, 10.0, 12.0]))
+    if args.case == "c":
+        iea = library_turbine("iea_15mw")
+        farm = Farm.grid(10, 10, 7 * iea.rotor_diameter, 7 * iea.rotor_diameter, iea)
+        table, floris_name = rose_table(12, np.array([6.0, 8.0, 10.0, 12.0])), "iea_15MW"
+    else:
+        acc = load_case("acc2019").farm
+        farm = Farm(acc.x, acc.y, nrel5mw())
+        table, floris_name = rose_table(72, np.arange(4.0, 24.0)), "nrel_5MW"
     f_rose = FlorisRose(*table)
     rose = WindRose.from_floris(f_rose)
-    fm = floris_model(farm, "iea_15MW")
+    fm = floris_model(farm, floris_name)
     model = get_model("floris-gauss")
     pieces = model.formulation.pieces
     sweeps = {"today": pieces.sweep,
