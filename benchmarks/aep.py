@@ -14,6 +14,9 @@ b. acc2019 layout, a 72-direction x 20-speed rose (1440 conditions);
 c. a 10 x 10 farm of IEA 15-MW turbines at 7 D, the 12 x 4 rose;
 d. acc2019 layout, 12 sectors x 30 speeds 0.5 .. 29.5 m/s (windIO's default Weibull bins; the
    speeds below the power curve are calm conditions that robustwf does not solve).
+e. acc2019 layout, a year of hourly samples binned to 5 deg x 1 m/s (FLORIS's ``TimeSeries``;
+   robustwf solves each of the 1097 distinct samples of the 8760 once and skips the calm ones,
+   the 498 samples at 0-2 m/s).
 
 What is timed. FLORIS: ``fm.set(wind_data=rose)``, ``fm.run()``, ``fm.get_farm_AEP()`` on a
 model whose layout is set. robustwf: ``annual_energy(farm, "floris-gauss", rose)`` from the
@@ -98,12 +101,28 @@ def median_times(fns: dict, repeat: int) -> dict:
             for name, ts in times.items()}
 
 
+def hourly_series(n: int = 8760, seed: int = 0):
+    """A year of hourly (direction, speed) samples binned to 5 deg x 1 m/s, TI 0.06 (seeded):
+    FLORIS's ``TimeSeries`` and the same samples as a :class:`~robustwf.aep.WindRose` of equal
+    weights."""
+    from floris import TimeSeries
+
+    rng = np.random.default_rng(seed)
+    wd = np.mod(np.round(rng.normal(260.0, 60.0, n) / 5.0) * 5.0, 360.0)
+    ws = np.round(rng.weibull(2.2, n) * 9.0)
+    ti = np.full(n, 0.06)
+    return TimeSeries(wd, ws, ti), WindRose(wd, ws, ti, np.ones(n), name="hourly")
+
+
 def run_case(label: str, farm: Farm, turbine_type: str, table, repeat: int) -> dict:
     from floris import WindRose as FlorisRose
 
     fm = floris_model(farm, turbine_type)
-    f_rose = FlorisRose(*table)
-    rose = WindRose.from_floris(f_rose)
+    if isinstance(table, tuple) and len(table) == 2:
+        f_rose, rose = table
+    else:
+        f_rose = FlorisRose(*table)
+        rose = WindRose.from_floris(f_rose)
 
     def floris_aep() -> float:
         fm.set(wind_data=f_rose)
@@ -152,6 +171,8 @@ def main(argv: list[str] | None = None) -> int:
                  args.repeat),
         run_case("d. acc2019 (9 x NREL 5 MW), 12 x 30 rose, 0.5-29.5 m/s", acc, "nrel_5MW",
                  full_rose, args.repeat),
+        run_case("e. acc2019 (9 x NREL 5 MW), hourly time series, 5 deg x 1 m/s bins", acc,
+                 "nrel_5MW", hourly_series(), args.repeat),
     ]
     given = shlex.join(sys.argv[1:] if argv is None else argv)
     command = f"python benchmarks/aep.py {given}".strip()
