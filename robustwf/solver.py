@@ -15,6 +15,7 @@ the root sum of squares of ``deficit * u_initial`` (Katic et al. 1986).
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,6 +37,7 @@ __all__ = [
     "PolarGrid",
     "FarmResult",
     "evaluate",
+    "FarmEvaluator",
     "rotate_to_wind_frame",
 ]
 
@@ -381,6 +383,10 @@ def evaluate(
     -------
     FarmResult
         Turbine quantities (S, T) and the farm power (S,).
+
+    See Also
+    --------
+    FarmEvaluator : the same evaluation with its set-up done once, for repeated calls.
     """
     model = get_model(model)
     inflow = inflow or Inflow()
@@ -391,78 +397,268 @@ def evaluate(
         u_s, wd_s, ti_s = (np.broadcast_to(a, (n_s,)).copy() for a in (u_s, wd_s, ti_s))
     yaw_st, pitch_st = _controls(controls, n_s, n_t, wd_s)
     params_sn = _param_matrix(model, n_s, params)
-    turbine = farm.turbine
-    diameter, hub = turbine.rotor_diameter, turbine.hub_height
+    prepared = FarmEvaluator._prepared(farm, model, rotor_grid, inflow)
+    return prepared._solve(u_s, wd_s, ti_s, yaw_st, pitch_st, params_sn)
 
-    xr_st, yr_st = rotate_to_wind_frame(farm.x, farm.y, wd_s)
-    dy_p, dz_p = rotor_grid.offsets(diameter)
-    if model.formulation.pieces.transverse:
-        xf_st, xm_st = _floris_hub_x(farm, wd_s, dy_p.size)
-        # turbines side by side see each other's transverse field in FLORIS's order only
-        order = np.argsort(xf_st, axis=1)
-    else:
-        xf_st = xm_st = xr_st  # unused by the plain sweep
-        order = np.argsort(xr_st, axis=1, kind="stable")
-    w_ct_p, ct_cubic, w_pw_p = rotor_grid.averaging()
-    z_ref = hub if inflow.reference_height is None else inflow.reference_height
-    shear = float(inflow.shear_exponent)
-    profile_p = ((hub + dz_p) / z_ref) ** inflow.shear_exponent
-    u_init_sp = u_s[:, None] * profile_p[None, :]
-    # FLORIS's dudz_initial: U alpha (1/z_ref)**alpha z**(alpha - 1)
-    dudz_sp = u_s[:, None] * (shear * (1.0 / z_ref) ** shear * (hub + dz_p) ** (shear - 1.0))
 
-    pt = turbine.pitch_table
-    if pt is None:
-        pitch_grid, pws_grid, ct_ratio = np.zeros(1), np.zeros(1), np.ones((1, 1))
-    else:
-        pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
-    out = [np.empty((n_s, n_t)) for _ in range(7)]
-    formulation = model.formulation
-    formulation.pieces.sweep(
-        np.array(params_sn, order="C"),
-        order,
-        xr_st,
-        yr_st,
-        np.ascontiguousarray(yaw_st),
-        np.ascontiguousarray(pitch_st),
-        u_init_sp,
-        dy_p,
-        dz_p,
-        w_ct_p,
-        bool(ct_cubic),
-        w_pw_p,
-        ti_s,
-        float(diameter),
-        float(formulation.ti_range),
-        turbine.wind_speed,
-        turbine.ct,
-        pitch_grid,
-        pws_grid,
-        np.ascontiguousarray(ct_ratio),
-        dudz_sp,
-        float(hub),
-        shear,
-        xf_st,
-        xm_st,
-        *out,
-    )
-    rotor_speed, thrust_speed, ct_st, ai_st, ti_st, yaw_eff_st, ti_pre_st = out
-    extra = {} if ct_cubic and w_ct_p is w_pw_p else {"thrust_speed": thrust_speed}
-    if formulation.pieces.transverse:
-        extra.update(effective_yaw=yaw_eff_st, deflection_ti=ti_pre_st)
-    power_st = turbine_power(turbine, rotor_speed, yaw_st, pitch_st, inflow.air_density)
+class FarmEvaluator:
+    """A farm, a wake model and a rotor grid prepared once for many evaluations.
 
-    return FarmResult(
-        rotor_speed=rotor_speed,
-        turbulence_intensity=ti_st,
-        thrust_coefficient=ct_st,
-        axial_induction=ai_st,
-        power=power_st,
-        yaw=np.array(yaw_st),
-        pitch=np.array(pitch_st),
-        wind_speed=u_s,
-        wind_direction=wd_s,
-        ambient_ti=ti_s,
-        model=model.name,
-        extra=extra,
-    )
+    :func:`evaluate` sets up the rotor points, the shear profile, the tables and the parameter
+    vector on every call; a caller that evaluates the same farm again and again (the plant
+    emulator, once per time step) builds a ``FarmEvaluator`` once and calls :meth:`solve`.
+    The arithmetic is that of :func:`evaluate`: the results are the same bit for bit.
+
+    Parameters
+    ----------
+    farm
+        Layout and turbine type.
+    model
+        A wake model or a registered formulation's name, as for :func:`evaluate`.
+    rotor_grid
+        Rotor points and weights, as for :func:`evaluate`.
+    air_density
+        [kg/m^3].
+    shear_exponent
+        Power-law shear exponent [-].
+    reference_height
+        Height of the wind speed [m]; ``None`` means the hub height.
+    """
+
+    def __init__(
+        self,
+        farm: Farm,
+        model: str | WakeModel | None = None,
+        rotor_grid: RotorGrid | CubatureGrid | PolarGrid | None = None,
+        air_density: float = 1.225,
+        shear_exponent: float = 0.12,
+        reference_height: float | None = None,
+    ):
+        model = get_model(model)
+        inflow = Inflow(air_density=air_density, shear_exponent=shear_exponent,
+                        reference_height=reference_height)
+        inflow.arrays()  # validates the density, the shear and the reference height
+        self._setup(farm, model, rotor_grid or RotorGrid(), inflow)
+
+    @classmethod
+    def _prepared(cls, farm: Farm, model: WakeModel, rotor_grid: RotorGrid | CubatureGrid |
+                  PolarGrid, inflow: Inflow) -> FarmEvaluator:
+        """An evaluator of already validated arguments (:func:`evaluate`'s)."""
+        self = cls.__new__(cls)
+        self._setup(farm, model, rotor_grid, inflow)
+        return self
+
+    def _setup(self, farm: Farm, model: WakeModel, rotor_grid: RotorGrid | CubatureGrid |
+               PolarGrid, inflow: Inflow) -> None:
+        self.farm, self.model, self.rotor_grid = farm, model, rotor_grid
+        self.air_density = inflow.air_density
+        self.shear_exponent = inflow.shear_exponent
+        self.reference_height = inflow.reference_height
+        turbine = farm.turbine
+        diameter, hub = turbine.rotor_diameter, turbine.hub_height
+        self._dy_p, self._dz_p = rotor_grid.offsets(diameter)
+        self._w_ct_p, ct_cubic, self._w_pw_p = rotor_grid.averaging()
+        self._ct_cubic = bool(ct_cubic)
+        self._thrust_extra = not (ct_cubic and self._w_ct_p is self._w_pw_p)
+        z_ref = hub if inflow.reference_height is None else inflow.reference_height
+        shear = float(inflow.shear_exponent)
+        self._shear = shear
+        self._profile_p = ((hub + self._dz_p) / z_ref) ** inflow.shear_exponent
+        # FLORIS's dudz_initial: U alpha (1/z_ref)**alpha z**(alpha - 1)
+        self._dudz_p = shear * (1.0 / z_ref) ** shear * (hub + self._dz_p) ** (shear - 1.0)
+        pt = turbine.pitch_table
+        if pt is None:
+            pitch_grid, pws_grid, ct_ratio = np.zeros(1), np.zeros(1), np.ones((1, 1))
+        else:
+            pitch_grid, pws_grid, ct_ratio = pt.pitch_deg, pt.wind_speed, pt.ct_ratio
+        self._tables = (turbine.wind_speed, turbine.ct, pitch_grid, pws_grid,
+                        np.ascontiguousarray(ct_ratio))
+        self._diameter, self._hub = float(diameter), float(hub)
+        self._transverse = model.formulation.pieces.transverse
+        self._ti_range = float(model.formulation.ti_range)
+        self._center = ((farm.x.min() + farm.x.max()) / 2.0, (farm.y.min() + farm.y.max()) / 2.0)
+        # the layout relative to the centre of the rotation, (1, T) rows
+        self._dx_t = farm.x[None, :] - self._center[0]
+        self._dy_t = farm.y[None, :] - self._center[1]
+        self._default_params: dict[int, np.ndarray] = {}
+
+    def solve(
+        self,
+        wind_speed: ArrayLike,
+        wind_direction: ArrayLike,
+        turbulence_intensity: ArrayLike,
+        yaw: ArrayLike = 0.0,
+        pitch: ArrayLike = 0.0,
+        targets: ArrayLike | None = None,
+    ) -> FarmResult:
+        """Evaluate S scenarios of the prepared farm.
+
+        Parameters
+        ----------
+        wind_speed, wind_direction, turbulence_intensity
+            The inflow per scenario, (S,) or scalars, as the fields of :class:`Inflow`
+            ([m/s], [deg], [-]).
+        yaw, pitch
+            Yaw misalignment relative to the wind (FLORIS sign) [deg] and pitch [deg],
+            broadcast to (S, T); (S, T) set-points with a single inflow evaluate S scenarios,
+            as in :func:`evaluate`.
+        targets
+            ``None`` (default): solve every turbine. Otherwise one turbine index per scenario,
+            (S,): scenario s is solved only as far downstream as turbine ``targets[s]`` (it and
+            the turbines before it in the scenario's upstream-to-downstream order, all that its
+            state depends on); the other turbines' entries are NaN. The solved entries equal
+            those of a full solve bit for bit.
+
+        Returns
+        -------
+        FarmResult
+            As :func:`evaluate` returns.
+
+        Raises
+        ------
+        InputError
+            Inflow or set-points :func:`evaluate` refuses, or ``targets`` that are not one
+            turbine index per scenario (field ``targets``).
+        """
+        u_s, wd_s, ti_s = self._inflow_arrays(wind_speed, wind_direction, turbulence_intensity)
+        n_s, n_t = u_s.size, self.farm.n_turbines
+        if n_s == 1 and (np.ndim(yaw) == 2 or np.ndim(pitch) == 2):  # as evaluate counts them
+            n_s = _scenario_count(1, Controls(yaw=yaw, pitch=pitch), None)
+            u_s, wd_s, ti_s = (np.broadcast_to(a, (n_s,)).copy() for a in (u_s, wd_s, ti_s))
+        yaw_st = pitch_st = None
+        with contextlib.suppress(TypeError, ValueError):
+            yaw_st = np.broadcast_to(np.asarray(yaw, dtype=float), (n_s, n_t))
+            pitch_st = np.broadcast_to(np.asarray(pitch, dtype=float), (n_s, n_t))
+        # NaN fails both comparisons: then _controls reports what is wrong
+        if pitch_st is None or not (
+            (np.abs(yaw_st) < 90.0).all() and (np.abs(pitch_st) <= MAX_PITCH_DEG).all()
+        ):
+            yaw_st, pitch_st = _controls(Controls(yaw=yaw, pitch=pitch), n_s, n_t, wd_s)
+        target_s = None
+        if targets is not None:
+            target_s = np.asarray(targets)
+            if (target_s.shape != (n_s,) or target_s.dtype.kind not in "iu"
+                    or np.any((target_s < 0) | (target_s >= n_t))):
+                raise InputError("targets", f"({n_s},) turbine indices in [0, {n_t})", targets)
+        params_sn = self._default_params.get(n_s)
+        if params_sn is None:
+            params_sn = np.array(_param_matrix(self.model, n_s, None), order="C")
+            self._default_params[n_s] = params_sn
+        return self._solve(u_s, wd_s, ti_s, yaw_st, pitch_st, params_sn, target_s)
+
+    def _inflow_arrays(self, wind_speed: ArrayLike, wind_direction: ArrayLike,
+                       turbulence_intensity: ArrayLike) -> tuple[np.ndarray, ...]:
+        """(S,) copies of the inflow, checked as :meth:`Inflow.arrays` checks them; (S,) arrays
+        of valid values take one range test each (NaN and inf fail it too), anything else goes
+        through :meth:`Inflow.arrays`, which broadcasts scalars and names what is wrong."""
+        try:
+            u_s = np.array(wind_speed, dtype=float)
+            wd_s = np.array(wind_direction, dtype=float)
+            ti_s = np.array(turbulence_intensity, dtype=float)
+        except (TypeError, ValueError):
+            u_s = wd_s = ti_s = np.zeros(0)
+        if (
+            u_s.ndim == 1
+            and u_s.shape == wd_s.shape == ti_s.shape
+            and ((u_s >= 0.0) & (u_s <= MAX_WIND_SPEED)).all()
+            and ((ti_s >= 0.0) & (ti_s <= 1.0)).all()
+            and (np.abs(wd_s) <= MAX_WIND_DIRECTION_DEG).all()
+            and u_s.size > 0
+        ):
+            outside = (wd_s < 0.0) | (wd_s >= 360.0)
+            if outside.any():
+                wd_s = np.where(outside, np.mod(wd_s, 360.0), wd_s)
+            return u_s, wd_s, ti_s
+        return Inflow(wind_speed, wind_direction, turbulence_intensity, self.air_density,
+                      self.shear_exponent, self.reference_height).arrays()
+
+    def _solve(
+        self,
+        u_s: np.ndarray,
+        wd_s: np.ndarray,
+        ti_s: np.ndarray,
+        yaw_st: np.ndarray,
+        pitch_st: np.ndarray,
+        params_sn: np.ndarray,
+        target_s: np.ndarray | None = None,
+    ) -> FarmResult:
+        """The sweep on validated (S,) and (S, T) arrays."""
+        farm, model = self.farm, self.model
+        n_s, n_t = yaw_st.shape
+        dy_p = self._dy_p
+        # rotate_to_wind_frame and _floris_hub_x, term for term, with the centre set up once
+        (xc, yc), dx_t, dy_t = self._center, self._dx_t, self._dy_t
+        theta = np.deg2rad(wd_s - 270.0)[:, None]
+        c, s = np.cos(theta), np.sin(theta)
+        xr_st, yr_st = dx_t * c - dy_t * s + xc, dx_t * s + dy_t * c + yc
+        if self._transverse:
+            theta = np.radians((wd_s - 270.0) % 360.0)[:, None]
+            xf_st = dx_t * np.cos(theta) - dy_t * np.sin(theta) + xc
+            xm_st = np.add.reduce(np.repeat(xf_st[:, :, None], dy_p.size, axis=2), axis=2)
+            xm_st /= dy_p.size  # the mean of the P equal x of a rotor's points, as numpy's
+            # turbines side by side see each other's transverse field in FLORIS's order only
+            order = np.argsort(xf_st, axis=1)
+        else:
+            xf_st = xm_st = xr_st  # unused by the plain sweep
+            order = np.argsort(xr_st, axis=1, kind="stable")
+        if target_s is None:
+            n_solve_s = np.full(n_s, n_t, dtype=np.int64)
+            out = np.empty((7, n_s, n_t))
+        else:
+            n_solve_s = np.argmax(order == target_s[:, None], axis=1).astype(np.int64) + 1
+            out = np.full((7, n_s, n_t), np.nan)
+        u_init_sp = u_s[:, None] * self._profile_p[None, :]
+        dudz_sp = u_s[:, None] * self._dudz_p
+        turbine = farm.turbine
+        model.formulation.pieces.sweep(
+            params_sn if params_sn.flags.c_contiguous and params_sn.flags.writeable
+            else np.array(params_sn, order="C"),
+            order,
+            n_solve_s,
+            xr_st,
+            yr_st,
+            np.ascontiguousarray(yaw_st),
+            np.ascontiguousarray(pitch_st),
+            u_init_sp,
+            dy_p,
+            self._dz_p,
+            self._w_ct_p,
+            self._ct_cubic,
+            self._w_pw_p,
+            ti_s,
+            self._diameter,
+            self._ti_range,
+            *self._tables,
+            dudz_sp,
+            self._hub,
+            self._shear,
+            xf_st,
+            xm_st,
+            *out,
+        )
+        rotor_speed, thrust_speed, ct_st, ai_st, ti_st, yaw_eff_st, ti_pre_st = out
+        extra = {"thrust_speed": thrust_speed} if self._thrust_extra else {}
+        if self._transverse:
+            extra.update(effective_yaw=yaw_eff_st, deflection_ti=ti_pre_st)
+        if target_s is None:
+            power_st = turbine_power(turbine, rotor_speed, yaw_st, pitch_st, self.air_density)
+        else:
+            solved = np.isfinite(rotor_speed)
+            power_st = np.full((n_s, n_t), np.nan)
+            power_st[solved] = turbine_power(turbine, rotor_speed[solved], yaw_st[solved],
+                                             pitch_st[solved], self.air_density)
+
+        return FarmResult(
+            rotor_speed=rotor_speed,
+            turbulence_intensity=ti_st,
+            thrust_coefficient=ct_st,
+            axial_induction=ai_st,
+            power=power_st,
+            yaw=np.array(yaw_st),
+            pitch=np.array(pitch_st),
+            wind_speed=u_s,
+            wind_direction=wd_s,
+            ambient_ti=ti_s,
+            model=model.name,
+            extra=extra,
+        )

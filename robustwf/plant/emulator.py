@@ -56,7 +56,7 @@ from robustwf.farm import Farm
 from robustwf.plant.base import PlantBase, RunSettings
 from robustwf.plant.inflow import InflowRealisation
 from robustwf.plant.outputs import plant_time_series, rotor_loads, turbine_outputs, yaw_actuator
-from robustwf.solver import Controls, CubatureGrid, Inflow, PolarGrid, RotorGrid, evaluate
+from robustwf.solver import CubatureGrid, FarmEvaluator, PolarGrid, RotorGrid
 from robustwf.wake.models import WakeModel, get_model
 
 if TYPE_CHECKING:
@@ -299,6 +299,10 @@ class PlantEmulator(PlantBase):
         self._diag = np.arange(n_t)
         self._ti_t = np.full(n_t, s.turbulence_intensity)
         self._ti_t.flags.writeable = False
+        # the farm, model and grid set up once; scenario j is solved as far as turbine j
+        self._evaluator = FarmEvaluator(self.farm, self.model, self.rotor_grid,
+                                        air_density=s.air_density,
+                                        shear_exponent=s.shear_exponent)
 
     def time_series_attrs(self) -> dict[str, Any]:
         """``plant`` and the physics as ``emulator_<field>`` attributes."""
@@ -315,7 +319,6 @@ class PlantEmulator(PlantBase):
             ``thrust_per_rho``, ``yaw_deg`` (misalignment), ``heading_deg``,
             ``wind_speed``/``wind_direction`` (farm-wide at the upstream edge), ``rotor_speed``.
         """
-        s = self.settings
         n_t = self.n_turbines
         k = self._k
         self._turn_nacelles()
@@ -331,19 +334,9 @@ class PlantEmulator(PlantBase):
         yaw_ji[diag, diag] = yaw_t
         yaw_ji = np.clip(yaw_ji, -89.0, 89.0)
 
-        inflow = Inflow(
-            wind_speed=wind_t,
-            wind_direction=dir_t,
-            turbulence_intensity=self._ti_t,
-            air_density=s.air_density,
-            shear_exponent=s.shear_exponent,
-        )
-        result = evaluate(
-            self.farm,
-            inflow,
-            Controls(yaw=yaw_ji, pitch=np.broadcast_to(self.pitch_t, (n_t, n_t))),
-            self.model,
-            self.rotor_grid,
+        result = self._evaluator.solve(
+            wind_t, dir_t, self._ti_t, yaw_ji, np.broadcast_to(self.pitch_t, (n_t, n_t)),
+            targets=diag,
         )
         u_rot = result.rotor_speed[diag, diag] * (
             1.0 + self.inflow.rotor_factor_kt[k + self._n_extra]

@@ -111,6 +111,7 @@ def _rotor_means(acc_pw, acc_ct, wsum_pw, wsum_ct, ct_cubic):
 def _sweep(
     params,
     order,
+    n_solve_s,
     x_st,
     y_st,
     yaw_st,
@@ -153,6 +154,11 @@ def _sweep(
         Wake parameters per scenario, (S, N) in the formulation's order.
     order
         Turbine indices sorted from upstream to downstream, (S, T).
+    n_solve_s
+        How many turbines of ``order`` to solve per scenario, (S,) integers in [0, T]: the
+        first ``n_solve_s[s]`` (their wakes act on each other only); the outputs of the others
+        are left as they are. ``T`` solves the whole farm. A turbine's state depends only on the
+        turbines upstream of it, so the solved ones are the same as in a full solve, bit for bit.
     x_st, y_st
         Wind-frame positions [m], (S, T).
     yaw_st, pitch_st
@@ -198,7 +204,8 @@ def _sweep(
         amb = ti_s[s]
         wake[:, :] = 0.0
         ti[:, :] = amb
-        for k in range(n_t):
+        n_solve = n_solve_s[s]
+        for k in range(n_solve):
             ik = order[s, k]
             acc = 0.0
             acc_ct = 0.0
@@ -225,7 +232,7 @@ def _sweep(
             ti_out[s, ik] = ti_rotor
             yaw_eff_out[s, ik] = yaw
             ti_pre_out[s, ik] = ti_rotor
-            for j in range(k + 1, n_t):
+            for j in range(k + 1, n_solve):
                 ij = order[s, j]
                 dx = x_st[s, ij] - x_st[s, ik]
                 if dx <= 0.1:
@@ -384,11 +391,11 @@ def _specialise(template: Callable, p: Pieces) -> Callable:
 def make_sweep(p: Pieces) -> Callable:
     """The compiled sweep of :func:`robustwf.solver.evaluate` for one set of pieces.
 
-    Called as ``sweep(params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p,
+    Called as ``sweep(params, order, n_solve_s, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p,
     w_ct_p, ct_cubic, w_pw_p, ti_s, diameter, ti_range, ws_tab, ct_tab, pitch_grid, pws_grid,
     ct_ratio, dudz_sp, hub_height, shear, xf_st, xm_st, rotor_speed, thrust_speed, ct_out, ai_out,
     ti_out, yaw_eff_out, ti_pre_out)``; it solves every scenario in place (the seven outputs,
-    (S, T)).
+    (S, T)), the first ``n_solve_s[s]`` turbines of ``order`` in scenario s.
     Pieces with ``transverse=True`` get the template of :mod:`robustwf.wake.kernel_transverse`.
 
     Parameters

@@ -34,6 +34,7 @@ pieces = types.ModuleType("robustwf.wake.kernel_transverse.pieces")
 def _sweep_transverse(
     params,
     order,
+    n_solve_s,
     x_st,
     y_st,
     yaw_st,
@@ -70,7 +71,7 @@ def _sweep_transverse(
 
     Parameters
     ----------
-    params, order, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p
+    params, order, n_solve_s, x_st, y_st, yaw_st, pitch_st, u_init_sp, dy_p, dz_p
         As for the plain sweep.
     w_ct_p, ct_cubic, w_pw_p, ti_s, diameter, ti_range
         As for the plain sweep.
@@ -107,7 +108,8 @@ def _sweep_transverse(
         for p in range(n_p):
             u_inf += u_init_sp[s, p]
         u_inf /= n_p
-        for k in range(n_t):
+        n_solve = n_solve_s[s]
+        for k in range(n_solve):
             ik = order[s, k]
             acc = 0.0
             acc_ct = 0.0
@@ -167,7 +169,7 @@ def _sweep_transverse(
             ti_out[s, ik] = ti_rotor
             yaw_eff_out[s, ik] = yaw_eff
             ti_pre_out[s, ik] = pre_sum / n_p
-            for j in range(k + 1, n_t):
+            for j in range(k + 1, n_solve):
                 ij = order[s, j]
                 dx = x_st[s, ij] - x_st[s, ik]
                 dyc = y_st[s, ij] - y_st[s, ik]
