@@ -330,11 +330,22 @@ def kernels(args: argparse.Namespace) -> None:
         print(out.stdout.strip())
 
 
+def run_table(result: object) -> object:
+    """A ``robustwf run --json`` output without what differs between equal runs: the wall
+    time and the output paths (``wall_s`` and ``paths`` at any depth)."""
+    if isinstance(result, dict):
+        return {k: run_table(v) for k, v in result.items() if k not in ("wall_s", "paths")}
+    if isinstance(result, list):
+        return [run_table(v) for v in result]
+    return result
+
+
 def main_job(args: argparse.Namespace) -> None:
     """The ``main-job`` command: ``robustwf run acc2019 --out DIR --no-figures --json`` per
     variant (``LABEL=PATH`` tree, plus ``--jobs N`` where given as ``LABEL=PATH=N``), run
-    alternately; prints wall and CPU min / median / max and whether each run's mean farm power
-    per window equals ``--reference`` (a ``--json`` output) digit for digit."""
+    alternately; prints wall and CPU min / median / max and whether each run's whole table
+    (every number of the ``--json`` output but the wall time and the paths, :func:`run_table`)
+    equals ``--reference`` (a ``--json`` output) digit for digit."""
     import json
 
     reference = json.loads(Path(args.reference).read_text()) if args.reference else None
@@ -362,9 +373,7 @@ def main_job(args: argparse.Namespace) -> None:
                     stdout.seek(0)
                     result = json.loads(stdout.read())
                 if reference is not None:
-                    same.append(all(
-                        result["controllers"][n]["mean_farm_power_W"] == c["mean_farm_power_W"]
-                        for n, c in reference["controllers"].items()))
+                    same.append(run_table(result) == run_table(reference))
             print(f"round {r + 1}/{args.runs} done (load {load_average()})", file=sys.stderr)
     loads.append(load_average())
     print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, "

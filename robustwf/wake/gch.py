@@ -75,11 +75,19 @@ def vortex_strengths(yaw_deg, ct, ai, u_rotor, u_inf, diameter, hub, shear, tsr,
     return sc * top, sc * bottom, rotation, top, bottom, eps_gain * diameter
 
 
+#: beyond this ``r^2 / eps^2`` [-] the Lamb-Oseen core factor ``1 - exp(-r^2 / eps^2)`` is 1.0
+#: exactly in double precision (``exp(-40) = 4.2e-18`` is below half the spacing of the
+#: doubles just under 1, ``2**-54 = 5.6e-17``), so the exponential is skipped there
+_CORE_EXACT_ONE = 40.0
+
+
 @numba.njit(cache=True, inline="always")
 def _vortex(gamma, yl, zc, eps, decay):
     """(v, w) of one vortex at lateral ``yl`` and vertical ``zc`` from its axis [m/s]."""
     r2 = yl * yl + zc * zc
-    f = gamma / (2.0 * math.pi * r2) * (1.0 - math.exp(-r2 / (eps * eps))) * decay
+    q = r2 / (eps * eps)
+    core = 1.0 if q > _CORE_EXACT_ONE else 1.0 - math.exp(-q)
+    f = gamma / (2.0 * math.pi * r2) * core * decay
     return f * zc, -f * yl
 
 
