@@ -35,6 +35,11 @@ Profiling helpers (the numbers behind the findings in RESULTS_startup.md)::
     python benchmarks/startup.py imports robustwf.cli robustwf.commands.evaluate
     python benchmarks/startup.py kernels
 
+One plant step of the acc2019 emulator (no link), trees alternately, with a digest of the
+outputs (equal digests: equal outputs)::
+
+    python benchmarks/startup.py plant-step --tree base=/tmp/base --tree new=. --runs 5
+
 The main job alone, trees and ``--jobs`` settings alternately, each run's table checked against
 a reference ``--json`` output::
 
@@ -62,6 +67,10 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "RESULTS_startup.md"
 START, END = "<!-- timings:start -->", "<!-- timings:end -->"
+#: working directory of every timed process: ``python -c`` and ``python -m`` (the plant and
+#: pool processes of ``robustwf run``) put the working directory first on ``sys.path``, so run
+#: from a checkout they would import that checkout instead of the tree on ``PYTHONPATH``
+NEUTRAL_CWD = tempfile.mkdtemp(prefix="startup-cwd-")  # empty: nothing to import there
 
 FLORIS_RUN = """\
 from floris import FlorisModel
@@ -104,7 +113,7 @@ class Job:
         with tempfile.TemporaryFile() as err:
             start = time.perf_counter()
             proc = subprocess.Popen(self.argv, env=self.env, stdout=subprocess.DEVNULL,
-                                    stderr=err)
+                                    stderr=err, cwd=NEUTRAL_CWD)
             _, status, usage = os.wait4(proc.pid, 0)
             wall = time.perf_counter() - start
             proc.returncode = os.waitstatus_to_exitcode(status)
@@ -271,7 +280,8 @@ def import_tree(module: str, pythonpath: Path) -> list[tuple[int, int, int, str]
     """``python -X importtime -c 'import MODULE'`` parsed: (depth, self [us], cumulative [us],
     name), in the order Python reports them (children before their parent)."""
     out = subprocess.run([sys.executable, "-X", "importtime", "-c", f"import {module}"],
-                         env=tree_env(pythonpath), capture_output=True, text=True, check=True)
+                         env=tree_env(pythonpath), capture_output=True, text=True, check=True,
+                         cwd=NEUTRAL_CWD)
     rows = []
     for line in out.stderr.splitlines():
         m = LINE.match(line)
@@ -326,8 +336,64 @@ def kernels(args: argparse.Namespace) -> None:
     evaluation in fresh processes."""
     for _ in range(args.runs):
         out = subprocess.run([sys.executable, "-c", KERNELS], env=tree_env(Path(args.pythonpath)),
-                             capture_output=True, text=True, check=True)
+                             capture_output=True, text=True, check=True, cwd=NEUTRAL_CWD)
         print(out.stdout.strip())
+
+
+PLANT_STEP = """\
+import hashlib, sys, time
+import numpy as np
+from robustwf.cases import load_case
+from robustwf.plant.emulator import PlantEmulator
+farm = load_case("acc2019").farm
+n = int(sys.argv[1])
+plant = PlantEmulator(farm)
+plant.step()  # numba's set-up and the kernel cache load, not timed
+plant = PlantEmulator(farm)
+headings = np.full(farm.n_turbines, 270.0)
+headings[:3] = 250.0  # the front row yawed from step 100 on: wakes steered, delays at work
+rows = []
+c0, w0 = time.process_time(), time.perf_counter()
+for k in range(n):
+    rows.append(plant.step())
+    if k == 100:
+        plant.apply(headings, np.zeros(farm.n_turbines))
+cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+digest = hashlib.sha256(np.array([[r[key] for key in ("power_W", "true_power_W",
+    "torque_per_rho", "thrust_per_rho", "rotor_speed", "direction_reading")]
+    for r in rows]).tobytes()).hexdigest()[:16]
+print(f"{1e6 * cpu / n:.1f} {1e6 * wall / n:.1f} {digest}")
+"""
+
+
+def plant_step(args: argparse.Namespace) -> None:
+    """The ``plant-step`` command: CPU and wall time per step of the acc2019 emulator without
+    the link (``--steps`` steps, front row yawed at step 100), each tree in its own process,
+    trees alternately; and a digest of the outputs, equal between trees when the steps are."""
+    trees = dict(spec.split("=", 1) for spec in args.tree)
+    cpu: dict[str, list[float]] = {t: [] for t in trees}
+    wall: dict[str, list[float]] = {t: [] for t in trees}
+    digests: dict[str, set[str]] = {t: set() for t in trees}
+    load0 = load_average()
+    for _ in range(args.runs):
+        for label, path in trees.items():
+            out = subprocess.run([sys.executable, "-c", PLANT_STEP, str(args.steps)],
+                                 env=tree_env(Path(path).resolve()), capture_output=True,
+                                 text=True, check=True, cwd=NEUTRAL_CWD)
+            c, w, digest = out.stdout.split()
+            cpu[label].append(float(c))
+            wall[label].append(float(w))
+            digests[label].add(digest)
+    print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, "
+          f"1-minute load {load0} at the start, {load_average()} at the end; "
+          f"{args.steps} steps per run\n")
+    print("| tree | runs | CPU min [us/step] | CPU median [us/step] | wall median [us/step] | "
+          "outputs digest |")
+    print("|---|---|---|---|---|---|")
+    for label in trees:
+        print(f"| {label} | {args.runs} | {min(cpu[label]):.0f} | "
+              f"{statistics.median(cpu[label]):.0f} | {statistics.median(wall[label]):.0f} | "
+              f"{' '.join(sorted(digests[label]))} |")
 
 
 def run_table(result: object) -> object:
@@ -364,7 +430,7 @@ def main_job(args: argparse.Namespace) -> None:
                 with tempfile.TemporaryFile() as stdout:
                     start = time.perf_counter()
                     proc = subprocess.Popen(argv, env=tree_env(path), stdout=stdout,
-                                            stderr=subprocess.DEVNULL)
+                                            stderr=subprocess.DEVNULL, cwd=NEUTRAL_CWD)
                     _, status, usage = os.wait4(proc.pid, 0)
                     walls.append(time.perf_counter() - start)
                     cpus.append(usage.ru_utime + usage.ru_stime)
@@ -417,8 +483,15 @@ def main() -> None:
     m.add_argument("--runs", type=int, default=3)
     m.add_argument("--reference", help="a `robustwf run acc2019 --json` output to compare with")
     m.set_defaults(func=main_job)
+    ps = sub.add_parser("plant-step", help="alternate per-step times of the emulator")
+    ps.add_argument("--tree", action="append", required=True,
+                    help="LABEL=PATH of a source tree (repeatable)")
+    ps.add_argument("--runs", type=int, default=5)
+    ps.add_argument("--steps", type=int, default=2000)
+    ps.set_defaults(func=plant_step)
     argv = sys.argv[1:]
-    if not argv or argv[0] not in ("time", "imports", "kernels", "main-job", "-h", "--help"):
+    if not argv or argv[0] not in ("time", "imports", "kernels", "main-job", "plant-step", "-h",
+                                   "--help"):
         argv = ["time", *argv]
     args = parser.parse_args(argv)
     args.func(args)
