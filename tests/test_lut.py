@@ -190,6 +190,7 @@ def test_the_table_gains_at_least_floriss_serial_refine(floris_factory):
                 nrel5mw())
     wd = np.arange(255.0, 290.0, 5.0)
     fm = floris_factory().model
+    fm.reset_operation()  # the cached oracle keeps the yaw angles of the test that ran it last
     fm.set(layout_x=farm.x, layout_y=farm.y, wind_directions=wd,
            wind_speeds=np.full(wd.size, 8.0), turbulence_intensities=np.full(wd.size, 0.06))
     with contextlib.redirect_stdout(io.StringIO()):
