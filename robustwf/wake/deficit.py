@@ -31,6 +31,12 @@ __all__ = [
 _SQRT2 = math.sqrt(2.0)
 
 
+#: beyond this argument [-] ``exp(-x)`` is 0.0 exactly in double precision (below half the
+#: smallest subnormal, ``exp(-745.1332) = 2**-1075``), so a Gaussian deficit that far outside
+#: its wake is returned as 0.0 without calling ``exp`` (whose underflow path is slow): same bits
+_EXP_EXACT_ZERO = 745.2
+
+
 @elementwise
 def near_wake_length_bastankhah2016(diameter, yaw_deg, ct, ti, alpha, beta):
     """Near-wake length x0 [m] (the paper's Eq.).
@@ -111,8 +117,11 @@ def deficit_bastankhah2016(dx, dy, dz, x0, yaw_deg, ct, diameter, k):
         grow = k * (dx - x0)
         sigma_y = sigma_y0 + grow
         sigma_z = sigma_z0 + grow
+        r2 = 0.5 * (dy * dy / (sigma_y * sigma_y) + dz * dz / (sigma_z * sigma_z))
+        if r2 > _EXP_EXACT_ZERO:
+            return 0.0
         c = 1.0 - math.sqrt(max(1.0 - ct * sigma_y0 * sigma_z0 / (sigma_y * sigma_z), 0.0))
-        return c * math.exp(-0.5 * (dy * dy / (sigma_y * sigma_y) + dz * dz / (sigma_z * sigma_z)))
+        return c * math.exp(-r2)
     radius = 0.5 * diameter
     rho = math.sqrt((dy / (radius * cg)) ** 2 + (dz / radius) ** 2)
     frac = max(dx / x0, 1e-9)
@@ -219,6 +228,8 @@ def deficit_floris(dx, dy, dz, yaw_deg, ct, ti, diameter, alpha, beta, ka, kb):
         k = ka * ti + kb
         sigma_y = k * (dx - x0) + sigma_y0
         sigma_z = k * (dx - x0) + sigma_z0
-    d = min(max(1.0 - ct * cg / (8.0 * sigma_y * sigma_z / (diameter * diameter)), 0.0), 1.0)
     r2 = dy * dy / (2.0 * sigma_y * sigma_y) + dz * dz / (2.0 * sigma_z * sigma_z)
+    if r2 > _EXP_EXACT_ZERO:
+        return 0.0
+    d = min(max(1.0 - ct * cg / (8.0 * sigma_y * sigma_z / (diameter * diameter)), 0.0), 1.0)
     return (1.0 - math.sqrt(d)) * math.exp(-r2)
