@@ -267,6 +267,7 @@ def _api() -> SimpleNamespace:
     foxes = _import_foxes()
     import foxes.constants as FC
     import foxes.variables as FV
+    from foxes.algorithms import Downwind, Sequential
     from foxes.core import TurbineModel
     from foxes.input.states import Timeseries
     from foxes.models.turbine_types import PCtFile
@@ -375,6 +376,111 @@ def _api() -> SimpleNamespace:
             out[FV.WD][...] = np.interp(tau, self.series_t, self.series_wd)
             return out
 
+
+    class _Columns:
+        """``results[variable].to_numpy()`` for a dict of numpy arrays: what foxes' wake
+        frame, deflection and ``Model.get_data`` read from ``algo.farm_results_downwind``."""
+
+        def __init__(self, arrays: dict[str, np.ndarray]):
+            self._arrays = arrays
+
+        def __getitem__(self, variable: str) -> SimpleNamespace:
+            array = self._arrays[variable]
+            return SimpleNamespace(to_numpy=lambda: array)
+
+    class OneSweepSequential(Sequential):
+        """foxes' :class:`~foxes.algorithms.Sequential` with one wake sweep per state and the
+        run's results kept as numpy arrays.
+
+        foxes' ``Iterative.calc_farm`` runs a first pass (ambient, rotor, turbine and wake
+        models), a second wake sweep that starts from the first pass's results, compares the
+        two with its convergence criterion and ends with a pass that only reorders the first
+        pass's results into farm order. With ``SeqDynamicWakes`` the second sweep repeats the
+        first: every wake that reaches a rotor was shed by its source in an earlier, finished
+        state (the trace points are ``step_s U`` apart), so the source's data come from the
+        stored results, and the criterion is met at once. This class runs the first pass and
+        the reordering pass only (the same results; tested against foxes' own iteration in
+        ``tests/test_foxes_plant.py``), and writes each state's results into the run's
+        arrays with numpy instead of xarray's label-based ``.loc`` (44 assignments per state),
+        handing the wake models those arrays directly. It falls back to foxes' own path for
+        anything this plant does not use (points, plugins, under-relaxation, verbose output).
+        """
+
+        def __iter__(self) -> Any:
+            super().__iter__()
+            self._np_results = {
+                v: self._farm_results[v].to_numpy()
+                for v in self._farm_results.data_vars
+                if FC.STATE in self._farm_results[v].dims
+            }
+            self._np_downwind = {v: self._farm_results_dwnd[v].to_numpy() for v in self._np_results}
+            return self
+
+        @property
+        def farm_results_downwind(self) -> Any:
+            arrays = getattr(self, "_np_downwind", None)
+            if arrays is None or not self.iterating:
+                return super().farm_results_downwind
+            return _Columns(arrays)
+
+        def _plain(self) -> bool:
+            return (
+                self.points is None
+                and not self.plugins
+                and self._urelax is None
+                and self._verbo0 <= 0
+                and getattr(self, "_np_results", None) is not None
+            )
+
+        def __next__(self) -> Any:
+            if self._i is None or self._i >= len(self._inds) or not self._plain():
+                return super().__next__()
+            i = self._i
+            sstate = self._seq_state()
+            self._counter = i
+            sstate._counter = i
+            sstate._size = 1
+            sstate._indx = self._inds[i]
+            self.reset_chunk_store()
+            fres, fres_dwnd = self.calc_farm(
+                outputs=self.farm_vars, finalize=False, ret_dwnd_order=True, **self.calc_pars
+            )
+            for v, array in self._np_results.items():
+                array[i] = fres.variables[v].values[0]
+                self._np_downwind[v][i] = fres_dwnd.variables[v].values[0]
+            self._i = i + 1
+            return fres
+
+        def calc_farm(
+            self,
+            outputs: Any = None,
+            finalize: bool = True,
+            ret_dwnd_order: bool = False,
+            **kwargs: Any,
+        ) -> Any:
+            if not (self.iterating and self._plain()):
+                return super().calc_farm(
+                    outputs=outputs, finalize=finalize, ret_dwnd_order=ret_dwnd_order, **kwargs
+                )
+            if outputs == "default":
+                outputs = self.DEFAULT_FARM_OUTPUTS
+            self._it = 0
+            self._final_run = False
+            self._Iterative__prev_farm_results = None
+            fres_dwnd = Downwind.calc_farm(
+                self, outputs=None, finalize=False, clear_mem=False,
+                **{**kwargs, "ambient_keep": True},
+            )
+            if np.any(np.isnan(fres_dwnd.variables[FV.REWS].values)):
+                raise ValueError("foxes: NaN encountered in REWS")
+            self._Iterative__prev_farm_results = fres_dwnd
+            self._it = 1
+            self._final_run = True
+            if self.conv_crit is not None:
+                self.conv_crit._conv_states = None
+            fres = Downwind.calc_farm(self, outputs=outputs, finalize=False, **kwargs)
+            return (fres, fres_dwnd) if ret_dwnd_order else fres
+
     return SimpleNamespace(
         foxes=foxes,
         FV=FV,
@@ -382,6 +488,7 @@ def _api() -> SimpleNamespace:
         MisalignmentFromHeading=MisalignmentFromHeading,
         TurbineTable=TurbineTable,
         AdvectedTimeseries=AdvectedTimeseries,
+        OneSweepSequential=OneSweepSequential,
     )
 
 
@@ -416,6 +523,12 @@ class FoxesPlant(PlantBase):
         of an :class:`~robustwf.plant.emulator.EmulatorSettings` only these fields count).
     foxes_settings
         :class:`FoxesSettings`.
+    one_sweep
+        With ``max_iterations=None`` (the default), compute each state with one wake sweep
+        and numpy bookkeeping (``OneSweepSequential``, the same results as foxes' own
+        iteration at a third of the cost); ``False`` runs foxes' ``Sequential`` unchanged
+        (the reference the fast path is tested against). An explicit ``max_iterations``
+        always runs foxes' own iteration.
 
     Raises
     ------
@@ -432,8 +545,10 @@ class FoxesPlant(PlantBase):
         farm: Farm,
         settings: RunSettings | None = None,
         foxes_settings: FoxesSettings | None = None,
+        one_sweep: bool = True,
     ):
         super().__init__(farm, settings or RunSettings())
+        self.one_sweep = bool(one_sweep)
         self.foxes_settings = foxes_settings or FoxesSettings()
         if not isinstance(self.foxes_settings, FoxesSettings):
             raise InputError("foxes_settings", "a FoxesSettings or None", foxes_settings)
@@ -505,7 +620,9 @@ class FoxesPlant(PlantBase):
                 ),
                 verbosity=0,
             )
-        return foxes.algorithms.Sequential(
+        one_sweep = self.one_sweep and fs.max_iterations is None
+        algorithm = api.OneSweepSequential if one_sweep else foxes.algorithms.Sequential
+        return algorithm(
             farm,
             states,
             wake_models=["rwf_deficit", "rwf_turbulence"],
