@@ -268,9 +268,11 @@ def _api() -> SimpleNamespace:
     import foxes.constants as FC
     import foxes.variables as FV
     from foxes.algorithms import Downwind, Sequential
+    from foxes.config import config
     from foxes.core import TurbineModel
     from foxes.input.states import Timeseries
     from foxes.models.turbine_types import PCtFile
+    from xarray import Dataset
 
     class MisalignmentFromHeading(TurbineModel):
         """Sets the yaw misalignment ``YAWM`` [deg, foxes' sign: heading minus wind direction]
@@ -392,18 +394,20 @@ def _api() -> SimpleNamespace:
         """foxes' :class:`~foxes.algorithms.Sequential` with one wake sweep per state and the
         run's results kept as numpy arrays.
 
-        foxes' ``Iterative.calc_farm`` runs a first pass (ambient, rotor, turbine and wake
-        models), a second wake sweep that starts from the first pass's results, compares the
-        two with its convergence criterion and ends with a pass that only reorders the first
-        pass's results into farm order. With ``SeqDynamicWakes`` the second sweep repeats the
-        first: every wake that reaches a rotor was shed by its source in an earlier, finished
-        state (the trace points are ``step_s U`` apart), so the source's data come from the
-        stored results, and the criterion is met at once. This class runs the first pass and
-        the reordering pass only (the same results; tested against foxes' own iteration in
-        ``tests/test_foxes_plant.py``), and writes each state's results into the run's
-        arrays with numpy instead of xarray's label-based ``.loc`` (44 assignments per state),
-        handing the wake models those arrays directly. It falls back to foxes' own path for
-        anything this plant does not use (points, plugins, under-relaxation, verbose output).
+        For each state foxes' ``Iterative.calc_farm`` runs a first pass (ambient, rotor,
+        turbine and wake models, results in downwind order), a second wake sweep that starts
+        from the first pass's results, compares the two with its convergence criterion, and a
+        last pass that reorders the first pass's results into farm order; ``Sequential`` then
+        copies both into the run's results with xarray's label-based ``.loc`` (44 assignments
+        per state). With ``SeqDynamicWakes`` the second sweep repeats the first: a wake that
+        reaches a rotor was shed by its source in an earlier, finished state (trace points lie
+        ``step_s U`` apart), so the source's data come from the stored results and the
+        criterion is met at once. This class runs the first pass only, reorders its results
+        with numpy as foxes' ``ReorderFarmOutput`` does, writes them into the run's arrays
+        with numpy and hands the wake models those arrays directly (the same results as
+        foxes' own iteration, tested in ``tests/test_foxes_one_sweep.py``). It falls back to
+        foxes' own path for what this plant does not use (points, plugins, under-relaxation,
+        verbose output).
         """
 
         def __iter__(self) -> Any:
@@ -442,44 +446,44 @@ def _api() -> SimpleNamespace:
             sstate._size = 1
             sstate._indx = self._inds[i]
             self.reset_chunk_store()
-            fres, fres_dwnd = self.calc_farm(
-                outputs=self.farm_vars, finalize=False, ret_dwnd_order=True, **self.calc_pars
-            )
-            for v, array in self._np_results.items():
-                array[i] = fres.variables[v].values[0]
-                self._np_downwind[v][i] = fres_dwnd.variables[v].values[0]
-            self._i = i + 1
-            return fres
-
-        def calc_farm(
-            self,
-            outputs: Any = None,
-            finalize: bool = True,
-            ret_dwnd_order: bool = False,
-            **kwargs: Any,
-        ) -> Any:
-            if not (self.iterating and self._plain()):
-                return super().calc_farm(
-                    outputs=outputs, finalize=finalize, ret_dwnd_order=ret_dwnd_order, **kwargs
-                )
-            if outputs == "default":
-                outputs = self.DEFAULT_FARM_OUTPUTS
             self._it = 0
             self._final_run = False
             self._Iterative__prev_farm_results = None
             fres_dwnd = Downwind.calc_farm(
-                self, outputs=None, finalize=False, clear_mem=False,
-                **{**kwargs, "ambient_keep": True},
+                self, outputs=None, finalize=False, clear_mem=False, ambient_keep=True,
+                **self.calc_pars,
             )
-            if np.any(np.isnan(fres_dwnd.variables[FV.REWS].values)):
-                raise ValueError("foxes: NaN encountered in REWS")
             self._Iterative__prev_farm_results = fres_dwnd
             self._it = 1
             self._final_run = True
-            if self.conv_crit is not None:
-                self.conv_crit._conv_states = None
-            fres = Downwind.calc_farm(self, outputs=outputs, finalize=False, **kwargs)
-            return (fres, fres_dwnd) if ret_dwnd_order else fres
+            dwnd = {v: fres_dwnd.variables[v].values for v in self._np_results}
+            if np.any(np.isnan(dwnd[FV.REWS])):
+                raise ValueError("foxes: NaN encountered in REWS")
+            order = dwnd[FV.ORDER].astype(config.dtype_int)
+            ssel = np.broadcast_to(np.arange(order.shape[0])[:, None], order.shape)
+            order_inv = np.empty_like(order)
+            order_inv[ssel, order] = np.arange(order.shape[1])[None, :]
+            farm = {}
+            for v, d in dwnd.items():
+                if (
+                    v != FV.ORDER
+                    and d.ndim == 2
+                    and d.shape[1] > 1
+                    and np.any(d != d[0, 0, None, None])
+                ):
+                    farm[v] = d[ssel, order_inv]
+                else:
+                    farm[v] = d
+                self._np_results[v][i] = farm[v][0]
+                self._np_downwind[v][i] = d[0]
+            self._i = i + 1
+            return Dataset(
+                coords={FC.STATE: [sstate._indx]},
+                data_vars={
+                    **{v: (fres_dwnd.variables[v].dims, d) for v, d in farm.items()},
+                    FC.TNAME: ((FC.TURBINE,), self.farm.turbine_names),
+                },
+            )
 
     return SimpleNamespace(
         foxes=foxes,
