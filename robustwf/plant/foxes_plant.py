@@ -27,7 +27,10 @@ docstrings): the turbine type's yaw and density corrections scale ``REWS`` in pl
 rotor models project the wind onto the nacelle direction ``YAW`` before the turbine type
 applies the cosine-law loss again. The plant therefore sets the misalignment ``YAWM`` and lets
 ``YAW`` follow the wind; with both fixes a 20-deg rotor loses cos(20 deg)^1.88 of its power,
-and foxes' iteration converges after one sweep per state.
+and foxes' iteration confirms its first wake sweep with its second in every state. The plant
+therefore computes the first sweep only (``OneSweepSequential``: one wake sweep per state, the
+run's results kept in numpy arrays rather than written through xarray; foxes' own results at
+about a third of its CPU time per state).
 
 What each part comes from
 -------------------------
@@ -194,9 +197,11 @@ class FoxesSettings:
     rotor_points
         n of foxes' n x n rotor grid [-].
     max_iterations
-        Most foxes ``Iterative`` sweeps per state after its downwind pass; ``None`` (default)
-        iterates to foxes' own convergence criterion, which this plant meets after one sweep
-        (the wakes that reach a rotor were shed in earlier, finished states).
+        ``None`` (default): one wake sweep per state (the plant's ``OneSweepSequential``;
+        foxes' own iteration returns the same first-pass results, since the wakes that reach a
+        rotor were shed in earlier, finished states and its criterion is met by the second
+        sweep). An integer: foxes' own ``Iterative`` loop, at most that many sweeps per state
+        after its first pass.
     """
 
     step_s: float = 5.0
@@ -529,10 +534,10 @@ class FoxesPlant(PlantBase):
         :class:`FoxesSettings`.
     one_sweep
         With ``max_iterations=None`` (the default), compute each state with one wake sweep
-        and numpy bookkeeping (``OneSweepSequential``, the same results as foxes' own
-        iteration at a third of the cost); ``False`` runs foxes' ``Sequential`` unchanged
-        (the reference the fast path is tested against). An explicit ``max_iterations``
-        always runs foxes' own iteration.
+        and numpy bookkeeping (``OneSweepSequential``: foxes' own results, at about a third of
+        the CPU time per state, ``benchmarks/RESULTS_foxes.md``); ``False`` runs foxes'
+        ``Sequential`` unchanged (the reference the fast path is tested against). An explicit
+        ``max_iterations`` always runs foxes' own iteration.
 
     Raises
     ------
