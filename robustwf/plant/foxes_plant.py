@@ -267,8 +267,8 @@ class FoxesSettings:
 
 @functools.lru_cache(maxsize=1)
 def _api() -> SimpleNamespace:
-    """foxes and the three small foxes subclasses this plant needs (built on first use, so
-    that this module imports without foxes)."""
+    """foxes and the small foxes subclasses this plant needs (built on first use, so that
+    this module imports without foxes)."""
     foxes = _import_foxes()
     import foxes.constants as FC
     import foxes.variables as FV
@@ -382,7 +382,6 @@ def _api() -> SimpleNamespace:
             out[FV.WS][...] = np.interp(tau, self.series_t, self.series_ws) * profile
             out[FV.WD][...] = np.interp(tau, self.series_t, self.series_wd)
             return out
-
 
     class _Columns:
         """``results[variable].to_numpy()`` for a dict of numpy arrays: what foxes' wake
