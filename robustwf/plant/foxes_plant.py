@@ -27,7 +27,10 @@ docstrings): the turbine type's yaw and density corrections scale ``REWS`` in pl
 rotor models project the wind onto the nacelle direction ``YAW`` before the turbine type
 applies the cosine-law loss again. The plant therefore sets the misalignment ``YAWM`` and lets
 ``YAW`` follow the wind; with both fixes a 20-deg rotor loses cos(20 deg)^1.88 of its power,
-and foxes' iteration converges after one sweep per state.
+and foxes' iteration confirms its first wake sweep with its second in every state. The plant
+therefore computes the first sweep only (``OneSweepSequential``: one wake sweep per state, the
+run's results kept in numpy arrays rather than written through xarray; foxes' own results at
+about a third of its CPU time per state).
 
 What each part comes from
 -------------------------
@@ -194,9 +197,11 @@ class FoxesSettings:
     rotor_points
         n of foxes' n x n rotor grid [-].
     max_iterations
-        Most foxes ``Iterative`` sweeps per state after its downwind pass; ``None`` (default)
-        iterates to foxes' own convergence criterion, which this plant meets after one sweep
-        (the wakes that reach a rotor were shed in earlier, finished states).
+        ``None`` (default): one wake sweep per state (the plant's ``OneSweepSequential``;
+        foxes' own iteration returns the same first-pass results, since the wakes that reach a
+        rotor were shed in earlier, finished states and its criterion is met by the second
+        sweep). An integer: foxes' own ``Iterative`` loop, at most that many sweeps per state
+        after its first pass.
     """
 
     step_s: float = 5.0
@@ -262,14 +267,17 @@ class FoxesSettings:
 
 @functools.lru_cache(maxsize=1)
 def _api() -> SimpleNamespace:
-    """foxes and the three small foxes subclasses this plant needs (built on first use, so
-    that this module imports without foxes)."""
+    """foxes and the small foxes subclasses this plant needs (built on first use, so that
+    this module imports without foxes)."""
     foxes = _import_foxes()
     import foxes.constants as FC
     import foxes.variables as FV
+    from foxes.algorithms import Downwind, Sequential
+    from foxes.config import config
     from foxes.core import TurbineModel
     from foxes.input.states import Timeseries
     from foxes.models.turbine_types import PCtFile
+    from xarray import Dataset
 
     class MisalignmentFromHeading(TurbineModel):
         """Sets the yaw misalignment ``YAWM`` [deg, foxes' sign: heading minus wind direction]
@@ -375,6 +383,112 @@ def _api() -> SimpleNamespace:
             out[FV.WD][...] = np.interp(tau, self.series_t, self.series_wd)
             return out
 
+    class _Columns:
+        """``results[variable].to_numpy()`` for a dict of numpy arrays: what foxes' wake
+        frame, deflection and ``Model.get_data`` read from ``algo.farm_results_downwind``."""
+
+        def __init__(self, arrays: dict[str, np.ndarray]):
+            self._arrays = arrays
+
+        def __getitem__(self, variable: str) -> SimpleNamespace:
+            array = self._arrays[variable]
+            return SimpleNamespace(to_numpy=lambda: array)
+
+    class OneSweepSequential(Sequential):
+        """foxes' :class:`~foxes.algorithms.Sequential` with one wake sweep per state and the
+        run's results kept as numpy arrays.
+
+        For each state foxes' ``Iterative.calc_farm`` runs a first pass (ambient, rotor,
+        turbine and wake models, results in downwind order), a second wake sweep that starts
+        from the first pass's results, compares the two with its convergence criterion, and a
+        last pass that reorders the first pass's results into farm order; ``Sequential`` then
+        copies both into the run's results with xarray's label-based ``.loc`` (44 assignments
+        per state). With ``SeqDynamicWakes`` the second sweep repeats the first: a wake that
+        reaches a rotor was shed by its source in an earlier, finished state (trace points lie
+        ``step_s U`` apart), so the source's data come from the stored results and the
+        criterion is met at once. This class runs the first pass only, reorders its results
+        with numpy as foxes' ``ReorderFarmOutput`` does, writes them into the run's arrays
+        with numpy and hands the wake models those arrays directly (the same results as
+        foxes' own iteration, tested in ``tests/test_foxes_one_sweep.py``). It falls back to
+        foxes' own path for what this plant does not use (points, plugins, under-relaxation,
+        verbose output).
+        """
+
+        def __iter__(self) -> Any:
+            super().__iter__()
+            self._np_results = {
+                v: self._farm_results[v].to_numpy()
+                for v in self._farm_results.data_vars
+                if FC.STATE in self._farm_results[v].dims
+            }
+            self._np_downwind = {v: self._farm_results_dwnd[v].to_numpy() for v in self._np_results}
+            return self
+
+        @property
+        def farm_results_downwind(self) -> Any:
+            arrays = getattr(self, "_np_downwind", None)
+            if arrays is None or not self.iterating:
+                return super().farm_results_downwind
+            return _Columns(arrays)
+
+        def _plain(self) -> bool:
+            return (
+                self.points is None
+                and not self.plugins
+                and self._urelax is None
+                and self._verbo0 <= 0
+                and getattr(self, "_np_results", None) is not None
+            )
+
+        def __next__(self) -> Any:
+            if self._i is None or self._i >= len(self._inds) or not self._plain():
+                return super().__next__()
+            i = self._i
+            sstate = self._seq_state()
+            self._counter = i
+            sstate._counter = i
+            sstate._size = 1
+            sstate._indx = self._inds[i]
+            self.reset_chunk_store()
+            self._it = 0
+            self._final_run = False
+            self._Iterative__prev_farm_results = None
+            fres_dwnd = Downwind.calc_farm(
+                self, outputs=None, finalize=False, clear_mem=False, ambient_keep=True,
+                **self.calc_pars,
+            )
+            self._Iterative__prev_farm_results = fres_dwnd
+            self._it = 1
+            self._final_run = True
+            dwnd = {v: fres_dwnd.variables[v].values for v in self._np_results}
+            if np.any(np.isnan(dwnd[FV.REWS])):
+                raise ValueError("foxes: NaN encountered in REWS")
+            order = dwnd[FV.ORDER].astype(config.dtype_int)
+            ssel = np.broadcast_to(np.arange(order.shape[0])[:, None], order.shape)
+            order_inv = np.empty_like(order)
+            order_inv[ssel, order] = np.arange(order.shape[1])[None, :]
+            farm = {}
+            for v, d in dwnd.items():
+                if (
+                    v != FV.ORDER
+                    and d.ndim == 2
+                    and d.shape[1] > 1
+                    and np.any(d != d[0, 0, None, None])
+                ):
+                    farm[v] = d[ssel, order_inv]
+                else:
+                    farm[v] = d
+                self._np_results[v][i] = farm[v][0]
+                self._np_downwind[v][i] = d[0]
+            self._i = i + 1
+            return Dataset(
+                coords={FC.STATE: [sstate._indx]},
+                data_vars={
+                    **{v: (fres_dwnd.variables[v].dims, d) for v, d in farm.items()},
+                    FC.TNAME: ((FC.TURBINE,), self.farm.turbine_names),
+                },
+            )
+
     return SimpleNamespace(
         foxes=foxes,
         FV=FV,
@@ -382,6 +496,7 @@ def _api() -> SimpleNamespace:
         MisalignmentFromHeading=MisalignmentFromHeading,
         TurbineTable=TurbineTable,
         AdvectedTimeseries=AdvectedTimeseries,
+        OneSweepSequential=OneSweepSequential,
     )
 
 
@@ -416,6 +531,12 @@ class FoxesPlant(PlantBase):
         of an :class:`~robustwf.plant.emulator.EmulatorSettings` only these fields count).
     foxes_settings
         :class:`FoxesSettings`.
+    one_sweep
+        With ``max_iterations=None`` (the default), compute each state with one wake sweep
+        and numpy bookkeeping (``OneSweepSequential``: foxes' own results, at about a third of
+        the CPU time per state, ``benchmarks/RESULTS_foxes.md``); ``False`` runs foxes'
+        ``Sequential`` unchanged (the reference the fast path is tested against). An explicit
+        ``max_iterations`` always runs foxes' own iteration.
 
     Raises
     ------
@@ -432,8 +553,10 @@ class FoxesPlant(PlantBase):
         farm: Farm,
         settings: RunSettings | None = None,
         foxes_settings: FoxesSettings | None = None,
+        one_sweep: bool = True,
     ):
         super().__init__(farm, settings or RunSettings())
+        self.one_sweep = bool(one_sweep)
         self.foxes_settings = foxes_settings or FoxesSettings()
         if not isinstance(self.foxes_settings, FoxesSettings):
             raise InputError("foxes_settings", "a FoxesSettings or None", foxes_settings)
@@ -505,7 +628,9 @@ class FoxesPlant(PlantBase):
                 ),
                 verbosity=0,
             )
-        return foxes.algorithms.Sequential(
+        one_sweep = self.one_sweep and fs.max_iterations is None
+        algorithm = api.OneSweepSequential if one_sweep else foxes.algorithms.Sequential
+        return algorithm(
             farm,
             states,
             wake_models=["rwf_deficit", "rwf_turbulence"],
