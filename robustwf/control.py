@@ -12,8 +12,26 @@ measurements. The loop (Doekemeijer et al. 2019, Section "Closed-loop controller
 3. the set-points move towards the new optimum at a limited rate (deg/s).
 
 Variants (:data:`VARIANTS`): ``greedy``; ``open-loop`` (one fixed, wrong Xi, sigma = 0);
-``closed-loop`` (deterministic); ``robust`` (closed loop, robust). Everything else comes from the
-case file's ``controller`` section.
+``closed-loop`` (deterministic); ``robust`` (closed loop, robust); ``lut`` (the industry's
+baseline: the yaw looked up in a robust wake-steering table, :mod:`robustwf.lut`, instead of
+optimised). Everything else comes from the case file's ``controller`` section.
+
+The ``lut`` variant (``controller.lut_*`` keys, :class:`ControllerSettings`):
+
+- inflow of the lookup (``lut_inflow``): ``"estimated"`` (default) the estimated Xi, from the
+  same estimator and direction readings as the closed loop (an estimate that is not credible
+  holds the set-points, as there); ``"nominal"`` the case's nominal inflow (no estimator);
+- the table: ``lut_file``, a NetCDF file written by ``robustwf lut`` (``robustwf run --lut``),
+  refused with a :class:`~robustwf.errors.ConfigError` when its turbines, layout or turbine type
+  differ from the case's; otherwise built when the controller starts (:func:`controller_table`)
+  from the controller's own surrogate, its yaw bounds and the robust variant's sigma
+  (``6 deg / sqrt(N_t)``), on the grid of :func:`lut_grid` around the case's inflow and over
+  the estimator's bounds, and cached for the process, so the runs of a study build it once;
+- the lookup interpolates the table (:meth:`robustwf.lut.YawTable.yaw`: trilinear, periodic in
+  direction) through :class:`robustwf.lut.Hysteresis`: with ``lut_direction_band`` [deg] the
+  direction read is held until the inflow moved further, with ``lut_dead_band`` [deg] the yaw
+  until a turbine's new value differs by more (both 0 by default: plain lookup). The yaw is
+  relative to the inflow direction used, clipped to ``yaw_bounds``; pitch stays 0.
 
 Per-turbine wind-direction readings (``ControllerSettings.direction_readings``, case key
 ``controller.direction_readings``), fed to the estimator at each control update:
@@ -43,10 +61,14 @@ from the spawned children of the same ``SeedSequence(seed)`` and its power noise
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
+import pickle
+import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -57,20 +79,27 @@ from robustwf.errors import ConfigError, InputError, check_bounds
 from robustwf.estimation.base import ESTIMATOR_KEYS
 from robustwf.link.controller import Measurements, Setpoints
 from robustwf.link.protocol import DIRECTION_READING_FIELD
+from robustwf.lut import Hysteresis, YawTable
 from robustwf.optimization.settings import check_optimizer
 
 __all__ = [
     "CONTROLLER_KEYS",
     "DIRECTION_READINGS",
+    "LUT_INFLOWS",
     "VARIANTS",
     "ControllerSettings",
     "UpdateRecord",
     "WindFarmController",
+    "controller_table",
+    "lut_grid",
 ]
 
 log = logging.getLogger(__name__)
 
-VARIANTS = ("greedy", "open-loop", "closed-loop", "robust")
+VARIANTS = ("greedy", "open-loop", "closed-loop", "robust", "lut")
+
+#: the inflow the ``lut`` variant looks its yaw up for (see the module docstring)
+LUT_INFLOWS = ("estimated", "nominal")
 
 #: where the per-turbine wind-direction readings come from (see the module docstring)
 DIRECTION_READINGS = ("auto", "measured", "synthetic")
@@ -86,6 +115,10 @@ _FIELD_OF_KEY = {
     "yaw_rate": "yaw_rate_deg_s",
     "seed": "seed",
     "direction_readings": "direction_readings",
+    "lut_inflow": "lut_inflow",
+    "lut_file": "lut_file",
+    "lut_direction_band": "lut_direction_band_deg",
+    "lut_dead_band": "lut_dead_band_deg",
 }
 
 #: keys of a case's ``controller`` section: the loop's (read by
@@ -142,6 +175,16 @@ class ControllerSettings:
         ``"measured"`` (the measurements' ``wind_direction_reading_deg``), ``"synthetic"`` (the
         paper's nominal direction plus noise) or ``"auto"`` (measured when the measurements
         carry them).
+    lut_inflow
+        The ``lut`` variant's lookup inflow, one of :data:`LUT_INFLOWS`: ``"estimated"`` (the
+        estimated Xi) or ``"nominal"`` (the case's inflow).
+    lut_file
+        The ``lut`` variant's table, a NetCDF file written by ``robustwf lut`` (a path relative
+        to the working folder); ``None`` builds it from the case (:func:`controller_table`).
+    lut_direction_band_deg
+        The ``lut`` variant's direction hysteresis half-width [deg] (0: none).
+    lut_dead_band_deg
+        The ``lut`` variant's yaw dead band [deg] (0: none).
     """
 
     variant: str = "robust"
@@ -161,10 +204,23 @@ class ControllerSettings:
     solver: str = "fast"
     seed: int = 0
     direction_readings: str = "auto"
+    lut_inflow: str = "estimated"
+    lut_file: str | Path | None = None
+    lut_direction_band_deg: float = 0.0
+    lut_dead_band_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
             raise InputError("variant", f"one of {VARIANTS}", self.variant)
+        if self.lut_inflow not in LUT_INFLOWS:
+            raise InputError("lut_inflow", f"one of {LUT_INFLOWS}", self.lut_inflow)
+        if self.lut_file is not None and not isinstance(self.lut_file, (str, Path)):
+            raise InputError("lut_file", "the path of a NetCDF table or None", self.lut_file)
+        for name in ("lut_direction_band_deg", "lut_dead_band_deg"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    np.isfinite(value) and value >= 0):
+                raise InputError(name, "a non-negative angle [deg]", value)
         if self.direction_readings not in DIRECTION_READINGS:
             raise InputError("direction_readings", f"one of {DIRECTION_READINGS}",
                              self.direction_readings)
@@ -188,9 +244,10 @@ class ControllerSettings:
         ``controller`` keys read here: ``variant``, ``estimator``, ``control_period`` [s],
         ``first_update`` [s], ``wind_direction_sigma_turbine`` [deg], ``robust_points``,
         ``yaw_bounds`` [deg], ``pitch_bounds`` [deg], ``yaw_rate`` [deg/s], ``open_loop_xi``,
-        ``seed``, ``direction_readings``; the estimators read ``estimator_weights``,
-        ``estimation_window`` [s], ``wind_speed_bounds`` [m/s] and ``ti_bounds``. Any other
-        key is an error.
+        ``seed``, ``direction_readings``, ``lut_inflow``, ``lut_file``,
+        ``lut_direction_band`` [deg], ``lut_dead_band`` [deg]; the estimators read
+        ``estimator_weights``, ``estimation_window`` [s], ``wind_speed_bounds`` [m/s] and
+        ``ti_bounds``. Any other key is an error.
         ``optimizer`` keys: ``objective``, ``alpha``, ``solver``, ``yaw_frame``, ``sigma`` [deg].
 
         Parameters
@@ -242,7 +299,8 @@ class ControllerSettings:
         """The optimiser's wind-direction std [deg] for this variant.
 
         ``sigma_deg`` where it is set; otherwise the robust variant's
-        ``sigma_turbine_deg / sqrt(n_turbines)`` and zero for the others.
+        ``sigma_turbine_deg / sqrt(n_turbines)`` (the ``lut`` variant's table is robust alike)
+        and zero for the others.
 
         Parameters
         ----------
@@ -251,7 +309,7 @@ class ControllerSettings:
         """
         if self.sigma_deg is not None:
             return float(self.sigma_deg)
-        if self.variant == "robust":
+        if self.variant in ("robust", "lut"):
             return self.sigma_turbine_deg / math.sqrt(n_turbines)
         return 0.0
 
@@ -291,6 +349,16 @@ class UpdateRecord:
         ``yaw_deg``/``pitch_deg`` are then the held targets and ``expected_power_W`` is NaN.
     hold_reason
         Why they were held (the estimate's status and reason); empty otherwise.
+    lut_inflow
+        The ``lut`` variant's lookup inflow (``"estimated"`` or ``"nominal"``; ``""`` for the
+        other variants): ``wind_speed_m_s``, ``turbulence_intensity`` and
+        ``wind_direction_deg`` are the inflow the table was read for.
+    table_yaw_deg
+        The ``lut`` variant's table value at that inflow [deg], (T,) (``yaw_deg`` differs from
+        it only through the hysteresis and the yaw bounds); ``None`` otherwise.
+    lookup_direction_deg
+        The direction the table was read at [deg] (the inflow's, or the one the direction
+        hysteresis held); NaN for the other variants.
     """
 
     time_s: float
@@ -307,6 +375,112 @@ class UpdateRecord:
     direction_readings_source: str = ""
     held: bool = False
     hold_reason: str = ""
+    lut_inflow: str = ""
+    table_yaw_deg: np.ndarray | None = None
+    lookup_direction_deg: float = float("nan")
+
+
+#: half-width of the direction band of :func:`lut_grid` at its fine step [deg]
+_LUT_FINE_HALF_WIDTH_DEG = 30.0
+#: the steps of :func:`lut_grid`'s directions [deg]: inside the band, and round the circle
+_LUT_FINE_STEP_DEG, _LUT_COARSE_STEP_DEG = 2.0, 30.0
+#: turbulence intensities of :func:`lut_grid` inside the estimator's bounds [-]
+_LUT_TI_NODES = (0.03, 0.06, 0.09, 0.12, 0.15, 0.18, 0.22, 0.3)
+#: wind speeds of :func:`lut_grid` across the estimator's bounds
+_LUT_N_SPEEDS = 3
+
+
+def lut_grid(case: Case) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid of the ``lut`` variant's table built from a case.
+
+    Directions [deg]: every 2 deg within +-30 deg of the case's nominal direction (the
+    estimates and the plant's wandering inflow lie there), every 30 deg round the rest of the
+    circle (the table is periodic: a lookup far off still reads a table, not a wrap of the
+    band). Speeds [m/s]: 3 nodes across the estimator's ``wind_speed_bounds`` (below rated
+    speed the optimal yaw barely depends on the speed). TIs [-]: the estimator's ``ti_bounds``,
+    the case's TI and 0.03, 0.06, ..., 0.18, 0.22, 0.3 between them (on acc2019 the robust yaw
+    falls from the bound, 25 deg, at 6 % to 0 at about 22 %). For acc2019 that is
+    40 x 3 x 10 nodes.
+
+    Parameters
+    ----------
+    case
+        The case: nominal inflow, the estimator's bounds (``controller`` section).
+
+    Returns
+    -------
+    wind_direction, wind_speed, turbulence_intensity
+        The grid axes [deg], [m/s], [-], each sorted.
+    """
+    from robustwf.estimation.base import controller_settings
+
+    bounds = controller_settings(case)
+    nominal = case.wind_direction
+    fine = nominal + np.arange(-_LUT_FINE_HALF_WIDTH_DEG,
+                               _LUT_FINE_HALF_WIDTH_DEG + 1e-9, _LUT_FINE_STEP_DEG)
+    coarse = np.arange(0.0, 360.0, _LUT_COARSE_STEP_DEG)
+    far = np.abs(np.mod(coarse - nominal + 180.0, 360.0) - 180.0) > _LUT_FINE_HALF_WIDTH_DEG
+    wd = np.unique(np.round(np.mod(np.concatenate([fine, coarse[far]]), 360.0), 9))
+    ws = np.linspace(*bounds["wind_speed_bounds"], _LUT_N_SPEEDS)
+    lo, hi = bounds["ti_bounds"]
+    nodes = [lo, hi, float(case.inflow.turbulence_intensity), *_LUT_TI_NODES]
+    ti = np.unique(np.clip(np.round(nodes, 9), lo, hi))
+    return wd, np.unique(ws), ti
+
+
+_TABLES: dict[str, YawTable] = {}
+_TABLES_LOCK = threading.Lock()
+
+
+def controller_table(case: Case, settings: ControllerSettings) -> YawTable:
+    """The ``lut`` variant's yaw table for a case (see the module docstring).
+
+    From ``settings.lut_file`` when set (checked against the case's farm); otherwise built by
+    :func:`robustwf.lut.build_table` (serial refine) on :func:`lut_grid` with the case's
+    surrogate, the settings' yaw bounds, ``robust_sigma`` (as the robust variant's) and
+    ``robust_points``, and the case's air density, shear and reference height. A built table
+    is kept for the process, keyed by all of these inputs, so later controllers (the seeds of
+    a study, the runs of ``robustwf run``) reuse it; its build time is its
+    ``attrs["wall_time_s"]``.
+
+    Parameters
+    ----------
+    case
+        The case.
+    settings
+        The controller settings (variant ``lut`` or any other: the sigma is the lut one's).
+
+    Raises
+    ------
+    ConfigError
+        The file is missing or not a table (field ``table``), or its turbines, layout or
+        turbine type differ from the case's (field ``<file>.turbine``, ``<file>.x, y``,
+        ``<file>.turbine_type``).
+    """
+    from dataclasses import replace
+
+    from robustwf.lut import build_table
+
+    if settings.lut_file is not None:
+        path = Path(settings.lut_file)
+        table = YawTable.load(path)
+        table.check_farm(case.farm, source=path.name)
+        return table
+    lut_settings = replace(settings, variant="lut")
+    sigma = lut_settings.robust_sigma(case.n_turbines)
+    wd, ws, ti = lut_grid(case)
+    kwargs = {"sigma": sigma, "n_points": settings.robust_points,
+              "bounds": tuple(float(b) for b in settings.yaw_bounds), "base": case.inflow}
+    key = hashlib.sha256(pickle.dumps((case.farm, case.model.name, case.model.params,
+                                       wd, ws, ti, kwargs))).hexdigest()
+    with _TABLES_LOCK:
+        table = _TABLES.get(key)
+        if table is None:
+            table = build_table(case.farm, case.model, wd, ws, ti, **kwargs)
+            _TABLES[key] = table
+            log.info("lut: built a %s table in %.1f s", "x".join(map(str, table.shape)),
+                     table.attrs["wall_time_s"])
+        return table
 
 
 class WindFarmController:
@@ -327,9 +501,14 @@ class WindFarmController:
         self.nominal_direction = case.wind_direction
         self._rng = np.random.default_rng(self.settings.seed)
         self.updates: list[UpdateRecord] = []
+        lut = self.settings.variant == "lut"
+        nominal_lut = lut and self.settings.lut_inflow == "nominal"
         self._estimator = (
-            None if self.settings.variant in ("greedy", "open-loop") else self._make_estimator()
+            None if self.settings.variant in ("greedy", "open-loop") or nominal_lut
+            else self._make_estimator()
         )
+        #: the ``lut`` variant's table (:func:`controller_table`); ``None`` for the others
+        self.table: YawTable | None = controller_table(case, self.settings) if lut else None
         self.reset()
 
     def _make_estimator(self):
@@ -350,6 +529,8 @@ class WindFarmController:
         self._direction = self.nominal_direction
         self._last_t: float | None = None
         self._readings: tuple[np.ndarray, str] | None = None
+        self._hysteresis = None if self.table is None else Hysteresis(
+            self.table, self.settings.lut_direction_band_deg, self.settings.lut_dead_band_deg)
         self.updates = []
         if self._estimator is not None:
             self._estimator.reset()
@@ -459,6 +640,10 @@ class WindFarmController:
         if s.variant == "open-loop":
             offset, ti, speed = s.open_loop_xi
             direction = float(wind_direction_from_paper(offset, self.nominal_direction))
+        elif s.variant == "lut" and s.lut_inflow == "nominal":
+            speed = float(self.case.inflow.wind_speed)
+            ti = float(self.case.inflow.turbulence_intensity)
+            direction = self.nominal_direction
         else:
             est = self._estimator.estimate()
             speed, ti, direction = (
@@ -469,6 +654,9 @@ class WindFarmController:
             if not est.credible:
                 self._hold(t, est, start)
                 return
+        if s.variant == "lut":
+            self._lookup(t, float(speed), float(ti), float(direction), start)
+            return
         sigma = s.robust_sigma(self.n_turbines)
         inflow = Inflow(
             wind_speed=speed,
@@ -517,3 +705,39 @@ class WindFarmController:
             sigma,
             np.round(self._target, 1),
         )
+
+    def _lookup(self, t: float, speed: float, ti: float, direction: float,
+                start: float) -> None:
+        """The ``lut`` variant's update: the table's yaw for the inflow (through the
+        hysteresis), its expected power over the table's direction scenarios, the record."""
+        from robustwf.optimization.scenarios import wind_direction_points
+        from robustwf.solver import Controls, Inflow, evaluate
+
+        s = self.settings
+        table_yaw = self.table.yaw(direction, speed, ti)
+        yaw = np.clip(self._hysteresis.step(direction, speed, ti), *s.yaw_bounds)
+        sigma = float(self.table.attrs.get("sigma_deg", s.robust_sigma(self.n_turbines)))
+        offsets, weights = wind_direction_points(sigma, s.robust_points)
+        inflow = Inflow(
+            wind_speed=np.full(offsets.size, speed),
+            wind_direction=direction + offsets,
+            turbulence_intensity=np.full(offsets.size, ti),
+            air_density=self.case.inflow.air_density,
+            shear_exponent=self.case.inflow.shear_exponent,
+            reference_height=self.case.inflow.reference_height,
+        )
+        power = evaluate(self.case.farm, inflow, Controls(yaw[None, :] + offsets[:, None]),
+                         self.case.model).farm_power
+        self._yaw = self._yaw_relative_to(direction)
+        self._direction = direction
+        self._target = yaw
+        self._pitch = np.zeros(self.n_turbines)
+        self.updates.append(UpdateRecord(
+            time_s=t, wind_speed_m_s=speed, turbulence_intensity=ti,
+            wind_direction_deg=direction, sigma_deg=sigma, yaw_deg=yaw.copy(),
+            pitch_deg=self._pitch.copy(), expected_power_W=float(np.asarray(power) @ weights),
+            wall_s=time.perf_counter() - start, lut_inflow=s.lut_inflow,
+            table_yaw_deg=table_yaw, lookup_direction_deg=float(self._hysteresis.direction),
+            **self._readings_used()))
+        log.info("t=%.0f s: lut (%s inflow) at [%.2f deg, %.3f, %.2f m/s]: yaw=%s", t,
+                 s.lut_inflow, direction, ti, speed, np.round(yaw, 1))

@@ -15,8 +15,11 @@ pool or a dask client). The result is a :class:`YawTable`:
 - :class:`Hysteresis` holds the looked-up direction until the wind has moved more than a band
   away from it and the yaw until a new set-point differs by more than a dead band -- the two
   hysteresis options deployed controllers use against yaw chatter;
-- :meth:`YawTable.save` / :meth:`YawTable.load`: NetCDF with the grid as coordinates and the
-  settings as attributes (written atomically, :func:`robustwf.io.write_netcdf`).
+- :meth:`YawTable.save` / :meth:`YawTable.load`: NetCDF with the grid as coordinates, the
+  farm's layout (``x``, ``y`` per turbine) and the settings as attributes (written atomically,
+  :func:`robustwf.io.write_netcdf`);
+- :meth:`YawTable.check_farm` refuses a table built for another farm (turbine count, layout or
+  turbine type), as the ``lut`` controller does with a table file (:mod:`robustwf.control`).
 """
 
 from __future__ import annotations
@@ -101,6 +104,9 @@ class YawTable:
         interpolates it.
     attrs
         Settings and provenance (farm, model, sigma, bounds, wall time ...), plain values.
+    x, y
+        The layout the table was built for [m], (T,) each; ``None`` when unknown (a table made
+        by hand).
     """
 
     wind_direction: np.ndarray
@@ -108,6 +114,8 @@ class YawTable:
     turbulence_intensity: np.ndarray
     values: np.ndarray
     attrs: dict[str, Any] = field(default_factory=dict)
+    x: np.ndarray | None = None
+    y: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         wd = _axis("wind_direction", self.wind_direction, periodic=True)
@@ -121,6 +129,56 @@ class YawTable:
         for name, arr in (("wind_direction", wd), ("wind_speed", ws),
                           ("turbulence_intensity", ti), ("values", yaw)):
             object.__setattr__(self, name, arr)
+        if (self.x is None) != (self.y is None):
+            raise InputError("x, y", "both layout coordinates [m] or neither",
+                             "x" if self.y is None else "y")
+        for name in ("x", "y"):
+            coord = getattr(self, name)
+            if coord is None:
+                continue
+            arr = np.asarray(coord, dtype=float)
+            if arr.shape != (yaw.shape[3],) or not np.all(np.isfinite(arr)):
+                raise InputError(name, f"{yaw.shape[3]} finite coordinates [m] (one per "
+                                 "turbine of values)", arr.shape)
+            object.__setattr__(self, name, arr)
+
+    def check_farm(self, farm: Farm, *, tolerance_m: float = 1e-3,
+                   source: str = "table") -> None:
+        """Refuse a table that was not built for ``farm``.
+
+        The turbine count must match; where the table knows its layout, every turbine's
+        position must match within ``tolerance_m``; where it names its turbine type
+        (``attrs["turbine"]``), the name must match.
+
+        Parameters
+        ----------
+        farm
+            The farm the table is to steer.
+        tolerance_m
+            Largest position difference accepted [m].
+        source
+            How the table is named in the error (e.g. its file).
+
+        Raises
+        ------
+        ConfigError
+            Field ``<source>.turbine``, ``<source>.x, y`` or ``<source>.turbine_type``.
+        """
+        if self.n_turbines != farm.n_turbines:
+            raise ConfigError(f"{source}.turbine", f"{farm.n_turbines} turbines (farm "
+                              f"{farm.name!r})", f"{self.n_turbines} turbines")
+        if self.x is not None:
+            dist = np.hypot(self.x - farm.x, self.y - farm.y)
+            if np.any(dist > tolerance_m):
+                worst = int(np.argmax(dist))
+                raise ConfigError(
+                    f"{source}.x, y", f"the layout of farm {farm.name!r} (within "
+                    f"{tolerance_m:g} m)", f"turbine {worst} at ({self.x[worst]:.1f}, "
+                    f"{self.y[worst]:.1f}) m, {dist[worst]:.1f} m from the farm's")
+        kind = self.attrs.get("turbine")
+        if kind is not None and str(kind) != farm.turbine.name:
+            raise ConfigError(f"{source}.turbine_type", f"turbine {farm.turbine.name!r} (farm "
+                              f"{farm.name!r})", str(kind))
 
     @property
     def n_turbines(self) -> int:
@@ -211,10 +269,14 @@ class YawTable:
         }
         attrs = {k: (v if isinstance(v, (int, float, str)) else str(v))
                  for k, v in self.attrs.items()}
-        return xr.Dataset(
-            {"yaw": (("wind_direction", "wind_speed", "turbulence_intensity", "turbine"),
-                     self.values, {"units": "deg", "long_name": "yaw misalignment (FLORIS sign)"})},
-            coords=coords, attrs={"robustwf_table": "yaw lookup table", **attrs})
+        data = {"yaw": (("wind_direction", "wind_speed", "turbulence_intensity", "turbine"),
+                        self.values,
+                        {"units": "deg", "long_name": "yaw misalignment (FLORIS sign)"})}
+        if self.x is not None:
+            data["x"] = ("turbine", self.x, {"units": "m", "long_name": "turbine position x"})
+            data["y"] = ("turbine", self.y, {"units": "m", "long_name": "turbine position y"})
+        return xr.Dataset(data, coords=coords,
+                          attrs={"robustwf_table": "yaw lookup table", **attrs})
 
     def save(self, path: str | Path) -> Path:
         """Write the table as NetCDF, atomically.
@@ -251,8 +313,10 @@ class YawTable:
                                      "turbine")
             attrs = {k: v.item() if hasattr(v, "item") else v for k, v in ds.attrs.items()
                      if k != "robustwf_table"}
+            layout = ({"x": ds["x"].values, "y": ds["y"].values}
+                      if "x" in ds and "y" in ds else {})
             return cls(ds["wind_direction"].values, ds["wind_speed"].values,
-                       ds["turbulence_intensity"].values, da.values, attrs)
+                       ds["turbulence_intensity"].values, da.values, attrs, **layout)
 
 
 class Hysteresis:
@@ -633,4 +697,5 @@ def build_table(
     attrs = {"farm": farm.name, "turbine": farm.turbine.name, "model": model.name,
              "method": method, "sigma_deg": float(sigma), "n_points": int(n_points),
              "yaw_bounds_deg": str(b.tolist()), "wall_time_s": time.perf_counter() - start}
-    return YawTable(wd, ws, ti, yaw.reshape(g_wd.shape + (farm.n_turbines,)), attrs)
+    return YawTable(wd, ws, ti, yaw.reshape(g_wd.shape + (farm.n_turbines,)), attrs,
+                    x=farm.x.copy(), y=farm.y.copy())
