@@ -3,8 +3,8 @@
 :func:`run_closed_loop` runs one controller variant against a registered plant
 (:data:`robustwf.plant.registry.PLANTS`: the emulator, foxes), stepped by the one driver
 :func:`robustwf.plant.driver.run_plant`; :func:`run_benchmark` runs the paper's four (greedy,
-open-loop, closed-loop deterministic, closed-loop robust) on the same seeded inflow and gathers
-the paper's comparison table.
+open-loop, closed-loop deterministic, closed-loop robust) and the lookup-table baseline
+(``lut``) on the same seeded inflow and gathers the paper's comparison table.
 
 Over SOWFA's wire the plant sends by default the field layout ``"2019+direction"``
 (:data:`DEFAULT_SOWFA_LAYOUT`): the 2019 fields plus each turbine's wind-direction reading, which
@@ -74,6 +74,7 @@ WINDOWS = (
 )
 
 #: Doekemeijer et al. (2019) Table "Comparison": farm power [MW] per window, per controller
+#: (the paper had no ``lut`` controller)
 PAPER_TABLE_MW = {
     "greedy": (10.71, 9.78, 9.49, 9.54, 9.64, 10.07),
     "open-loop": (10.71, 9.71, 9.80, 9.78, 9.92, 10.21),

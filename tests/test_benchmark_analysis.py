@@ -36,7 +36,7 @@ def test_controlled_stretch_and_ti_share():
     study = benchmark.make_study("full")
     labels = study.output_coords["window"]
     assert window_labels([benchmark.CONTROLLED_WINDOW])[0] in labels
-    est = np.full((4, 3, 3), np.nan)
+    est = np.full((5, 3, 3), np.nan)  # greedy, open-loop, closed-loop, robust, lut
     est[2] = 0.06 + np.array([[0.0, 0.01, 0.05], [0.02, -0.029, 0.0], [0.1, 0.0, 0.0]])
     est[3] = 0.2
     est[1] = 0.06  # open loop's fixed TI, not an estimate

@@ -1,4 +1,4 @@
-"""``robustwf run``: the closed-loop benchmark (greedy, open-loop, closed-loop, robust)."""
+"""``robustwf run``: the closed-loop benchmark (greedy, open-loop, closed-loop, robust, lut)."""
 
 from __future__ import annotations
 
@@ -25,9 +25,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "run",
         help="run the closed-loop benchmark on a plant over the ZeroMQ link",
         description="Run the paper's four controllers (greedy, open-loop, closed-loop "
-        "deterministic, closed-loop robust) against the plant over the real ZeroMQ "
-        "link (SOWFA's wire, or ROSCO's with --link rosco), on the same seeded inflow, and "
-        "print the paper's comparison table.",
+        "deterministic, closed-loop robust) and the lookup-table baseline (lut: the yaw of a "
+        "robust wake-steering table for the estimated inflow) against the plant over the real "
+        "ZeroMQ link (SOWFA's wire, or ROSCO's with --link rosco), on the same seeded inflow, "
+        "and print the paper's comparison table.",
     )
     p.add_argument("case", nargs="?", default="acc2019", help="case name or YAML file")
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
@@ -41,8 +42,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--controllers",
-        default="greedy,open-loop,closed-loop,robust",
-        help="comma-separated subset of greedy,open-loop,closed-loop,robust",
+        default="greedy,open-loop,closed-loop,robust,lut",
+        help="comma-separated subset of greedy,open-loop,closed-loop,robust,lut",
+    )
+    p.add_argument(
+        "--lut",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the lut controller's yaw table, a NetCDF file written by 'robustwf lut' for "
+        "the case's farm (default: the case's controller.lut_file, else a robust table built "
+        "from the case at the start)",
+    )
+    from robustwf.control import LUT_INFLOWS
+
+    p.add_argument(
+        "--lut-inflow",
+        choices=list(LUT_INFLOWS),
+        default=None,
+        help="the inflow the lut controller looks its yaw up for: estimated (the closed "
+        "loop's estimate; default unless the case sets controller.lut_inflow) or nominal (the "
+        "case's inflow)",
     )
     p.add_argument(
         "--estimator",
@@ -118,7 +138,8 @@ def _table(runs, names) -> str:
                 if greedy is None or n == "greedy"
                 else f" ({100 * (ours / greedy[w] - 1):+.1f}%)"
             )
-            row += f"{f'{ours:.2f}{gain} / {PAPER_TABLE_MW[n][w]:.2f}':>22}"
+            paper = f"{PAPER_TABLE_MW[n][w]:.2f}" if n in PAPER_TABLE_MW else "-"
+            row += f"{f'{ours:.2f}{gain} / {paper}':>22}"
         lines.append(row)
     return "\n".join(lines)
 
@@ -168,12 +189,18 @@ def _run(args: argparse.Namespace) -> int:
         from robustwf.cases import with_params_file
 
         case = with_params_file(case, args.params)
+    case = _with_lut_options(case, getattr(args, "lut", None), getattr(args, "lut_inflow", None))
     emulator, physics = plant_settings_from_case(
         case.sections, args.plant, duration_s=args.duration, seed=args.seed
     )
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    if "lut" in names:
+        # the table (a file checked against the farm, or built once) before any run starts
+        from robustwf.control import ControllerSettings, controller_table
+
+        controller_table(case, ControllerSettings.from_case(case, variant="lut"))
     runs = run_benchmark(
         case,
         names,
@@ -221,6 +248,7 @@ def _run(args: argparse.Namespace) -> int:
                             "direction_readings_deg": u.direction_readings_deg,
                             "direction_readings_source": u.direction_readings_source,
                             **_true_directions(runs[n].plant, u.time_s),
+                            **_lut_fields(u),
                         }
                         for u in runs[n].updates
                     ],
@@ -258,10 +286,33 @@ def _run(args: argparse.Namespace) -> int:
                 f"{100 * u.turbulence_intensity:4.1f} %, {u.wind_speed_m_s:5.2f} m/s]  "
                 f"yaw={np.round(u.yaw_deg, 1).tolist()}"
                 + (f"  pitch={np.round(u.pitch_deg, 1).tolist()}" if np.any(u.pitch_deg) else "")
+                + (f"  (table, {u.lut_inflow} inflow)" if u.lut_inflow else "")
                 + f"  ({u.wall_s:.2f} s)"
             )
     print(f"Time series and figures in {out}/")
     return 0
+
+
+def _with_lut_options(case, lut_file, lut_inflow):
+    """The case with ``--lut`` and ``--lut-inflow`` in its ``controller`` section (where
+    given), so that the ``lut`` controller reads them as it reads the case's."""
+    from dataclasses import replace
+
+    extra = {k: v for k, v in (("lut_file", None if lut_file is None else str(lut_file)),
+                               ("lut_inflow", lut_inflow)) if v is not None}
+    if not extra:
+        return case
+    controller = dict(case.sections.get("controller", {}) or {})
+    return replace(case, sections={**case.sections, "controller": {**controller, **extra}})
+
+
+def _lut_fields(update) -> dict[str, object]:
+    """The ``lut`` controller's fields of an update for the JSON (none for the others)."""
+    if not update.lut_inflow:
+        return {}
+    return {"lut_inflow": update.lut_inflow, "table_yaw_deg": update.table_yaw_deg,
+            "lookup_direction_deg": update.lookup_direction_deg,
+            "expected_power_W": update.expected_power_W, "sigma_deg": update.sigma_deg}
 
 
 def _true_directions(plant, time_s: float) -> dict[str, float]:

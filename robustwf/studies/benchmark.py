@@ -1,5 +1,6 @@
 """``benchmark``: the paper's comparison of greedy, open-loop, closed-loop deterministic and
-closed-loop robust control, over several seeds of the plant emulator.
+closed-loop robust control, and of the lookup-table baseline (``lut``), over several seeds of
+the plant emulator.
 
 Grid: ``controller`` (:data:`robustwf.control.VARIANTS`) x ``seed``. Each case is one closed-loop
 run of the acc2019 case over the ZeroMQ link with the batch estimator (as
@@ -10,6 +11,12 @@ paper's schedule the windows are the paper's plus the controlled stretch 900-180
 windows after the first wake has travelled; the paper's value there is the mean of its three
 300-s windows). The analysis also counts the updates whose turbulence-intensity estimate lies
 within +-3 points of the plant's true ambient value.
+
+Closed loop against the lookup table: the ``lut`` controller (:mod:`robustwf.control`: the yaw
+of a robust table, built once per worker from the controller's surrogate, for the same
+estimated Xi) runs on the same seeds, so the analysis pairs them: per seed and window the
+difference of the gains over greedy, closed-loop - lut and robust - lut [percentage points of
+greedy's power], and its mean over seeds with a 95 % Student-t interval (``vs_lut_*``).
 
 Sizes: ``tiny`` one seed of 400 s runs with an update at 200 s; ``medium`` 3 seeds and
 ``full`` 10 seeds of the paper's 2000 s runs (updates at 600, 1200, 1800 s).
@@ -50,8 +57,11 @@ _PERIOD_S = 600.0
 CONTROLLED_WINDOW = (900.0, 1800.0)
 #: half-width of the turbulence-intensity accuracy band [-] (3 points)
 TI_BAND = 0.03
-#: the variants that estimate the ambient state (open loop uses its fixed, wrong one)
-ESTIMATING = ("closed-loop", "robust")
+#: the variants that estimate the ambient state (open loop uses its fixed, wrong one; lut
+#: looks its table up for the estimate by default)
+ESTIMATING = ("closed-loop", "robust", "lut")
+#: the baseline of the paired comparison, and the controllers compared with it
+BASELINE, AGAINST_BASELINE = "lut", ("closed-loop", "robust")
 
 
 def run_case(controller: str, seed: int, *, case: str, emulator: dict[str, Any],
@@ -63,7 +73,7 @@ def run_case(controller: str, seed: int, *, case: str, emulator: dict[str, Any],
     Parameters
     ----------
     controller
-        Variant (greedy, open-loop, closed-loop, robust).
+        Variant (greedy, open-loop, closed-loop, robust, lut).
     seed
         Plant and controller seed.
     case
@@ -117,8 +127,8 @@ def make_study(size: str = "tiny") -> Study:
         units={**UNITS, "farm_power_W": "W"},
         size=size,
         description="The paper's benchmark (greedy, open-loop, closed-loop deterministic, "
-                    "closed-loop robust; batch estimator) on the acc2019 plant emulator over "
-                    "the ZeroMQ link, over seeds.",
+                    "closed-loop robust; batch estimator) and the lookup-table baseline (lut) "
+                    "on the acc2019 plant emulator over the ZeroMQ link, over seeds.",
     )
 
 
@@ -140,7 +150,11 @@ def analyse(ds: xr.Dataset) -> xr.Dataset:
         fraction of updates over all seeds whose TI estimate is within :data:`TI_BAND` of the
         plant's true ambient TI (``true_turbulence_intensity``; NaN for the variants that do
         not estimate); ``paper_power_W`` and ``paper_gain_pct`` (controller, window) where the
-        windows are the paper's.
+        windows are the paper's (NaN for ``lut``, which the paper did not run). With a ``lut``
+        row: ``vs_lut_pct`` (against, seed, window), the paired difference of the gains over
+        greedy of closed-loop and robust and lut's on the same seed [percentage points], and
+        ``vs_lut_mean_pct``, ``vs_lut_ci_low_pct``, ``vs_lut_ci_high_pct`` (against, window),
+        its mean over seeds with a 95 % interval (NaN with fewer than two seeds).
     """
 
     p = ds["window_power_W"]
@@ -157,6 +171,7 @@ def analyse(ds: xr.Dataset) -> xr.Dataset:
         "gain_ci_high_pct": gci["ci_high"].assign_attrs(units="%"),
         "n_seeds": ci["n"],
     }, attrs={"confidence_level": 0.95})
+    out.update(_against_baseline(gain))
     true_ti = _true_turbulence_intensity(ds)
     est = ds["est_turbulence_intensity"]
     n_est = est.count(("seed", "update"))
@@ -176,6 +191,23 @@ def analyse(ds: xr.Dataset) -> xr.Dataset:
     return out
 
 
+def _against_baseline(gain: xr.DataArray) -> dict[str, xr.DataArray]:
+    """The paired differences of the gains [points] of :data:`AGAINST_BASELINE` and
+    :data:`BASELINE` per seed, and their means with 95 % intervals; empty without both."""
+    present = [c for c in AGAINST_BASELINE if c in gain["controller"].values]
+    if BASELINE not in gain["controller"].values or not present:
+        return {}
+    diff = (gain.sel(controller=present) - gain.sel(controller=BASELINE, drop=True)).rename(
+        controller="against")
+    ci = mean_ci(diff, "seed")
+    attrs = {"units": "%", "baseline": BASELINE,
+             "long_name": "gain over greedy minus the baseline's, same seed [points]"}
+    return {"vs_lut_pct": diff.assign_attrs(attrs),
+            "vs_lut_mean_pct": ci["mean"].assign_attrs(attrs),
+            "vs_lut_ci_low_pct": ci["ci_low"].assign_attrs(attrs),
+            "vs_lut_ci_high_pct": ci["ci_high"].assign_attrs(attrs)}
+
+
 def _true_turbulence_intensity(ds: xr.Dataset) -> float:
     """The plant's ambient TI [-] of the study (its emulator settings over the case's)."""
     from robustwf.plant.registry import plant_settings_from_case
@@ -188,7 +220,8 @@ def _true_turbulence_intensity(ds: xr.Dataset) -> float:
 
 def _paper_table(labels: list[str], controllers: list[str]) -> np.ndarray | None:
     """The paper's farm power [W] (controller, window) for the paper's windows (and the
-    controlled stretch: the mean of its three 300-s windows), or ``None`` for other windows."""
+    controlled stretch: the mean of its three 300-s windows; NaN for a controller the paper did
+    not run), or ``None`` for other windows."""
     from robustwf.closed_loop import PAPER_TABLE_MW, WINDOWS
 
     paper_labels = window_labels(WINDOWS)
@@ -198,6 +231,9 @@ def _paper_table(labels: list[str], controllers: list[str]) -> np.ndarray | None
               if a >= CONTROLLED_WINDOW[0] and b <= CONTROLLED_WINDOW[1]]
     rows = []
     for c in controllers:
+        if c not in PAPER_TABLE_MW:
+            rows.append([np.nan] * len(labels))
+            continue
         table = dict(zip(paper_labels, PAPER_TABLE_MW[c], strict=True))
         table[window_labels([CONTROLLED_WINDOW])[0]] = float(
             np.mean([PAPER_TABLE_MW[c][i] for i in inside]))
@@ -262,6 +298,34 @@ def figures(ds: xr.Dataset, analysis: xr.Dataset, folder: str | Path) -> list[Pa
     return paths
 
 
+def _interval(m: float, lo: float, hi: float) -> str:
+    """``+1.2 [+0.3, +2.1]`` (the interval left out where it is NaN; ``failed`` for NaN)."""
+    if not np.isfinite(m):
+        return "failed"
+    return f"{m:+.2f}" + (f" [{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else "")
+
+
+def _baseline_lines(analysis: xr.Dataset, windows: list[str]) -> list[str]:
+    """The table of closed-loop and robust against lut (empty without a lut row)."""
+    if "vs_lut_mean_pct" not in analysis:
+        return []
+    against = [str(a) for a in analysis["against"].values]
+    shown = [BASELINE, *against]
+    lines = ["", (f"Closed loop against the lookup table ({BASELINE}), same seeds: gain over "
+                  "greedy [%] of each, and the paired difference of the gains [points], mean "
+                  "with its 95 % CI."), "",
+             "| window [s] | " + " | ".join(f"{c} gain" for c in shown) + " | "
+             + " | ".join(f"{a} - {BASELINE}" for a in against) + " |",
+             "|---|" + "---|" * (len(shown) + len(against))]
+    for w in windows:
+        cells = [_interval(*(float(analysis[f"gain_{k}_pct"].sel(controller=c, window=w))
+                             for k in ("mean", "ci_low", "ci_high"))) for c in shown]
+        cells += [_interval(*(float(analysis[f"vs_lut_{k}_pct"].sel(against=a, window=w))
+                              for k in ("mean", "ci_low", "ci_high"))) for a in against]
+        lines.append(f"| {w} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def summary(ds: xr.Dataset, analysis: xr.Dataset) -> str:
     """The paper's table: mean farm power [MW] (gain over greedy [%]) per window, ours / paper.
 
@@ -292,9 +356,10 @@ def summary(ds: xr.Dataset, analysis: xr.Dataset) -> str:
                     + ")"
             if "paper_power_W" in analysis:
                 paper = float(analysis["paper_power_W"].sel(controller=c, window=w)) / 1e6
-                text += f" / {paper:.2f}"
+                text += f" / {paper:.2f}" if np.isfinite(paper) else " / -"
             row.append(text)
         lines.append(f"| {w} | " + " | ".join(row) + " |")
+    lines += _baseline_lines(analysis, windows)
     settings = json.loads(ds.attrs["study"])["settings"]
     lines += ["", (f"Runs of {settings['emulator']['duration_s']:g} s, updates from "
               f"{settings['schedule']['first_update_s']:g} s every "
