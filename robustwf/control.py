@@ -627,6 +627,7 @@ class WindFarmController:
             sigma_deg=self.settings.robust_sigma(self.n_turbines), yaw_deg=self._target.copy(),
             pitch_deg=self._pitch.copy(), expected_power_W=float("nan"),
             wall_s=time.perf_counter() - start, held=True, hold_reason=reason,
+            lut_inflow=self.settings.lut_inflow if self.settings.variant == "lut" else "",
             **self._readings_used()))
         log.warning("t=%.0f s: set-points held, the estimate is not credible (%s)", t, reason)
 
