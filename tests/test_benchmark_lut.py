@@ -98,3 +98,18 @@ def test_without_lut_no_comparison():
     out = benchmark.analyse(ds)
     assert "vs_lut_mean_pct" not in out
     assert "lut" not in benchmark.summary(ds, out)
+
+
+def test_the_paired_comparison_has_its_figure(tmp_path):
+    pytest.importorskip("matplotlib")
+    ds = _gathered()
+    t = np.arange(800) * 0.5
+    ds["farm_power_W"] = (("controller", "seed", "time"),
+                          np.full(ds["window_power_W"].shape[:2] + t.shape, 10e6))
+    ds = ds.assign_coords(time=t)
+    ds["update_time_s"] = (("controller", "seed", "update"),
+                           np.full(ds["est_turbulence_intensity"].shape, 600.0))
+    paths = benchmark.figures(ds, benchmark.analyse(ds), tmp_path)
+    assert [p.name for p in paths] == ["benchmark_farm_power.png", "benchmark_gains.png",
+                                       "benchmark_vs_lut.png"]
+    assert all(p.stat().st_size > 0 for p in paths)

@@ -242,8 +242,9 @@ def _paper_table(labels: list[str], controllers: list[str]) -> np.ndarray | None
 
 
 def figures(ds: xr.Dataset, analysis: xr.Dataset, folder: str | Path) -> list[Path]:
-    """``benchmark_farm_power.png`` (seed 0, 50 s centred mean) and
-    ``benchmark_gains.png`` (gain per window with 95 % intervals, and the paper's).
+    """``benchmark_farm_power.png`` (seed 0, 50 s centred mean),
+    ``benchmark_gains.png`` (gain per window with 95 % intervals, and the paper's) and, with a
+    ``lut`` row, ``benchmark_vs_lut.png`` (the paired differences against lut).
 
     Parameters
     ----------
@@ -295,7 +296,31 @@ def figures(ds: xr.Dataset, analysis: xr.Dataset, folder: str | Path) -> list[Pa
     ax.set_title(f"mean of {int(analysis['n_seeds'].max())} seed(s), 95 % CI", fontsize=9)
     ax.legend(fontsize=8)
     paths.append(save_figure(fig, folder, "benchmark_gains.png"))
+    if "vs_lut_mean_pct" in analysis:
+        paths.append(_figure_vs_lut(analysis, windows, folder))
     return paths
+
+
+def _figure_vs_lut(analysis: xr.Dataset, windows: list[str], folder: str | Path) -> Path:
+    """``benchmark_vs_lut.png``: the paired difference of the gains, closed-loop - lut and
+    robust - lut, per window with its 95 % interval."""
+    fig, ax = new_figure(figsize=(9, 4))
+    against = [str(a) for a in analysis["against"].values]
+    width = 0.8 / len(against)
+    x = np.arange(len(windows))
+    for i, a in enumerate(against):
+        m, lo, hi = (analysis[f"vs_lut_{k}_pct"].sel(against=a).values
+                     for k in ("mean", "ci_low", "ci_high"))
+        err = np.vstack([m - lo, hi - m])
+        ax.bar(x + i * width, m, width, yerr=np.where(np.isfinite(err), err, 0.0), capsize=3,
+               color=f"C{2 + i}", label=f"{a} - {BASELINE}")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xticks(x + width * (len(against) - 1) / 2)
+    ax.set_xticklabels([f"{w} s" for w in windows], fontsize=8)
+    ax.set_ylabel(f"gain over greedy minus {BASELINE}'s [points]")
+    ax.set_title(f"paired over {int(analysis['n_seeds'].max())} seed(s), 95 % CI", fontsize=9)
+    ax.legend(fontsize=8)
+    return save_figure(fig, folder, "benchmark_vs_lut.png")
 
 
 def _interval(m: float, lo: float, hi: float) -> str:
