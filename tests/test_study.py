@@ -406,12 +406,14 @@ def test_a_study_whose_every_case_fails_is_summarised_not_analysed(client, tmp_p
 
     monkeypatch.setattr(benchmark, "closed_loop_case", failing_closed_loop)
     named = run_named("benchmark", "tiny", tmp_path, scheduler=client, progress=False)
-    assert named.result.n_failed == named.result.n_cases == 4
-    assert "No case finished (4 of 4 failed)" in named.summary
-    assert "## Failed cases (4)" in named.summary
+    # the benchmark's tiny size: five controllers (greedy, open-loop, closed-loop, robust,
+    # lut) x one seed
+    assert named.result.n_failed == named.result.n_cases == 5
+    assert "No case finished (5 of 5 failed)" in named.summary
+    assert "## Failed cases (5)" in named.summary
     assert "`controller=greedy, seed=0`: LinkError: greedy: the plant process" in named.summary
     assert named.analysis.attrs["n_finished"] == 0 and not named.figures
-    assert "## Failed cases (4)" in named.paths["summary"].read_text()
+    assert "## Failed cases (5)" in named.paths["summary"].read_text()
 
 
 def test_failed_cases_lists_each_failure_with_its_coordinates(client, tmp_path):
