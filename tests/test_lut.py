@@ -190,8 +190,10 @@ def test_the_table_gains_at_least_floriss_serial_refine(floris_factory):
                 nrel5mw())
     wd = np.arange(255.0, 290.0, 5.0)
     fm = floris_factory().model
+    # the fixture's model is shared: clear the yaw an earlier test left in it
     fm.set(layout_x=farm.x, layout_y=farm.y, wind_directions=wd,
-           wind_speeds=np.full(wd.size, 8.0), turbulence_intensities=np.full(wd.size, 0.06))
+           wind_speeds=np.full(wd.size, 8.0), turbulence_intensities=np.full(wd.size, 0.06),
+           yaw_angles=np.zeros((wd.size, farm.n_turbines)))
     with contextlib.redirect_stdout(io.StringIO()):
         df = YawOptimizationSR(fm, minimum_yaw_angle=-25.0, maximum_yaw_angle=25.0).optimize()
     yaw_floris = np.vstack(df.yaw_angles_opt.values)
