@@ -96,6 +96,9 @@ def test_serve_builds_the_tutorial_controller_from_a_case():
     args = parser.parse_args(["serve", "--case", "acc2019", "--controller", "robust"])
     ctrl = link_cli._controller(args, 9, 270.0)
     assert isinstance(ctrl, WindFarmController) and ctrl.settings.variant == "robust"
+    args = parser.parse_args(["serve", "--case", "acc2019", "--controller", "lut"])
+    ctrl = link_cli._controller(args, 9, 270.0)
+    assert isinstance(ctrl, WindFarmController) and ctrl.settings.variant == "lut"
     args = parser.parse_args(["serve", "--n-turbines", "9", "--controller", "closed-loop"])
     with pytest.raises(ConfigError) as err:
         link_cli._controller(args, 9, 270.0)

@@ -35,7 +35,7 @@ logger = logging.getLogger(__name__)
 
 #: greedy/hold: trivial controllers; the others: the tutorial's closed loop
 #: (:class:`robustwf.control.WindFarmController`), which needs ``--case``
-CONTROLLERS = ("greedy", "hold", "open-loop", "closed-loop", "robust")
+CONTROLLERS = ("greedy", "hold", "open-loop", "closed-loop", "robust", "lut")
 
 #: wire protocols: SOWFA's super controller (default) and ROSCO's ZeroMQ interface
 PROTOCOLS = ("sowfa", "rosco")
@@ -160,7 +160,8 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         choices=CONTROLLERS,
         default="greedy",
         help="greedy: yaw 0, pitch 0; hold: the fixed --yaw/--pitch; open-loop, closed-loop, "
-        "robust: the tutorial's wind farm controller from the --case (default greedy)",
+        "robust, lut: the tutorial's wind farm controller from the --case (lut: its robust yaw "
+        "table, controller.lut_file or built from the case; default greedy)",
     )
     parser.add_argument(
         "--estimator",
