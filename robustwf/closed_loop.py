@@ -552,5 +552,7 @@ def run_benchmark(
 
         with ThreadPoolExecutor(max_workers=min(jobs, len(variants)),
                                 thread_name_prefix="closed-loop") as executor:
-            futures = {variant: executor.submit(one, variant) for variant in variants}
+            # the longest first (lut builds its table before its run), so no run starts last
+            first = sorted(variants, key=lambda v: v != "lut")
+            futures = {variant: executor.submit(one, variant) for variant in first}
             return {variant: futures[variant].result() for variant in variants}

@@ -196,11 +196,17 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    lut_settings = None
     if "lut" in names:
-        # the table (a file checked against the farm, or built once) before any run starts
-        from robustwf.control import ControllerSettings, controller_table
+        from robustwf.control import ControllerSettings
 
-        controller_table(case, ControllerSettings.from_case(case, variant="lut"))
+        lut_settings = ControllerSettings.from_case(case, variant="lut")
+    if lut_settings is not None and lut_settings.lut_file is not None:
+        # a table file is read and checked against the farm before any run starts; a built
+        # table is built by the lut run itself, beside the other runs
+        from robustwf.control import controller_table
+
+        controller_table(case, lut_settings)
     runs = run_benchmark(
         case,
         names,
