@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+import numba
+
 from robustwf.wake._jit import elementwise
 
 __all__ = [
@@ -26,6 +28,8 @@ __all__ = [
     "wake_overlap_fraction",
     "wake_radius_bastankhah2016",
     "deficit_floris",
+    "floris_deficit_from_terms",
+    "floris_source_terms",
 ]
 
 _SQRT2 = math.sqrt(2.0)
@@ -214,18 +218,34 @@ def deficit_floris(dx, dy, dz, yaw_deg, ct, ti, diameter, alpha, beta, ka, kb):
     """
     if dx <= 0.1:
         return 0.0
+    return floris_deficit_from_terms(
+        dx, dy, dz, ct, floris_source_terms(diameter, yaw_deg, ct, ti, alpha, beta, ka, kb),
+        diameter)
+
+
+@numba.njit(cache=True, inline="always")
+def floris_source_terms(diameter, yaw_deg, ct, ti, alpha, beta, ka, kb):
+    """The source's part of :func:`deficit_floris`, the same at every point of its wake:
+    ``(cos(gamma), sigma_y0 [m], sigma_z0 [m], x0 [m], the rotor width 0.501 D sqrt(Ct/2) [m],
+    k [-])``; the wake sweeps compute it once per source (``floris-gauss``'s ``source`` piece)."""
     cg = math.cos(math.radians(yaw_deg))
     s = math.sqrt(1.0 - ct)
     sigma_z0 = diameter * 0.5 * math.sqrt(ct / (2.0 * (1.0 - s)) / (1.0 + s))
-    sigma_y0 = sigma_z0 * cg
     x0 = near_wake_length_floris(diameter, yaw_deg, ct, ti, alpha, beta)
+    return (cg, sigma_z0 * cg, sigma_z0, x0, 0.501 * diameter * math.sqrt(ct / 2.0),
+            ka * ti + kb)
+
+
+@numba.njit(cache=True, inline="always")
+def floris_deficit_from_terms(dx, dy, dz, ct, terms, diameter):
+    """:func:`deficit_floris` at ``dx > 0.1`` m from its source's
+    :func:`floris_source_terms` (the same arithmetic, so the same bits)."""
+    cg, sigma_y0, sigma_z0, x0, sigma_rotor, k = terms
     if dx < x0:
         up = dx / x0
-        sigma_rotor = 0.501 * diameter * math.sqrt(ct / 2.0)
         sigma_y = (1.0 - up) * sigma_rotor + up * sigma_y0
         sigma_z = (1.0 - up) * sigma_rotor + up * sigma_z0
     else:
-        k = ka * ti + kb
         sigma_y = k * (dx - x0) + sigma_y0
         sigma_z = k * (dx - x0) + sigma_z0
     r2 = dy * dy / (2.0 * sigma_y * sigma_y) + dz * dz / (2.0 * sigma_z * sigma_z)

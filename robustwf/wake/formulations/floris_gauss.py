@@ -36,8 +36,11 @@ def _thrust(ct, yaw_deg):
 
 @numba.njit(cache=True, inline="always")
 def _source(prm, yaw_deg, ct, ti, diameter):
-    """Nothing is shared: FLORIS computes x0 and k inside its deficit and deflection."""
-    return ()
+    """The deficit's per-source terms (:func:`~robustwf.wake.deficit.floris_source_terms`),
+    computed once per source instead of at every rotor point (FLORIS computes them inside its
+    deficit; the same arithmetic, so the same bits)."""
+    return _d.floris_source_terms(diameter, yaw_deg, ct, ti, prm[_ALPHA], prm[_BETA], prm[_KA],
+                                  prm[_KB])
 
 
 @numba.njit(cache=True, inline="always")
@@ -49,9 +52,11 @@ def _deflection(prm, src, dx, yaw_deg, ct, ti, diameter):
 
 @numba.njit(cache=True, inline="always")
 def _deficit(prm, src, dx, dy, dz, yaw_deg, ct, ti, diameter):
-    """Velocity deficit [-] (:func:`~robustwf.wake.deficit.deficit_floris`)."""
-    return _d.deficit_floris(dx, dy, dz, yaw_deg, ct, ti, diameter, prm[_ALPHA], prm[_BETA],
-                             prm[_KA], prm[_KB])
+    """Velocity deficit [-] (:func:`~robustwf.wake.deficit.deficit_floris`, from the source's
+    terms)."""
+    if dx <= 0.1:
+        return 0.0
+    return _d.floris_deficit_from_terms(dx, dy, dz, ct, src, diameter)
 
 
 @numba.njit(cache=True, inline="always")
