@@ -342,15 +342,8 @@ def bench_codec(n_turbines: int) -> dict:
     }
 
 
-class _Following:
+class _Following(FreshController):
     """New set-points every step (as the closed-loop controllers), run in the worker thread."""
-
-    def __init__(self, n_turbines: int):
-        self.n = n_turbines
-        self._pitch = np.zeros(n_turbines)
-
-    def initial_setpoints(self) -> Setpoints:
-        return Setpoints.uniform(self.n)
 
     def update(self, time_s: float, measurements: Any) -> Setpoints:
         power = measurements.generator_power_W

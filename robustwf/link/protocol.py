@@ -27,6 +27,7 @@ ROSCO link gives the same reading, so a controller reads both wires alike.
 from __future__ import annotations
 
 import enum
+import functools
 import keyword
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -409,30 +410,20 @@ def _decode_slowly(raw: bytes, lay: FieldLayout, n_t: int) -> tuple[float, np.nd
     return float(numbers[0]), numbers[1:].reshape(n_t, lay.n_inputs)
 
 
-_PARSER: Any = None
-
-
+@functools.cache
 def _parse_numbers() -> Any:
     """The compiled number parser (:mod:`robustwf.link._fastparse`), loaded on first use."""
-    global _PARSER
-    if _PARSER is None:
-        from robustwf.link._fastparse import parse_numbers
+    from robustwf.link._fastparse import parse_numbers
 
-        _PARSER = parse_numbers
-    return _PARSER
+    return parse_numbers
 
 
-_FORMATTER: Any = None
-
-
+@functools.cache
 def _format_fixed6() -> Any:
     """The compiled reply formatter (:mod:`robustwf.link._fastformat`), loaded on first use."""
-    global _FORMATTER
-    if _FORMATTER is None:
-        from robustwf.link._fastformat import format_fixed6
+    from robustwf.link._fastformat import format_fixed6
 
-        _FORMATTER = format_fixed6
-    return _FORMATTER
+    return format_fixed6
 
 
 def warm_up() -> None:
