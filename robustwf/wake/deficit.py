@@ -225,9 +225,31 @@ def deficit_floris(dx, dy, dz, yaw_deg, ct, ti, diameter, alpha, beta, ka, kb):
 
 @numba.njit(cache=True, inline="always")
 def floris_source_terms(diameter, yaw_deg, ct, ti, alpha, beta, ka, kb):
-    """The source's part of :func:`deficit_floris`, the same at every point of its wake:
-    ``(cos(gamma), sigma_y0 [m], sigma_z0 [m], x0 [m], the rotor width 0.501 D sqrt(Ct/2) [m],
-    k [-])``; the wake sweeps compute it once per source (``floris-gauss``'s ``source`` piece)."""
+    """The source's part of :func:`deficit_floris`, the same at every point of its wake.
+
+    The wake sweeps compute it once per source (``floris-gauss``'s ``source`` piece).
+
+    Parameters
+    ----------
+    diameter
+        Rotor diameter D [m].
+    yaw_deg
+        Yaw misalignment gamma of the source [deg].
+    ct
+        Projected thrust coefficient of the source [-].
+    ti
+        Turbulence intensity at the source [-].
+    alpha, beta
+        Near-wake parameters [-].
+    ka, kb
+        Wake expansion ``k = ka I + kb`` [-].
+
+    Returns
+    -------
+    tuple
+        ``(cos(gamma) [-], sigma_y0 [m], sigma_z0 [m], x0 [m], the rotor width
+        0.501 D sqrt(Ct/2) [m], k [-])``.
+    """
     cg = math.cos(math.radians(yaw_deg))
     s = math.sqrt(1.0 - ct)
     sigma_z0 = diameter * 0.5 * math.sqrt(ct / (2.0 * (1.0 - s)) / (1.0 + s))
@@ -238,8 +260,22 @@ def floris_source_terms(diameter, yaw_deg, ct, ti, alpha, beta, ka, kb):
 
 @numba.njit(cache=True, inline="always")
 def floris_deficit_from_terms(dx, dy, dz, ct, terms, diameter):
-    """:func:`deficit_floris` at ``dx > 0.1`` m from its source's
-    :func:`floris_source_terms` (the same arithmetic, so the same bits)."""
+    """:func:`deficit_floris` at ``dx > 0.1`` m from its source's :func:`floris_source_terms`
+    (the same arithmetic, so the same bits).
+
+    Parameters
+    ----------
+    dx
+        Distance downstream of the source [m], above 0.1.
+    dy, dz
+        Lateral and vertical offsets from the deflected wake centre [m].
+    ct
+        Projected thrust coefficient of the source [-].
+    terms
+        The source's :func:`floris_source_terms`.
+    diameter
+        Rotor diameter D [m].
+    """
     cg, sigma_y0, sigma_z0, x0, sigma_rotor, k = terms
     if dx < x0:
         up = dx / x0
