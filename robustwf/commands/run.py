@@ -352,7 +352,7 @@ def _figures(case, runs, names, emulator, out: Path, physics=None) -> dict[str, 
         figures[f"{n}_timeseries"] = str(
             plot_closed_loop(runs[n], out / f"{n}_timeseries.png", greedy)
         )
-    show = names[-1]
+    show = "robust" if "robust" in names else names[-1]  # the paper's flow figure
     ds = runs[show].plant.sel(time=slice(900.0, 1200.0))
     if physics is not None and ds.sizes.get("time", 0) > 0:
         inflow = Inflow(
