@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robustwf.errors import ConfigError, InputError, check_bounds
-from robustwf.solver import Controls, evaluate
+from robustwf.solver import Controls, FarmEvaluator, evaluate
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -340,6 +340,7 @@ class PowerModel:
         self.case = case
         self.yaw_frame = yaw_frame
         self.n_evaluations = 0
+        self._evaluator: FarmEvaluator | None = None
 
     @property
     def n_turbines(self) -> int:
@@ -359,9 +360,18 @@ class PowerModel:
         states = np.atleast_2d(np.asarray(states_s3, dtype=float))
         if states.ndim != 2 or states.shape[1] != 3:
             raise InputError("states_s3", "an (S, 3) array of [U, I, phi]", states.shape)
+        self.n_evaluations += 1
+        if self.yaw_frame == "wind":
+            # the farm set up once (the estimators call this every step or fit iteration)
+            if self._evaluator is None:
+                ref = self.case.inflow
+                self._evaluator = FarmEvaluator(
+                    self.case.farm, self.case.model, air_density=ref.air_density,
+                    shear_exponent=ref.shear_exponent, reference_height=ref.reference_height)
+            return self._evaluator.solve(states[:, 0], states[:, 2], states[:, 1], yaw,
+                                         pitch).power
         inflow = dataclasses.replace(self.case.inflow, wind_speed=states[:, 0],
                                      turbulence_intensity=states[:, 1],
                                      wind_direction=states[:, 2])
         controls = Controls(yaw=yaw, pitch=pitch, yaw_frame=self.yaw_frame)
-        self.n_evaluations += 1
         return evaluate(self.case.farm, inflow, controls, self.case.model).power

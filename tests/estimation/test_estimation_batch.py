@@ -71,13 +71,13 @@ def test_bounds_of_the_case_are_respected(case):
 
 def test_jacobian_is_one_batched_evaluate_call(case, monkeypatch):
     calls = []
-    evaluate = base.evaluate
+    solve = base.FarmEvaluator.solve
 
-    def counting(farm, inflow, controls, model):
-        calls.append(np.size(inflow.wind_speed))
-        return evaluate(farm, inflow, controls, model)
+    def counting(self, wind_speed, *args, **kwargs):
+        calls.append(np.size(wind_speed))
+        return solve(self, wind_speed, *args, **kwargs)
 
-    monkeypatch.setattr(base, "evaluate", counting)
+    monkeypatch.setattr(base.FarmEvaluator, "solve", counting)
     rng = np.random.default_rng(54)
     ds = _series(case, rng, n=40)
     est = BatchEstimator(case, refit_interval_s=math.inf)
