@@ -24,6 +24,7 @@ from robustwf.wake.params import WakeParams
 __all__ = ["Case", "load_case", "build_model", "load_params_file", "with_params_file"]
 
 _TOP_KEYS = {
+    "base",
     "name",
     "farm",
     "turbine",
@@ -202,20 +203,21 @@ def build_model(spec: Any, where: Path | None = None) -> WakeModel:
     return get_model(name, params)
 
 
-def load_case(source: str | Path | dict) -> Case:
-    """Load a case by shipped name, YAML path or mapping.
+#: sections a derived case replaces whole; the others it merges key by key over its base's
+_WHOLE_SECTIONS = ("name", "farm", "turbine", "model")
 
-    Parameters
-    ----------
-    source
-        A shipped case name (``"acc2019"``), the path of a case YAML file, or its content as a
-        mapping.
-    """
+
+def _case_mapping(source: str | Path | dict, where: Path | None, seen: tuple[str, ...]
+                  ) -> tuple[dict, Path | None, Path | None]:
+    """The case's mapping with its ``base`` resolved, its file, and the file its ``model``
+    section comes from (relative parameter files resolve against it)."""
     path: Path | None = None
     if isinstance(source, dict):
-        data = source
+        data = dict(source)
     else:
         path = Path(source)
+        if where is not None and not path.is_absolute() and (where.parent / path).exists():
+            path = where.parent / path
         if not path.exists():
             shipped = data_path(f"cases/{source}.yaml")
             if not shipped.exists():
@@ -226,6 +228,40 @@ def load_case(source: str | Path | dict) -> Case:
         data = read_yaml(path, "case")
     if not isinstance(data, dict):
         raise ConfigError("case", "a mapping", type(data).__name__)
+    base = data.pop("base", None)
+    if base is None:
+        return data, path, path
+    key = str(base)
+    if key in seen:
+        raise ConfigError("case.base", "a chain of bases without a cycle", " -> ".join(
+            (*seen, key)))
+    merged, base_path, model_where = _case_mapping(base, path, (*seen, key))
+    for section, value in data.items():
+        old = merged.get(section)
+        if section not in _WHOLE_SECTIONS and isinstance(old, dict) and isinstance(value, dict):
+            merged[section] = {**old, **value}
+        else:
+            merged[section] = value
+    if "model" in data:
+        model_where = path
+    return merged, path, model_where
+
+
+def load_case(source: str | Path | dict) -> Case:
+    """Load a case by shipped name, YAML path or mapping.
+
+    A case may name a ``base`` case (a shipped name or a path, relative to its own file): it
+    is the base with this case's sections over it; ``name``, ``farm``, ``turbine`` and ``model``
+    replace the base's whole, the other sections (``inflow``, ``controller``, ``plant``,
+    ``estimator``, ...) key by key.
+
+    Parameters
+    ----------
+    source
+        A shipped case name (``"acc2019"``), the path of a case YAML file, or its content as a
+        mapping.
+    """
+    data, path, model_where = _case_mapping(source, None, ())
     unknown = set(data) - _TOP_KEYS
     if unknown:
         raise ConfigError("case", f"keys among {sorted(_TOP_KEYS)}", sorted(unknown))
@@ -263,7 +299,7 @@ def load_case(source: str | Path | dict) -> Case:
     return Case(
         name=str(data.get("name", "case")),
         farm=farm,
-        model=build_model(data.get("model"), path),
+        model=build_model(data.get("model"), model_where),
         inflow=inflow,
         sections=sections,
     )

@@ -568,7 +568,12 @@ class WindFarmController:
         self._last_t = t
         control_step = t + 1e-9 >= self._next_update and self.settings.variant != "greedy"
         if self._estimator is not None:
-            readings = self._wind_direction_readings(measurements) if control_step else None
+            if control_step:
+                readings = self._wind_direction_readings(measurements)
+            elif getattr(self._estimator, "wants_direction_series", False):
+                readings = self._measured_readings(measurements)
+            else:
+                readings = None
             self._estimator.update(
                 t,
                 measurements.generator_power_W,
@@ -609,6 +614,14 @@ class WindFarmController:
             source = "synthetic"
         self._readings = (readings, source)
         return readings
+
+    def _measured_readings(self, measurements: Measurements) -> np.ndarray | None:
+        """The readings the measurements carry between updates (for an estimator that reads
+        every sample's), or ``None`` (synthetic readings exist only at an update)."""
+        if (self.settings.direction_readings == "synthetic"
+                or DIRECTION_READING_FIELD not in measurements.layout.inputs):
+            return None
+        return np.array(measurements.fields[DIRECTION_READING_FIELD], dtype=float)
 
     def _readings_used(self) -> dict[str, Any]:
         """The :class:`UpdateRecord` fields of the readings the estimator got at this update."""

@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from robustwf.cases import build_model, load_case
+from robustwf.datafiles import data_path
 from robustwf.errors import ConfigError, InputError
 from robustwf.farm import Farm, load_windio_farm
 from robustwf.solver import evaluate
@@ -207,3 +208,35 @@ def test_farm_grid_numbering():
     # numbered column by column: the first column (x = 0) holds turbines 0, 1, 2
     np.testing.assert_array_equal(farm.x, [0.0, 0.0, 0.0, 630.0, 630.0, 630.0])
     np.testing.assert_array_equal(farm.y, [0.0, 380.0, 760.0, 0.0, 380.0, 760.0])
+
+
+def test_a_case_with_a_base_is_the_base_with_its_sections_over_it(tmp_path):
+    params = tmp_path / "p.yaml"
+    params.write_text((data_path("cases") / "acc2019_emulator_gch_params.yaml").read_text())
+    derived = tmp_path / "derived.yaml"
+    derived.write_text(
+        "base: acc2019\nname: derived\nmodel: {name: floris-gch, params: {file: p.yaml}}\n"
+        "inflow: {shear_exponent: 0.1}\ncontroller: {robust_points: 7}\n")
+    base, case = load_case("acc2019"), load_case(derived)
+    assert case.name == "derived" and case.model.name == "floris-gch"
+    assert case.model.params.ka == pytest.approx(0.281, abs=0.01)
+    assert case.inflow.shear_exponent == 0.1
+    assert case.inflow.wind_speed == base.inflow.wind_speed  # merged key by key
+    assert case.sections["controller"]["robust_points"] == 7
+    assert case.sections["controller"]["estimator_weights"] == (
+        base.sections["controller"]["estimator_weights"])
+    np.testing.assert_array_equal(case.farm.x, base.farm.x)
+    # a base of a base, and a cycle refused naming the chain
+    (tmp_path / "second.yaml").write_text("base: derived.yaml\nname: second\n")
+    assert load_case(tmp_path / "second.yaml").model.name == "floris-gch"
+    (tmp_path / "a.yaml").write_text("base: b.yaml\n")
+    (tmp_path / "b.yaml").write_text("base: a.yaml\n")
+    with pytest.raises(ConfigError, match="case.base"):
+        load_case(tmp_path / "a.yaml")
+
+
+def test_the_shipped_plant_calibrated_case():
+    case = load_case("acc2019_plant_calibrated")
+    assert case.model.name == "floris-gch"
+    assert case.sections["estimator"]["batch"]["inflow"] == "advected"
+    np.testing.assert_array_equal(case.farm.x, load_case("acc2019").farm.x)

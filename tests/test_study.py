@@ -424,3 +424,14 @@ def test_failed_cases_lists_each_failure_with_its_coordinates(client, tmp_path):
     assert text.count("\n- `") == 3  # the three cases of wind speed -1 m/s
     assert "wind_speed=-1.0" in text and "wind_speed=8.0" not in text
     assert failed_cases(r.dataset.isel(wind_speed=[0])) == ""
+
+
+def test_a_study_that_takes_a_case_runs_it_and_the_others_refuse_one():
+    from robustwf.studies import get_study
+
+    study = get_study("benchmark", "tiny", case="acc2019_plant_calibrated")
+    assert study.settings["case"] == "acc2019_plant_calibrated"
+    assert get_study("benchmark", "tiny").settings["case"] == "acc2019"
+    with pytest.raises(InputError, match="case") as err:
+        get_study("sigma-sweep", "tiny", case="acc2019_plant_calibrated")
+    assert "benchmark" in str(err.value)

@@ -39,6 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", nargs="?", choices=sorted(STUDIES), help="the study")
     p.add_argument("--size", choices=SIZES, default="tiny", help="grid size (default tiny)")
     p.add_argument("--out", type=Path, help="output folder (default out/studies/NAME-SIZE)")
+    p.add_argument("--case", help="case name or YAML file of a study that takes one "
+                                  "(benchmark; default its own, acc2019)")
     p.add_argument("--scheduler",
                    help="scheduler address (tcp://HOST:8786) or scheduler file (JSON); default: "
                         "a LocalCluster on this machine")
@@ -82,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     named = run_named(args.name, args.size, out, scheduler=args.scheduler,
                       progress=not (args.quiet or args.json), make_figures=not args.no_figures,
                       retry_failed=not args.no_retry_failed, n_workers=args.workers,
-                      threads_per_worker=args.threads)
+                      threads_per_worker=args.threads, case=args.case)
     r = named.result
     if args.json:
         print_json({"study": args.name, "size": args.size, "n_cases": r.n_cases,

@@ -22,8 +22,10 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from robustwf.conventions import yaw_from_heading
 from robustwf.errors import ConfigError, InputError, check_bounds
 from robustwf.solver import Controls, FarmEvaluator, evaluate
+from robustwf.wake.rotor_grids import rotor_grid_from_spec
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -332,15 +334,30 @@ class PowerModel:
         ``"wind"``: yaw is the misalignment relative to the wind [deg] (FLORIS sign), the same
         for every candidate direction; ``"heading"``: yaw is the nacelle heading [deg, compass],
         so each candidate direction implies its own misalignment.
+    rotor_grid
+        The rotor grid (:mod:`robustwf.wake.rotor_grids`), or a spec of
+        :func:`~robustwf.wake.rotor_grids.rotor_grid_from_spec`; ``None``: the solver's default.
     """
 
-    def __init__(self, case: Case, yaw_frame: str = "wind"):
+    def __init__(self, case: Case, yaw_frame: str = "wind", rotor_grid: Any = None):
         if yaw_frame not in ("wind", "heading"):
             raise InputError("yaw_frame", "'wind' or 'heading'", yaw_frame)
         self.case = case
         self.yaw_frame = yaw_frame
+        self.rotor_grid = (rotor_grid_from_spec(rotor_grid) if isinstance(rotor_grid, str)
+                           else rotor_grid)
         self.n_evaluations = 0
         self._evaluator: FarmEvaluator | None = None
+
+    def _farm_evaluator(self) -> FarmEvaluator:
+        """The farm, model, grid and tables set up once (the estimators call the model every
+        step or fit iteration)."""
+        if self._evaluator is None:
+            ref = self.case.inflow
+            self._evaluator = FarmEvaluator(
+                self.case.farm, self.case.model, self.rotor_grid, air_density=ref.air_density,
+                shear_exponent=ref.shear_exponent, reference_height=ref.reference_height)
+        return self._evaluator
 
     @property
     def n_turbines(self) -> int:
@@ -362,16 +379,55 @@ class PowerModel:
             raise InputError("states_s3", "an (S, 3) array of [U, I, phi]", states.shape)
         self.n_evaluations += 1
         if self.yaw_frame == "wind":
-            # the farm set up once (the estimators call this every step or fit iteration)
-            if self._evaluator is None:
-                ref = self.case.inflow
-                self._evaluator = FarmEvaluator(
-                    self.case.farm, self.case.model, air_density=ref.air_density,
-                    shear_exponent=ref.shear_exponent, reference_height=ref.reference_height)
-            return self._evaluator.solve(states[:, 0], states[:, 2], states[:, 1], yaw,
-                                         pitch).power
+            return self._farm_evaluator().solve(states[:, 0], states[:, 2], states[:, 1], yaw,
+                                                pitch).power
         inflow = dataclasses.replace(self.case.inflow, wind_speed=states[:, 0],
                                      turbulence_intensity=states[:, 1],
                                      wind_direction=states[:, 2])
         controls = Controls(yaw=yaw, pitch=pitch, yaw_frame=self.yaw_frame)
-        return evaluate(self.case.farm, inflow, controls, self.case.model).power
+        return evaluate(self.case.farm, inflow, controls, self.case.model, self.rotor_grid).power
+
+    def local_powers(self, wind_speed_s: ArrayLike, turbulence_intensity_s: ArrayLike,
+                     direction_st: ArrayLike, speed_ratio_t: ArrayLike, heading_st: ArrayLike,
+                     pitch_st: ArrayLike = 0.0) -> np.ndarray:
+        """Turbine powers [W], (S, T), each turbine under its own inflow.
+
+        Turbine j of state s is evaluated in the farm under the uniform inflow it sees: speed
+        ``wind_speed_s[s] * speed_ratio_t[j]``, direction ``direction_st[s, j]``, the state's
+        turbulence intensity, every nacelle at ``heading_st[s]`` (so the direction implies each
+        rotor's misalignment); only turbine j and those upstream of it are solved.
+
+        Parameters
+        ----------
+        wind_speed_s, turbulence_intensity_s
+            The states' speed [m/s] and turbulence intensity [-], (S,).
+        direction_st
+            Each turbine's wind direction [deg], (S, T).
+        speed_ratio_t
+            Each turbine's speed relative to ``wind_speed_s`` [-], (T,).
+        heading_st
+            Nacelle headings [deg, compass], (S, T), or (S, T, T) with row j the headings
+            turbine j's power answers to (:func:`~robustwf.estimation.advection.
+            delayed_setpoints`).
+        pitch_st
+            Pitch [deg], as ``heading_st`` or broadcastable.
+        """
+        d = np.atleast_2d(np.asarray(direction_st, dtype=float))
+        n_s, n_t = d.shape
+        if n_t != self.n_turbines:
+            raise InputError("direction_st", f"(S, {self.n_turbines}) directions", d.shape)
+        self.n_evaluations += 1
+        u = (np.asarray(wind_speed_s, dtype=float).reshape(n_s, 1)
+             * np.asarray(speed_ratio_t, dtype=float).reshape(1, n_t)).reshape(-1)
+        ti = np.repeat(np.asarray(turbulence_intensity_s, dtype=float).reshape(n_s), n_t)
+        def per_target(values: ArrayLike) -> np.ndarray:
+            arr = np.asarray(values, dtype=float)
+            if arr.ndim < 3:
+                arr = np.broadcast_to(arr, (n_s, n_t))[:, None, :]
+            return np.broadcast_to(arr, (n_s, n_t, n_t)).reshape(n_s * n_t, n_t)
+
+        yaw = yaw_from_heading(per_target(heading_st), d.reshape(-1, 1))
+        pitch = per_target(pitch_st)
+        targets = np.tile(np.arange(n_t), n_s)
+        p = self._farm_evaluator().solve(u, d.reshape(-1), ti, yaw, pitch, targets=targets).power
+        return p.reshape(n_s, n_t, n_t)[:, np.arange(n_t), np.arange(n_t)]

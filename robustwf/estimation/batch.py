@@ -28,8 +28,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robustwf.conventions import wrap_360
+from robustwf.conventions import heading_from_yaw, wrap_360, yaw_from_heading
 from robustwf.errors import InputError
+from robustwf.estimation.advection import (
+    advected_directions,
+    advected_speed_ratios,
+    advection_lags_s,
+    delayed_setpoints,
+    front_row,
+    wake_delays_s,
+    window_mean_std,
+)
 from robustwf.estimation.base import (
     Measurement,
     MeasurementWindow,
@@ -98,12 +107,28 @@ class BatchEstimator:
                                   else s.direction_std_deg)
         self.prior_direction_deg = (case.wind_direction if s.prior_direction_deg is None
                                     else s.prior_direction_deg)
-        self.power_model = PowerModel(case, s.yaw_frame)
+        self.power_model = PowerModel(case, s.yaw_frame, s.rotor_grid)
+        self.advected = s.inflow == "advected"
+        #: the history an ``"advected"`` fit reads: the window and the farm's longest wake
+        #: delay at the lowest speed bound [s]
+        self.history_s = None
+        if self.advected:
+            x, y = case.farm.x, case.farm.y
+            extent = float(np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :]).max())
+            self.history_s = self.window_s + extent / (
+                self.wind_speed_bounds[0] * min(s.wake_convection_factor, 1.0))
         self.reset()
+
+    @property
+    def wants_direction_series(self) -> bool:
+        """Whether the fit reads every sample's direction readings (``inflow="advected"``);
+        the paper's fit reads those of the update."""
+        return self.advected
 
     def reset(self) -> None:
         """Forget every measurement and the history."""
         self.window = MeasurementWindow(self.window_s, self.window_samples)
+        self._buffer = MeasurementWindow(self.history_s) if self.advected else None
         self._recorder = HistoryRecorder(self.name)
         self.time_s_: float | None = None
         self._last_fit_time: float | None = None
@@ -172,6 +197,8 @@ class BatchEstimator:
             raise InputError("time_s", f"a time >= the previous one ({self.time_s_} s)", m.time_s)
         self.time_s_ = m.time_s
         self.window.append(m)
+        if self._buffer is not None:
+            self._buffer.append(m)
         self._stale = True
         interval = self.settings.refit_interval_s
         due = (self._last_fit_time is None
@@ -195,6 +222,8 @@ class BatchEstimator:
         samples = list(self.window)
         if not samples:
             raise InputError("window", "at least one measurement (call update first)", 0)
+        if self.advected:
+            return self._fit_advected(start)
         n_t = self.case.n_turbines
         powers = np.array([s.powers_W if usable_powers(s.powers_W) else np.full(n_t, np.nan)
                            for s in samples])
@@ -298,6 +327,188 @@ class BatchEstimator:
         self._stale = False
         return self._last
 
+    def _fit_advected(self, start: float) -> Estimate:
+        """The ``inflow="advected"`` fit (see :class:`~robustwf.estimation.settings.
+        BatchSettings`): each turbine's window inflow from the history, then ``[I, U]`` (and
+        with ``fit_direction`` a farm-wide direction offset) fitted to the window-mean powers."""
+        from scipy.optimize import least_squares
+
+        st, case, n_t = self.settings, self.case, self.case.n_turbines
+        history = list(self._buffer)
+        times = np.array([m.time_s for m in history])
+        powers = np.array([m.powers_W if usable_powers(m.powers_W) else np.full(n_t, np.nan)
+                           for m in history])
+        readings = np.array([np.full(n_t, np.nan) if m.wind_directions_deg is None
+                             else m.wind_directions_deg for m in history])
+        nominal = float(self.prior_direction_deg)
+        yaw = np.array([m.yaw_deg for m in history])
+        heading = yaw if st.yaw_frame == "heading" else heading_from_yaw(yaw, nominal)
+        pitch = np.array([m.pitch_deg for m in history])
+        window = times > times[-1] - self.window_s * (1.0 - 1e-12)
+
+        valid = np.isfinite(powers[window])
+        n_valid = np.count_nonzero(valid, axis=0)
+        used = n_valid > 0
+        if not np.any(used):
+            raise InputError("powers_W", "at least one finite, positive power in the window",
+                             powers[window])
+        mean_power = np.where(used, np.nansum(powers[window], axis=0) / np.maximum(n_valid, 1),
+                              np.nan)
+
+        farm = case.farm
+        measured = np.isfinite(readings)
+        centre = float(circular_mean(readings[measured])) if np.any(measured) else nominal
+        lags = advection_lags_s(farm.x, farm.y, centre, float(self._guess[1]))
+        front = front_row(farm.x, farm.y, centre, farm.turbine.rotor_diameter)
+        if np.any(measured):
+            direction_t = advected_directions(times, readings, lags, self.window_s)
+            sigma_t = np.broadcast_to(np.asarray(self.direction_std_deg, dtype=float), (n_t,))
+            readers = np.any(measured, axis=0)
+            direction_std = window_mean_std(float(np.mean(sigma_t[readers])),
+                                            st.direction_error_tau_s, self.window_s) / np.sqrt(
+                                                np.count_nonzero(readers))
+            source = "advected readings"
+        else:
+            direction_t = np.full(n_t, nominal)
+            direction_std, source = st.prior_direction_std_deg, "prior"
+        ratio_t = advected_speed_ratios(times, powers, yaw_from_heading(heading, centre), lags,
+                                        front, self.window_s, farm.turbine.cosine_loss_exponent)
+        ratio_t = np.where(np.isfinite(ratio_t), ratio_t, 1.0)
+
+        delays = wake_delays_s(farm.x, farm.y, centre, float(self._guess[1]),
+                               st.wake_convection_factor)
+        in_force = np.concatenate([delayed_setpoints(times, heading, delays, window),
+                                   delayed_setpoints(times, pitch, delays, window)], axis=2)
+        unique, inverse = np.unique(in_force.reshape(in_force.shape[0], -1), axis=0,
+                                    return_inverse=True)
+        inverse = np.asarray(inverse).reshape(-1)
+        counts = np.zeros((unique.shape[0], n_t))
+        np.add.at(counts, inverse, valid.astype(float))
+        share = counts / np.maximum(n_valid, 1)[None, :]
+        unique = unique.reshape(-1, n_t, 2 * n_t)
+        heading_k, pitch_k = unique[:, :, :n_t], unique[:, :, n_t:]
+        n_k = unique.shape[0]
+        model = self.power_model
+        before = model.n_evaluations
+
+        def predict(rows: np.ndarray) -> np.ndarray:
+            """Window-mean powers [W], (S, T), of rows [I, U, offset [deg]]."""
+            n_s = rows.shape[0]
+            d = np.repeat(direction_t[None, :] + rows[:, 2:3], n_k, axis=0)
+            p = model.local_powers(np.repeat(rows[:, 1], n_k), np.repeat(rows[:, 0], n_k), d,
+                                   ratio_t, np.tile(heading_k, (n_s, 1, 1)),
+                                   np.tile(pitch_k, (n_s, 1, 1)))
+            return np.einsum("skt,kt->st", p.reshape(n_s, n_k, n_t), share)
+
+        if st.power_std_W is not None:
+            scale = st.power_std_W / np.sqrt(np.maximum(n_valid, 1))
+            s2, sigma_source = 1.0, "power_std_W"
+        elif st.fit_direction:
+            scale = np.full(n_t, _window_mean_error(times[window], powers[window], used))
+            s2, sigma_source = 1.0, "block means"
+        else:
+            scale, s2, sigma_source = np.full(n_t, 1.0e6), None, "residuals"
+        sqrt_w = np.sqrt(self.weights) / scale
+        n_par = 3 if st.fit_direction else 2
+        lower = np.array([self.ti_bounds[0], self.wind_speed_bounds[0], -5.0 * direction_std])
+        upper = np.array([self.ti_bounds[1], self.wind_speed_bounds[1], 5.0 * direction_std])
+        steps = np.append(st.relative_step * (upper[:2] - lower[:2]), st.direction_step_deg)
+
+        def full(p: np.ndarray) -> np.ndarray:
+            return np.append(p, 0.0) if p.size == 2 else p
+
+        # Gaussian priors as extra residual rows: the direction offset's (the readings), and
+        # with ti_drift_std the previous fit's I carried over its random walk
+        prior_rows, prior_centre = [], []
+        if n_par == 3:
+            prior_rows.append(np.array([0.0, 0.0, 1.0 / direction_std]))
+            prior_centre.append(0.0)
+        last = self._last
+        if (st.ti_drift_std is not None and last.diagnostics.get("fitted")
+                and last.diagnostics.get("window_span_s", 0.0) >= 0.99 * self.window_s):
+            elapsed = max(history[-1].time_s - float(last.time_s), 0.0)
+            ti_std = np.sqrt(max(float(last.covariance[1, 1]), 0.0)
+                             + st.ti_drift_std**2 * elapsed / 3600.0)
+            if ti_std > 0:
+                prior_rows.append(np.array([1.0 / ti_std, 0.0, 0.0]))
+                prior_centre.append(float(last.turbulence_intensity) / ti_std)
+        prior_jac = np.array(prior_rows).reshape(-1, 3)
+        prior_centre = np.array(prior_centre)
+
+        def residuals(p: np.ndarray) -> np.ndarray:
+            r = (sqrt_w * (mean_power - predict(full(p)[None, :])[0]))[used]
+            return np.concatenate([r, prior_jac @ full(p) - prior_centre])
+
+        def jacobian(p: np.ndarray, n: int = n_par) -> np.ndarray:
+            q = full(p)
+            h = np.where(q + steps <= upper, 1.0, -1.0) * steps
+            pred = predict(np.vstack([q, q + np.diag(h)]))
+            jac = (-(pred[1:] - pred[0]) / h[:, None] * sqrt_w).T[used]
+            return np.vstack([jac, prior_jac])[:, :n]
+
+        best = None
+        offsets = (0.0, -1.5 * direction_std, 1.5 * direction_std) if n_par == 3 else (0.0,)
+        for offset in offsets:
+            x0 = np.clip(np.append(self._guess, offset)[:n_par], lower[:n_par], upper[:n_par])
+            sol = least_squares(residuals, x0, jac=jacobian, bounds=(lower[:n_par],
+                                                                      upper[:n_par]),
+                                x_scale=(upper - lower)[:n_par], method="trf",
+                                max_nfev=st.max_nfev)
+            if best is None or sol.cost < best.cost:
+                best = sol
+        sol = best
+        x = full(sol.x)
+        jac3 = jacobian(x, 3)[: int(np.count_nonzero(used))]  # the data rows
+        m_used = int(np.count_nonzero(used))
+        if s2 is None:
+            dof = m_used - 2
+            s2 = 2.0 * sol.cost / dof if dof > 0 else (1.0e5 / 1.0e6) ** 2
+            if dof <= 0:
+                sigma_source = "assumed 1e5 W"
+        if n_par == 3:
+            cov_ipd = s2 * np.linalg.pinv(jacobian(x, 3).T @ jacobian(x, 3))
+        else:
+            jac, jac_phi = jac3[:, :2], jac3[:, 2]
+            normal_inv = np.linalg.pinv(jac.T @ jac)
+            sensitivity = np.zeros(2)
+            if st.propagate_direction_uncertainty:
+                sensitivity = -normal_inv @ jac.T @ jac_phi
+                sensitivity[np.asarray(sol.active_mask) != 0] = 0.0
+            cov_ipd = np.zeros((3, 3))
+            cov_ipd[:2, :2] = s2 * normal_inv + np.outer(sensitivity, sensitivity) * (
+                direction_std**2)
+            cov_ipd[:2, 2] = cov_ipd[2, :2] = sensitivity * direction_std**2
+            cov_ipd[2, 2] = direction_std**2
+        order = [1, 0, 2]
+        cov = cov_ipd[np.ix_(order, order)]
+        cov = 0.5 * (cov + cov.T)
+        direction = float(circular_mean(direction_t[front] + x[2]))
+        self._guess = x[:2].copy()
+        residual_full = np.full(n_t, np.nan)
+        residual_full[used] = mean_power[used] - predict(x[None, :])[0][used]
+        diagnostics = {
+            "iterations": int(sol.nfev), "njev": int(sol.njev) if sol.njev is not None else 0,
+            "status": int(sol.status), "message": str(sol.message), "success": bool(sol.success),
+            "cost": float(sol.cost), "active_mask": np.asarray(sol.active_mask, dtype=float),
+            "residuals_W": residual_full, "n_used": m_used, "n_rejected": 0,
+            "n_samples": int(np.count_nonzero(window)), "n_setpoints": n_k,
+            "window_span_s": float(times[-1] - times[window][0] + (
+                times[-1] - times[-2] if times.size > 1 else 0.0)),
+            "sigma_source": sigma_source, "nis": np.nan,
+            "n_evaluations": model.n_evaluations - before, "fitted": True,
+            "direction_source": source, "direction_offset_deg": float(x[2]),
+            "direction_std_deg": float(direction_std), "advection_lags_s": lags,
+            "speed_ratios": ratio_t, "turbine_directions_deg": direction_t + x[2],
+        }
+        reason = at_bound_reason(x[1::-1], np.sqrt(np.diag(cov[:2, :2])),
+                                 self.wind_speed_bounds, self.ti_bounds)
+        self._last = Estimate(x[1], x[0], direction, cov, diagnostics,
+                              _time.perf_counter() - start, history[-1].time_s, self.name,
+                              "at-bound" if reason else "ok", reason)
+        self._last_fit_time = history[-1].time_s
+        self._stale = False
+        return self._last
+
     def _jacobians(self, p: np.ndarray, steps: np.ndarray, upper: np.ndarray, direction: float,
                    predict: Any, sqrt_w: np.ndarray, used: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -328,3 +539,19 @@ class BatchEstimator:
                     "direction_source": "fused", "direction_rejected": fused.rejected}
         return float(wrap_360(self.prior_direction_deg)), self.settings.prior_direction_std_deg, {
             "direction_source": "prior"}
+
+
+def _window_mean_error(time_s: np.ndarray, powers_kt: np.ndarray, used: np.ndarray,
+                       blocks: int = 5) -> float:
+    """Standard error [W] of a window-mean power: the median over the used turbines of the
+    spread of ``blocks`` consecutive block means, ``std(block means) / sqrt(blocks)``; at least
+    1 kW (a farm at standstill or a one-sample window)."""
+    edges = np.linspace(time_s[0], time_s[-1], blocks + 1)
+    which = np.clip(np.searchsorted(edges, time_s, side="right") - 1, 0, blocks - 1)
+    means = np.array([np.nanmean(powers_kt[which == b], axis=0) for b in range(blocks)
+                      if np.any(which == b)])
+    if means.shape[0] < 2:
+        return 1.0e3
+    se = np.nanstd(means, axis=0, ddof=1)[used] / np.sqrt(means.shape[0])
+    se = se[np.isfinite(se)]
+    return float(max(np.median(se), 1.0e3)) if se.size else 1.0e3

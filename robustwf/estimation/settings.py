@@ -27,6 +27,8 @@ __all__ = ["BatchSettings", "UKFSettings", "WindDirectionSettings", "batch_bound
 
 _S = TypeVar("_S", bound="_Settings")
 
+#: what the batch estimator assumes of each turbine's inflow (:class:`BatchSettings` ``inflow``)
+BATCH_INFLOWS = ("uniform", "advected")
 #: the yaw frames :class:`~robustwf.estimation.base.PowerModel` understands
 YAW_FRAMES = ("wind", "heading")
 
@@ -435,6 +437,38 @@ class BatchSettings(_Settings):
         Central finite-difference step for ``d[I, U]/dphi`` [deg], in (0, 5].
     yaw_frame
         ``"wind"`` or ``"heading"`` (see :class:`~robustwf.estimation.base.PowerModel`).
+    inflow
+        ``"uniform"`` (the paper): every turbine sees the fitted speed and the fused direction.
+        ``"advected"``: each turbine sees its own window-mean inflow, estimated by
+        :mod:`robustwf.estimation.advection` (Taylor's hypothesis at the last fitted speed): its
+        speed relative to the front row's (``U`` is fitted for the front row) and its direction
+        from all turbines' readings aligned by their delays; the yaw set-points are taken as
+        relative to ``prior_direction_deg`` (the controller's convention), so each turbine's
+        direction implies its misalignment. Needs a window (``window_s``), and the readings of
+        every sample for the directions (the controller then passes them every step).
+    fit_direction
+        Fit a farm-wide direction offset jointly with ``[I, U]`` (``"advected"`` only), with
+        the readings' direction as its Gaussian prior (std: the fused window mean's, see
+        ``direction_error_tau_s``); the powers' scale is then the window means' standard error,
+        from five block means of the window. Default ``False``.
+    direction_error_tau_s
+        Time scale [s] of each turbine's direction-reading error (an Ornstein-Uhlenbeck
+        process): a window mean of readings then has the std of
+        :func:`~robustwf.estimation.advection.window_mean_std`. ``None`` (default): errors fully
+        correlated over the window (the paper's ``sigma_i``). Used by ``"advected"``.
+    ti_drift_std
+        With it, an ``"advected"`` fit takes the previous fit's turbulence intensity as a
+        Gaussian prior, its variance grown by a random walk of this std per hour [-/sqrt(h)]
+        (the ambient TI changes over hours; the paper's fit forgets every window). Default
+        ``None``: no prior.
+    wake_convection_factor
+        Wake convection speed over the wind speed [-] of an ``"advected"`` fit: each turbine's
+        power answers to the upstream set-points of ``dx / (c U)`` earlier (0.7: the about
+        110 s per 5-D row at 8 m/s of the paper's LES, Doekemeijer et al. 2019).
+    rotor_grid
+        The surrogate's rotor grid, a spec of
+        :func:`~robustwf.wake.rotor_grids.rotor_grid_from_spec` (``"cubature3"``: FLORIS's disc
+        cubature); ``None`` (default): the solver's default grid.
     """
 
     window_s: float | None = None
@@ -454,10 +488,36 @@ class BatchSettings(_Settings):
     propagate_direction_uncertainty: bool = True
     direction_step_deg: float = 0.1
     yaw_frame: str = "wind"
+    inflow: str = "uniform"
+    fit_direction: bool = False
+    direction_error_tau_s: float | None = None
+    ti_drift_std: float | None = None
+    wake_convection_factor: float = 0.7
+    rotor_grid: str | None = None
 
     def __post_init__(self) -> None:
         s = self._set
         window_s, window_samples = check_window(self.window_s, self.window_samples, None)
+        if self.inflow not in BATCH_INFLOWS:
+            raise InputError("inflow", f"one of {BATCH_INFLOWS}", self.inflow)
+        if self.inflow == "advected" and window_samples is not None:
+            raise InputError("window_samples", "None with inflow 'advected' (a duration, "
+                             "window_s, aligns the rows' delays)", window_samples)
+        s("fit_direction", _flag("fit_direction", self.fit_direction))
+        if self.fit_direction and self.inflow != "advected":
+            raise InputError("fit_direction", "False unless inflow is 'advected'",
+                             self.fit_direction)
+        if self.direction_error_tau_s is not None:
+            s("direction_error_tau_s", _number("direction_error_tau_s",
+                                               self.direction_error_tau_s, 0.0))
+        if self.ti_drift_std is not None:
+            s("ti_drift_std", _number("ti_drift_std", self.ti_drift_std, 0.0, "left"))
+        s("wake_convection_factor", _number("wake_convection_factor",
+                                            self.wake_convection_factor, 0.0))
+        if self.rotor_grid is not None:
+            from robustwf.wake.rotor_grids import rotor_grid_from_spec
+
+            rotor_grid_from_spec(self.rotor_grid)
         s("window_s", window_s)
         s("window_samples", window_samples)
         s("weights", _positive_or_none("weights", self.weights))

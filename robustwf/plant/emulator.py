@@ -43,7 +43,6 @@ inflow (a one-to-one comparison, as the paper's identical LES inflows).
 
 from __future__ import annotations
 
-import re
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, ClassVar
@@ -58,6 +57,7 @@ from robustwf.plant.inflow import InflowRealisation
 from robustwf.plant.outputs import plant_time_series, rotor_loads, turbine_outputs, yaw_actuator
 from robustwf.solver import CubatureGrid, FarmEvaluator, PolarGrid, RotorGrid
 from robustwf.wake.models import WakeModel, get_model
+from robustwf.wake.rotor_grids import rotor_grid_from_spec
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -86,48 +86,6 @@ RETIRED_KEYS: dict[str, str] = {
     "rotor_radius_ratio": "rotor_grid (e.g. 'square3r0.5'; points outside the disc need the "
                           "suffix '+outside')",
 }
-
-_GRID_SPEC = re.compile(
-    r"^(?:cubature(?P<c>\d+)|polar(?P<rings>\d+)x(?P<az>\d+)"
-    r"|square(?P<n>\d+)(?:r(?P<r>\d*\.?\d+))?(?P<outside>\+outside)?)$"
-)
-
-
-def rotor_grid_from_spec(spec: str) -> RotorGrid | CubatureGrid | PolarGrid:
-    """The rotor grid of a spec string.
-
-    ``"cubature<n>"``: :class:`~robustwf.wake.rotor_grids.CubatureGrid` of order n (FLORIS 4.7's
-    ``turbine_cubature_grid``, area weights); ``"polar<rings>x<azimuths>"``:
-    :class:`~robustwf.wake.rotor_grids.PolarGrid`; ``"square<n>"`` or ``"square<n>r<ratio>"``: an
-    n x n :class:`~robustwf.wake.rotor_grids.RotorGrid` spanning ``+-ratio R`` (default 0.5,
-    FLORIS's ``turbine_grid``), refused when its corners leave the disc unless the spec ends in
-    ``"+outside"`` (``"square5r1.0+outside"`` is the emulator's grid before issue 15).
-
-    Parameters
-    ----------
-    spec
-        The spec.
-
-    Raises
-    ------
-    InputError
-        A spec of none of these forms, or a square grid reaching outside the disc without
-        ``+outside`` (field ``rotor_grid``).
-    """
-    m = _GRID_SPEC.match(spec) if isinstance(spec, str) else None
-    if m is None:
-        raise InputError("rotor_grid", "'cubature<n>', 'polar<rings>x<azimuths>' or "
-                         "'square<n>[r<ratio>][+outside]'", spec)
-    try:
-        if m["c"] is not None:
-            return CubatureGrid(int(m["c"]))
-        if m["rings"] is not None:
-            return PolarGrid(int(m["rings"]), int(m["az"]))
-        ratio = 0.5 if m["r"] is None else float(m["r"])
-        return RotorGrid(int(m["n"]), ratio, allow_outside_disc=m["outside"] is not None)
-    except InputError as err:
-        raise InputError("rotor_grid", f"{err.expected} (in {spec!r})", spec) from err
-
 
 @dataclass(frozen=True)
 class EmulatorPhysics:

@@ -33,6 +33,7 @@ through :func:`run_named`.
 from __future__ import annotations
 
 import importlib
+import inspect
 import json
 import time
 from collections.abc import Callable
@@ -114,7 +115,7 @@ def study_module(name: str) -> ModuleType:
     return importlib.import_module(STUDIES[name])
 
 
-def get_study(name: str, size: str = "tiny") -> Study:
+def get_study(name: str, size: str = "tiny", case: str | None = None) -> Study:
     """The named study at ``size`` (``"tiny"``, ``"medium"`` or ``"full"``).
 
     Parameters
@@ -123,10 +124,26 @@ def get_study(name: str, size: str = "tiny") -> Study:
         A key of :data:`STUDIES`.
     size
         ``tiny``, ``medium`` or ``full``.
+    case
+        A case name or file for the studies that take one (``benchmark``); ``None``: the
+        study's own.
+
+    Raises
+    ------
+    InputError
+        An unknown size, or a ``case`` for a study that does not take one (field ``case``).
     """
     if size not in SIZES:
         raise InputError("size", f"one of {SIZES}", size)
-    return study_module(name).make_study(size)
+    make = study_module(name).make_study
+    if case is None:
+        return make(size)
+    if "case" not in inspect.signature(make).parameters:
+        takes = sorted(n for n in STUDIES
+                       if "case" in inspect.signature(study_module(n).make_study).parameters)
+        raise InputError("case", f"no case for study {name!r} (studies that take one: "
+                         f"{takes})", case)
+    return make(size, case=case)
 
 
 @dataclass(frozen=True)
@@ -186,7 +203,8 @@ def failed_cases(ds: xr.Dataset, limit: int = 20) -> str:
 
 def run_named(name: str, size: str = "tiny", out: str | Path | None = None,
               scheduler: Any = None, progress: bool | Callable[[StudyProgress], None] = True,
-              make_figures: bool = True, **runner: Any) -> NamedStudyResult:
+              make_figures: bool = True, case: str | None = None, **runner: Any
+              ) -> NamedStudyResult:
     """Run a named study, analyse it, draw its figures and write its summary.
 
     Parameters
@@ -201,6 +219,8 @@ def run_named(name: str, size: str = "tiny", out: str | Path | None = None,
         See :func:`run_study`.
     make_figures
         Draw the figures.
+    case
+        The case of a study that takes one (:func:`get_study`).
     **runner
         Further keywords of :func:`run_study` (``retry_failed``, ``n_workers`` ...).
 
@@ -215,7 +235,7 @@ def run_named(name: str, size: str = "tiny", out: str | Path | None = None,
     from robustwf.studies.runner import run_study
 
     module = study_module(name)
-    study = get_study(name, size)
+    study = get_study(name, size, case)
     out = Path(out) if out is not None else Path("studies_out") / f"{name}-{size}"
     start = time.perf_counter()
     result = run_study(study, out, scheduler=scheduler, progress=progress, **runner)

@@ -92,13 +92,17 @@ def run_case(controller: str, seed: int, *, case: str, emulator: dict[str, Any],
                             n_expected_updates=n_updates, time_series=True)
 
 
-def make_study(size: str = "tiny") -> Study:
+def make_study(size: str = "tiny", case: str = "acc2019") -> Study:
     """The benchmark at ``size`` (see the module docstring).
 
     Parameters
     ----------
     size
         ``tiny``, ``medium`` or ``full``.
+    case
+        The case (a shipped name or a YAML file): its farm, controller surrogate, estimator
+        and plant settings (``acc2019_plant_calibrated``: the surrogate calibrated to the
+        plant).
     """
     from robustwf.closed_loop import WINDOWS
     from robustwf.control import VARIANTS
@@ -111,12 +115,12 @@ def make_study(size: str = "tiny") -> Study:
         control_windows(duration, first, _PERIOD_S))
     n_u = n_updates(duration, first, _PERIOD_S)
     dt = 0.5
-    n_t = cached_case("acc2019").n_turbines
+    n_t = cached_case(case).n_turbines
     return Study(
         name="benchmark",
         run_case="robustwf.studies.benchmark:run_case",
         dims={"controller": list(VARIANTS), "seed": cfg["seeds"]},
-        settings={"case": "acc2019", "emulator": {"duration_s": duration, "dt_s": dt},
+        settings={"case": str(case), "emulator": {"duration_s": duration, "dt_s": dt},
                   "schedule": {"first_update_s": first, "control_period_s": _PERIOD_S},
                   "windows": [list(w) for w in windows], "n_updates": n_u},
         output_dims={"window_power_W": ("window",), "yaw_deg": ("update", "turbine"),
@@ -128,7 +132,7 @@ def make_study(size: str = "tiny") -> Study:
         size=size,
         description="The paper's benchmark (greedy, open-loop, closed-loop deterministic, "
                     "closed-loop robust; batch estimator) and the lookup-table baseline (lut) "
-                    "on the acc2019 plant emulator over the ZeroMQ link, over seeds.",
+                    f"on the plant emulator over the ZeroMQ link, over seeds (case {case}).",
     )
 
 

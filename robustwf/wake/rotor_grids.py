@@ -22,6 +22,7 @@ passes no averaging method). On a square grid both averages are the plain cubic 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -29,7 +30,7 @@ import numpy as np
 
 from robustwf.errors import InputError
 
-__all__ = ["RotorGrid", "CubatureGrid", "PolarGrid", "CUBATURE_AVERAGES"]
+__all__ = ["RotorGrid", "CubatureGrid", "PolarGrid", "CUBATURE_AVERAGES", "rotor_grid_from_spec"]
 
 #: Averagings of :class:`CubatureGrid`: ``"area"`` (weighted cubic mean, robustwf's default)
 #: and ``"floris"`` (FLORIS 4.7's mixture, see the module docstring).
@@ -336,3 +337,45 @@ def _polar_grid(rings: int, azimuths: int, diameter: float) -> tuple[np.ndarray,
     radius = np.sqrt((np.arange(rings) + 0.5) / rings) * diameter / 2.0
     theta = 2.0 * np.pi * (np.arange(azimuths) + 0.5) / azimuths
     return _frozen(np.outer(radius, np.cos(theta)).ravel(), np.outer(radius, np.sin(theta)).ravel())
+
+
+_GRID_SPEC = re.compile(
+    r"^(?:cubature(?P<c>\d+)|polar(?P<rings>\d+)x(?P<az>\d+)"
+    r"|square(?P<n>\d+)(?:r(?P<r>\d*\.?\d+))?(?P<outside>\+outside)?)$"
+)
+
+
+def rotor_grid_from_spec(spec: str) -> RotorGrid | CubatureGrid | PolarGrid:
+    """The rotor grid of a spec string.
+
+    ``"cubature<n>"``: :class:`CubatureGrid` of order n (FLORIS 4.7's
+    ``turbine_cubature_grid``, area weights); ``"polar<rings>x<azimuths>"``:
+    :class:`PolarGrid`; ``"square<n>"`` or ``"square<n>r<ratio>"``: an
+    n x n :class:`RotorGrid` spanning ``+-ratio R`` (default 0.5,
+    FLORIS's ``turbine_grid``), refused when its corners leave the disc unless the spec ends in
+    ``"+outside"`` (``"square5r1.0+outside"`` is the emulator's grid before issue 15).
+
+    Parameters
+    ----------
+    spec
+        The spec.
+
+    Raises
+    ------
+    InputError
+        A spec of none of these forms, or a square grid reaching outside the disc without
+        ``+outside`` (field ``rotor_grid``).
+    """
+    m = _GRID_SPEC.match(spec) if isinstance(spec, str) else None
+    if m is None:
+        raise InputError("rotor_grid", "'cubature<n>', 'polar<rings>x<azimuths>' or "
+                         "'square<n>[r<ratio>][+outside]'", spec)
+    try:
+        if m["c"] is not None:
+            return CubatureGrid(int(m["c"]))
+        if m["rings"] is not None:
+            return PolarGrid(int(m["rings"]), int(m["az"]))
+        ratio = 0.5 if m["r"] is None else float(m["r"])
+        return RotorGrid(int(m["n"]), ratio, allow_outside_disc=m["outside"] is not None)
+    except InputError as err:
+        raise InputError("rotor_grid", f"{err.expected} (in {spec!r})", spec) from err
