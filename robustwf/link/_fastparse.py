@@ -115,3 +115,84 @@ def parse_numbers(buf: np.ndarray, out: np.ndarray) -> int:  # noqa: C901 - one 
             return -1
         out[k] = -value if negative else value
         k += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def read_reply_floats(reply: np.ndarray, buf: np.ndarray, out: np.ndarray) -> int:  # noqa: C901
+    """Copy ``reply`` into SOWFA's receive buffer ``buf`` and read ``out.size`` numbers from it.
+
+    What SOWFA does with a reply: at most ``buf.size`` bytes are copied over the buffer (never
+    cleared), the buffer is read as a C string (up to its first NUL), and ``out.size`` numbers
+    are extracted as ``stringstream >> float`` does; each is rounded to ``float32`` (from the
+    correctly rounded double, as ``numpy.float32(float(token))``).
+
+    Parameters
+    ----------
+    reply
+        The reply bytes, ``uint8``.
+    buf
+        The receive buffer, ``uint8``; updated in place.
+    out
+        Where the numbers go, ``float64``; its size is how many to read.
+
+    Returns
+    -------
+    int
+        ``out.size``, or -1 where the fast path does not read the text exactly as the stream
+        would (a token other than plain ``[+-]digits[.digits]`` of at most 15 significant
+        digits, a number followed by other than whitespace, too few numbers): the caller then
+        reads the buffer (already updated) in Python, which also names the error.
+    """
+    n = min(reply.size, buf.size)
+    buf[:n] = reply[:n]
+    end = buf.size
+    for j in range(buf.size):
+        if buf[j] == 0:
+            end = j
+            break
+    pow10 = _POW10
+    i = 0
+    for k in range(out.size):
+        while i < end and _is_space(buf[i]):
+            i += 1
+        if i >= end:
+            return -1
+        negative = False
+        c = buf[i]
+        if c == 43 or c == 45:
+            negative = c == 45
+            i += 1
+        mantissa = 0
+        n_digits = 0
+        n_fraction = 0
+        seen_digit = False
+        seen_dot = False
+        while i < end:
+            c = buf[i]
+            if c >= 48 and c <= 57:
+                seen_digit = True
+                if mantissa == 0 and c == 48:
+                    if seen_dot:
+                        n_fraction += 1
+                else:
+                    if n_digits >= 15:
+                        return -1
+                    mantissa = mantissa * 10 + (c - 48)
+                    n_digits += 1
+                    if seen_dot:
+                        n_fraction += 1
+                i += 1
+            elif c == 46 and not seen_dot:
+                seen_dot = True
+                i += 1
+            else:
+                break
+        if not seen_digit or n_fraction > 22:
+            return -1
+        if i < end and not _is_space(buf[i]):
+            return -1
+        value = float(mantissa) / pow10[n_fraction]
+        if negative:
+            value = -value
+        out[k] = np.float64(np.float32(value))
+    return out.size

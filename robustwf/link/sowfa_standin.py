@@ -20,9 +20,11 @@ Unlike SOWFA it does not block forever: a receive waits at most ``timeout_s`` an
 
 from __future__ import annotations
 
+import functools
 import re
+import time
 from types import TracebackType
-from typing import Self
+from typing import Any, Self
 
 import numpy as np
 import zmq
@@ -32,6 +34,9 @@ from robustwf.errors import InputError, LinkError, ProtocolError
 from robustwf.link.protocol import MAX_MESSAGE_BYTES, FieldLayout, encode_request, get_layout
 
 __all__ = ["SowfaStandIn", "stream_extract_floats"]
+
+# Room for one number of the compiled request formatter ("-1.23456e+27" and a space).
+_REQUEST_CHARS_PER_NUMBER = 16
 
 # What ``std::istream >> float`` consumes after skipping whitespace.
 _FLOAT_RE = re.compile(rb"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
@@ -154,6 +159,13 @@ class SowfaStandIn:
         # drawn once: later requests overwrite their text and NUL only (SOWFA's memory)
         self._send_buffer = bytearray(self._rng.integers(0, 256, request_bytes, dtype=np.uint8))
         self._recv_buffer = bytearray(self._rng.integers(1, 256, MAX_MESSAGE_BYTES, dtype=np.uint8))
+        # what SOWFA's sprintf / sscanf work with: buffers set up once, written in place by
+        # compiled code (the plain Python code below stays the reference and the fallback)
+        self._send_view = np.frombuffer(self._send_buffer, np.uint8)
+        self._recv_view = np.frombuffer(self._recv_buffer, np.uint8)
+        self._scratch = np.empty(
+            _REQUEST_CHARS_PER_NUMBER * (1 + self.n_turbines * self.layout.n_inputs), np.uint8
+        )
         self._socket: zmq.Socket | None = None
         self._closed = False
         #: Number of completed :meth:`exchange` calls.
@@ -164,6 +176,9 @@ class SowfaStandIn:
         #: Setpoints received in the last exchange; SOWFA applies them from the next step on.
         self.latest_to: np.ndarray | None = None
         self.last_reply: bytes = b""
+        #: Time [s] from handing the last request to ZeroMQ until its reply was back (what
+        #: SOWFA's ``zmq_send`` ... ``zmq_recv`` takes); ``nan`` before the first exchange.
+        self.last_round_trip_s = float("nan")
         self._open_socket()
 
     # ------------------------------------------------------------------ sockets
@@ -206,10 +221,21 @@ class SowfaStandIn:
         values_tm
             Request values, shape ``(n_turbines, layout.n_inputs)``, in layout units.
         """
+        self._write_request(time_s, values_tm)
+        return bytes(self._send_buffer)
+
+    def _write_request(self, time_s: float, values_tm: ArrayLike) -> None:
+        """Write a request's text and NUL into the send buffer (:meth:`format_request`)."""
         values = np.asarray(values_tm, dtype=np.float64)
         expected = (self.n_turbines, self.layout.n_inputs)
         if values.shape != expected and values.shape != (expected[0] * expected[1],):
             raise InputError("values_tm", f"shape {expected}", values.shape)
+        if isinstance(time_s, float):
+            # the compiled "%g" of float32, byte for byte encode_request's text where it
+            # answers (finite numbers of everyday magnitudes); else the Python path below
+            fast = _format_request_text()
+            if fast(float(time_s), values.ravel(), self._scratch, self._send_view) >= 0:
+                return
         text = encode_request(time_s, values).encode("ascii")
         if len(text) + 1 > self.request_bytes:
             raise InputError(
@@ -221,10 +247,11 @@ class SowfaStandIn:
         buf = self._send_buffer
         buf[: len(text)] = text
         buf[len(text)] = 0
-        return bytes(buf)
 
-    def exchange_raw(self, payload: bytes) -> bytes:
+    def exchange_raw(self, payload: bytes | bytearray) -> bytes:
         """Send ``payload`` as it is (no padding) and return the raw reply.
+
+        The time from the send until the reply is back is :attr:`last_round_trip_s`.
 
         Parameters
         ----------
@@ -239,8 +266,10 @@ class SowfaStandIn:
         if self._closed or self._socket is None:
             raise LinkError("exchange: the stand-in is closed")
         try:
+            start = time.perf_counter()
             self._socket.send(payload)
             reply = self._socket.recv()
+            self.last_round_trip_s = time.perf_counter() - start
         except zmq.Again:
             self._reset_socket()
             raise LinkError(
@@ -263,12 +292,15 @@ class SowfaStandIn:
         numpy.ndarray
             Reply values, shape ``(n_turbines, layout.n_outputs)``, ``float32`` precision.
         """
+        count = self.n_turbines * self.layout.n_outputs
+        out = np.empty(count)
+        if _read_reply_floats()(np.frombuffer(reply, np.uint8), self._recv_view, out) == count:
+            return out.reshape(self.n_turbines, self.layout.n_outputs)
         buf = self._recv_buffer
         n = min(len(reply), len(buf))
         buf[:n] = reply[:n]
         end = buf.find(0)
         text = bytes(buf if end < 0 else buf[:end])
-        count = self.n_turbines * self.layout.n_outputs
         return stream_extract_floats(text, count).reshape(self.n_turbines, self.layout.n_outputs)
 
     def exchange(self, time_s: float, values_tm: ArrayLike) -> np.ndarray:
@@ -296,8 +328,9 @@ class SowfaStandIn:
         ProtocolError
             If the reply would make SOWFA's ``stringstream`` fail.
         """
-        payload = self.format_request(time_s, values_tm)
-        reply = self.exchange_raw(payload)
+        self._write_request(time_s, values_tm)
+        # the buffer itself goes out (ZeroMQ copies it), as SOWFA's zmq_send does
+        reply = self.exchange_raw(self._send_buffer)
         setpoints_to = self.read_reply(reply)
         self.n_exchanges += 1
         self.applied_to = self.latest_to
@@ -326,3 +359,19 @@ class SowfaStandIn:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+@functools.cache
+def _format_request_text() -> Any:
+    """The compiled request formatter (:mod:`robustwf.link._fastformat`), loaded on first use."""
+    from robustwf.link._fastformat import format_request_text
+
+    return format_request_text
+
+
+@functools.cache
+def _read_reply_floats() -> Any:
+    """The compiled reply reader (:mod:`robustwf.link._fastparse`), loaded on first use."""
+    from robustwf.link._fastparse import read_reply_floats
+
+    return read_reply_floats
