@@ -51,6 +51,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import inspect
 import multiprocessing as mp
 import os
 import platform
@@ -78,6 +79,11 @@ except ImportError:
     LockstepRoscoServer = None
 
 
+# the stand-in's compiled formatter and reader, loaded before the first exchange (older
+# checkouts have no such option: their stand-in formats and reads in Python)
+_COMPILED = {"compiled": True} if "compiled" in inspect.signature(SowfaStandIn).parameters else {}
+
+
 class FreshController:
     """New setpoints every step (yaw follows time), so every reply is re-encoded."""
 
@@ -103,16 +109,29 @@ def _values(n_turbines: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def client_process(endpoint: str, n_turbines: int, steps: int, warmup: int, conn: Any) -> None:
-    """Run in a child process: ``steps + warmup`` timed exchanges; send the RTTs back [s]."""
+    """Run in a child process: ``steps + warmup`` timed exchanges; send the RTTs back [s].
+
+    Each step is what a SOWFA run does: ``exchange`` (format the request into the run's send
+    buffer, send it, receive, read the reply); the time is the stand-in's own
+    ``last_round_trip_s``, from the send until the reply is back. The measurements are drawn
+    before the loop (they are the LES's work, not the link's). A package without
+    ``last_round_trip_s`` (older checkouts) is timed around ``exchange_raw``.
+    """
     rng = np.random.default_rng(1)
+    values = np.stack([_values(n_turbines, rng) for _ in range(steps + warmup)])
     rtt = np.empty(steps + warmup)
-    with SowfaStandIn(endpoint, n_turbines, timeout_s=10.0, seed=2) as sowfa:
-        for k in range(steps + warmup):
-            payload = sowfa.format_request(20000.0 + 0.5 * k, _values(n_turbines, rng))
-            start = time.perf_counter()
-            reply = sowfa.exchange_raw(payload)
-            rtt[k] = time.perf_counter() - start
-            sowfa.read_reply(reply)
+    with SowfaStandIn(endpoint, n_turbines, timeout_s=10.0, seed=2, **_COMPILED) as sowfa:
+        if hasattr(sowfa, "last_round_trip_s"):
+            for k in range(steps + warmup):
+                sowfa.exchange(20000.0 + 0.5 * k, values[k])
+                rtt[k] = sowfa.last_round_trip_s
+        else:
+            for k in range(steps + warmup):
+                payload = sowfa.format_request(20000.0 + 0.5 * k, values[k])
+                start = time.perf_counter()
+                reply = sowfa.exchange_raw(payload)
+                rtt[k] = time.perf_counter() - start
+                sowfa.read_reply(reply)
     conn.send(rtt[warmup:])
     conn.close()
 
@@ -358,7 +377,7 @@ def cpu_client_process(endpoint: str, n_turbines: int, steps: int, start_at: flo
     """Child process: a SOWFA stand-in making ``steps`` exchanges, from ``start_at`` on."""
     rng = np.random.default_rng(1)
     values = np.column_stack([_values(n_turbines, rng), rng.uniform(260.0, 280.0, n_turbines)])
-    with SowfaStandIn(endpoint, n_turbines, _CPU_LAYOUT, timeout_s=60.0) as sowfa:
+    with SowfaStandIn(endpoint, n_turbines, _CPU_LAYOUT, timeout_s=60.0, **_COMPILED) as sowfa:
         time.sleep(max(0.0, start_at - time.time()))
         for k in range(steps):
             sowfa.exchange(0.5 * k, values)

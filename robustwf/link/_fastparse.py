@@ -25,7 +25,7 @@ def _is_space(c: int) -> bool:
 
 
 @numba.njit(cache=True, nogil=True)
-def parse_numbers(buf: np.ndarray, out: np.ndarray) -> int:  # noqa: C901 - one scanner
+def parse_numbers(buf: np.ndarray, out: np.ndarray) -> int:
     """Parse the numbers of ``buf`` into ``out``; their count, or -1 for "use the slow path".
 
     Parameters
@@ -41,8 +41,44 @@ def parse_numbers(buf: np.ndarray, out: np.ndarray) -> int:  # noqa: C901 - one 
         How many numbers were read (all of ``buf``), or -1 if ``buf`` holds anything the fast
         path does not read exactly, or more numbers than ``out`` holds.
     """
+    return _scan_numbers(buf, buf.size, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def parse_request(buf: bytes, values: np.ndarray) -> float:
+    """Parse a whole SOWFA request: the time, returned, and the values, written to ``values``.
+
+    Parameters
+    ----------
+    buf
+        The raw request (``bytes``): the text, a NUL and the padding; only the text is read.
+    values
+        ``float64`` array, C order, whose size is the number of values after the time.
+
+    Returns
+    -------
+    float
+        The time, or NaN where :func:`parse_numbers` would refuse the text (not exactly
+        ``1 + values.size`` numbers it reads exactly): then ``values`` holds nothing useful
+        and the caller takes the pure-Python path.
+    """
+    end = len(buf)
+    for j in range(len(buf)):
+        if buf[j] == 0:
+            end = j
+            break
+    numbers = np.empty(1 + values.size)
+    if _scan_numbers(buf, end, numbers) != numbers.size:
+        return np.nan
+    flat = values.reshape(values.size)
+    flat[:] = numbers[1:]
+    return numbers[0]
+
+
+@numba.njit(cache=True, nogil=True)
+def _scan_numbers(buf: np.ndarray, n: int, out: np.ndarray) -> int:  # noqa: C901 - one scanner
+    """:func:`parse_numbers` of ``buf[:n]``."""
     pow10 = _POW10
-    n = buf.size
     cap = out.size
     i = 0
     k = 0

@@ -196,6 +196,35 @@ class Measurements:
         return int(self.values_tm.shape[0])
 
 
+def _wrap_measurements(
+    time_s: float,
+    layout: FieldLayout,
+    values_tm: np.ndarray,
+    yaw_deg: np.ndarray | None,
+    wind_direction_deg: float,
+) -> Measurements:
+    """``Measurements(time_s, layout, values_tm, yaw_deg, wind_direction_deg)``, built without
+    the frozen dataclass's per-field ``object.__setattr__`` (the server's per-request path).
+
+    Parameters
+    ----------
+    time_s
+        Simulation time [s], a ``float``.
+    layout
+        The request's field layout.
+    values_tm
+        The decoded values, shape ``(n_turbines, layout.n_inputs)``, already read-only.
+    yaw_deg
+        Measured yaw [deg, surrogate frame] or ``None``.
+    wind_direction_deg
+        Reference wind direction [deg], a ``float``.
+    """
+    m = object.__new__(Measurements)
+    m.__dict__.update(time_s=time_s, layout=layout, values_tm=values_tm, yaw_deg=yaw_deg,
+                      wind_direction_deg=wind_direction_deg)
+    return m
+
+
 def measurements_from_values(
     time_s: float,
     values_tm: np.ndarray,

@@ -357,14 +357,15 @@ def _decode(
             RejectReason.OVERSIZE, "request", f"at most {max_bytes} bytes", f"{size} bytes"
         )
     raw = buf if type(buf) is bytes else bytes(buf)
+    # the compiled parser reads well-formed requests in one pass (up to the NUL), exactly as
+    # float() does; anything else goes down the checks below, which also name what is wrong
+    values = np.empty((n_t, lay.n_inputs))
+    time_s = _parse_request()(raw, values)
+    if time_s == time_s:  # not NaN: read
+        return time_s, values
     cut = raw.find(b"\x00")
     if cut >= 0:
         raw = raw[:cut]
-    # the compiled parser reads well-formed requests in one pass, exactly as float() does;
-    # anything else goes down the checks below, which also name what is wrong
-    numbers = np.empty(1 + n_t * lay.n_inputs)
-    if _parse_numbers()(np.frombuffer(raw, np.uint8), numbers) == numbers.size:
-        return float(numbers[0]), numbers[1:].reshape(n_t, lay.n_inputs)
     return _decode_slowly(raw, lay, n_t)
 
 
@@ -411,11 +412,11 @@ def _decode_slowly(raw: bytes, lay: FieldLayout, n_t: int) -> tuple[float, np.nd
 
 
 @functools.cache
-def _parse_numbers() -> Any:
-    """The compiled number parser (:mod:`robustwf.link._fastparse`), loaded on first use."""
-    from robustwf.link._fastparse import parse_numbers
+def _parse_request() -> Any:
+    """The compiled request parser (:mod:`robustwf.link._fastparse`), loaded on first use."""
+    from robustwf.link._fastparse import parse_request
 
-    return parse_numbers
+    return parse_request
 
 
 @functools.cache
@@ -429,7 +430,7 @@ def _format_fixed6() -> Any:
 def warm_up() -> None:
     """Load (or compile) the compiled request parser and reply formatter now, so no request
     waits for them."""
-    _parse_numbers()(np.frombuffer(b"1 2", np.uint8), np.empty(2))
+    _parse_request()(b"1 2\x00", np.empty((1, 1)))
     _format_fixed6()(np.zeros(1), np.empty(_FORMAT_BYTES_PER_NUMBER, np.uint8))
 
 

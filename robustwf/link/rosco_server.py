@@ -214,6 +214,7 @@ class RoscoServer(LinkServer):
     protocol = "ROSCO"
     _per_turbine_records = True
     _socket_type = zmq.ROUTER
+    _blocking_receive = False
     #: Defaults of ``replies`` and ``yaw_reference``.
     default_replies = "immediate"
     default_yaw_reference = "relative"

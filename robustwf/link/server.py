@@ -49,6 +49,7 @@ from robustwf.link.controller import (
     Measurements,
     Setpoints,
     SupervisoryController,
+    _wrap_measurements,
     measurements_from_values,
     wire_values_from_setpoints,
 )
@@ -284,6 +285,10 @@ def _same_wire_values(a: Setpoints, b: Setpoints) -> bool:
     return ta.tobytes() == tb.tobytes()
 
 
+#: "No request answered since the monitor was last read" (sessions are descriptors or None).
+_NOBODY = object()
+
+
 def _session_of(parts: list[zmq.Frame]) -> int | None:
     """The client session of a received message: its connection's file descriptor.
 
@@ -489,6 +494,10 @@ class LinkServer:
     _connection_log_level = logging.INFO
     #: ZeroMQ socket type served on (ROSCO's server: ``ROUTER``, to answer out of order).
     _socket_type = zmq.REP
+    #: Whether the loop waits in the socket's own receive (SOWFA's REP wire: one request at a
+    #: time, answered at once) instead of polling the socket and the monitor (ROSCO's server,
+    #: whose held replies fall due between requests).
+    _blocking_receive = True
 
     # ------------------------------------------------------------------ public API
     @property
@@ -585,6 +594,76 @@ class LinkServer:
         return reason
 
     def _loop(self) -> str:
+        if self._blocking_receive:
+            return self._receive_loop()
+        return self._poll_loop()
+
+    def _receive_loop(self) -> str:
+        """The SOWFA loop: wait in the socket's receive (at most ``poll_interval_s``), answer.
+
+        No poll of the socket and the monitor per request: the monitor's events are taken
+        after each reply has gone out (off the round trip), at every receive timeout, and
+        before a request's time is refused (:meth:`_accept`: a new connection on a closed
+        one's descriptor starts its clock afresh).
+        """
+        sock = self._socket
+        sock.rcvtimeo = max(1, int(self.poll_interval_s * 1000))
+        recv = sock.recv
+        stop = self._stop
+        last_activity = time.monotonic()
+        timeout = self.first_request_timeout_s
+        self._drain_monitor()
+        while not stop.is_set():
+            try:
+                frame = recv(copy=False)
+            except zmq.Again:
+                self._drain_monitor()
+                if time.monotonic() - last_activity > timeout:
+                    logger.info("no request for %.3g s: end of run", timeout)
+                    return "idle_timeout"
+                continue
+            except zmq.ZMQError as err:
+                if err.errno != zmq.EINTR:
+                    self._receive_failed(err)
+                continue
+            self._drain_monitor(self._serve_frame(frame))
+            last_activity = time.monotonic()
+            timeout = self.idle_timeout_s
+            if self._end_of_run is not None:
+                return self._end_of_run
+        return "stopped"
+
+    def _serve_frame(self, frame: zmq.Frame) -> Any:
+        """Answer the request that begins with ``frame`` (its other frames are read here);
+        returns the request's session (:data:`_NOBODY` if it could not be read)."""
+        if frame.more:
+            parts = [frame]
+            try:
+                while parts[-1].more:  # a message arrives whole: the rest is there
+                    parts.append(self._socket.recv(zmq.NOBLOCK, copy=False))
+            except zmq.ZMQError as err:
+                self._receive_failed(err)
+                return _NOBODY
+            session = _session_of(parts)
+            self._send(self.handle_request([p.bytes for p in parts], session=session))
+            return session
+        try:
+            session = int(frame.get(zmq.SRCFD))
+        except zmq.ZMQError:
+            session = None
+        self._send(self.handle_request([frame.bytes], session))
+        return session
+
+    def _receive_failed(self, err: zmq.ZMQError) -> None:
+        """Count and log a failed receive; pay a reply still owed (``EFSM``) with the held one."""
+        self._stats.n_internal_errors += 1
+        logger.error("receive failed", exc_info=(type(err), err, err.__traceback__))
+        if err.errno == zmq.EFSM:
+            # The REP socket still owes a reply (a send failed earlier): pay it with the
+            # held setpoints so the state machine can receive again.
+            self._send(self._fallback_reply())
+
+    def _poll_loop(self) -> str:
         poller = zmq.Poller()
         poller.register(self._socket, zmq.POLLIN)
         poller.register(self._monitor, zmq.POLLIN)
@@ -616,10 +695,20 @@ class LinkServer:
                 logger.info("no request for %.3g s: end of run", timeout)
                 return "idle_timeout"
 
-    def _drain_monitor(self) -> None:
+    def _drain_monitor(self, answered: Any = _NOBODY) -> None:
+        """Take the monitor's pending events: connection counts, sessions' clocks.
+
+        ``answered`` is the session of the request answered since the last look, if any
+        (:meth:`_receive_loop` looks after each reply). An ``ACCEPTED`` event for that very
+        descriptor, with no ``DISCONNECTED`` before it, is the connection that request came on
+        (ZeroMQ reports a connection before its first message): its clock is kept.
+        """
         monitor = self._monitor
+        closed: set[int] = set()
         while monitor is not None:
             try:
+                if not monitor.get(zmq.EVENTS) & zmq.POLLIN:
+                    return
                 event = recv_monitor_message(monitor, zmq.NOBLOCK)
             except zmq.Again:
                 return
@@ -629,7 +718,8 @@ class LinkServer:
             kind = event["event"]
             if kind == zmq.EVENT_ACCEPTED:
                 # a new connection (its fd may be a closed one's): its clock starts afresh
-                self._session_times.pop(event["value"], None)
+                if event["value"] != answered or event["value"] in closed:
+                    self._session_times.pop(event["value"], None)
             elif kind == zmq.EVENT_HANDSHAKE_SUCCEEDED:
                 self._stats.n_connections += 1
                 logger.log(
@@ -640,6 +730,7 @@ class LinkServer:
             elif kind == zmq.EVENT_DISCONNECTED:
                 self._stats.n_disconnections += 1
                 self._session_times.pop(event["value"], None)
+                closed.add(event["value"])
                 logger.log(self._connection_log_level, "client disconnected")
             elif kind == zmq.EVENT_HANDSHAKE_FAILED_AUTH:
                 self._stats.n_auth_failures += 1
@@ -664,12 +755,7 @@ class LinkServer:
         except zmq.Again:
             return
         except zmq.ZMQError as err:
-            self._stats.n_internal_errors += 1
-            logger.exception("receive failed")
-            if err.errno == zmq.EFSM:
-                # The REP socket still owes a reply (a send failed earlier): pay it with the
-                # held setpoints so the state machine can receive again.
-                self._send(self._fallback_reply())
+            self._receive_failed(err)
             return
         self._send(self.handle_request([p.bytes for p in parts], session=_session_of(parts)))
 
@@ -849,13 +935,22 @@ class LinkServer:
     def _accept(self, request: Any) -> tuple[float, Measurements] | None:
         """Check a decoded request against the run; the step for the controller, if any."""
         time_s, values_tm = request
-        self._check_time(time_s, self._session_times.get(self._session))
+        last = self._session_times.get(self._session)
+        try:
+            self._check_time(time_s, last)
+        except RequestError:
+            if last is None:
+                raise
+            # the loop takes the monitor's events after each reply: one that came since (a
+            # new connection on a closed one's descriptor) may clear this session's clock
+            self._drain_monitor()
+            self._check_time(time_s, self._session_times.get(self._session))
         self._session_times[self._session] = time_s
         wind = self._held.setpoints.wind_direction_deg
         if self._yaw_input is None:
             # what measurements_from_values does for a layout without a nacelle-yaw field
             values_tm.setflags(write=False)
-            return time_s, Measurements(time_s, self.layout, values_tm, None, wind)
+            return time_s, _wrap_measurements(time_s, self.layout, values_tm, None, wind)
         return time_s, measurements_from_values(time_s, values_tm, self.layout, wind)
 
     def _check_time(self, time_s: float, last_s: float | None) -> None:

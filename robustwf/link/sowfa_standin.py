@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import re
+import sys
 import time
 from types import TracebackType
 from typing import Any, Self
@@ -108,6 +109,12 @@ class SowfaStandIn:
         Seed of the generator for the padding garbage.
     context
         ZeroMQ context to use; by default a private one, terminated by :meth:`close`.
+    compiled
+        Whether requests are formatted and replies read by compiled code (the same bytes and
+        values as the Python code, faster): ``True`` loads it now, ``False`` never; ``None``
+        (default) uses it from the first exchange on at which numba has compiled or loaded
+        code in this process anyway (a plant's process: the wake kernels), so that no request
+        waits for numba's start-up (0.5-1 s).
 
     Examples
     --------
@@ -128,6 +135,7 @@ class SowfaStandIn:
         request_bytes: int = MAX_MESSAGE_BYTES,
         seed: int | None = 0,
         context: zmq.Context | None = None,
+        compiled: bool | None = None,
     ):
         if isinstance(n_turbines, bool) or not isinstance(n_turbines, (int, np.integer)):
             raise InputError("n_turbines", "a positive integer", n_turbines)
@@ -166,6 +174,12 @@ class SowfaStandIn:
         self._scratch = np.empty(
             _REQUEST_CHARS_PER_NUMBER * (1 + self.n_turbines * self.layout.n_inputs), np.uint8
         )
+        if compiled not in (None, True, False):
+            raise InputError("compiled", "True, False or None", compiled)
+        self._compiled = compiled
+        self._fast: tuple[Any, Any] | None = None
+        if compiled:
+            self._fast = (_format_request_text(), _read_reply_floats())
         self._socket: zmq.Socket | None = None
         self._closed = False
         #: Number of completed :meth:`exchange` calls.
@@ -230,11 +244,11 @@ class SowfaStandIn:
         expected = (self.n_turbines, self.layout.n_inputs)
         if values.shape != expected and values.shape != (expected[0] * expected[1],):
             raise InputError("values_tm", f"shape {expected}", values.shape)
-        if isinstance(time_s, float):
+        fast = self._fast_paths()
+        if fast is not None and isinstance(time_s, float):
             # the compiled "%g" of float32, byte for byte encode_request's text where it
             # answers (finite numbers of everyday magnitudes); else the Python path below
-            fast = _format_request_text()
-            if fast(float(time_s), values.ravel(), self._scratch, self._send_view) >= 0:
+            if fast[0](float(time_s), values.ravel(), self._scratch, self._send_view) >= 0:
                 return
         text = encode_request(time_s, values).encode("ascii")
         if len(text) + 1 > self.request_bytes:
@@ -247,6 +261,12 @@ class SowfaStandIn:
         buf = self._send_buffer
         buf[: len(text)] = text
         buf[len(text)] = 0
+
+    def _fast_paths(self) -> tuple[Any, Any] | None:
+        """The compiled formatter and reader, or ``None`` (see the ``compiled`` parameter)."""
+        if self._fast is None and self._compiled is None and _numba_started():
+            self._fast = (_format_request_text(), _read_reply_floats())
+        return self._fast
 
     def exchange_raw(self, payload: bytes | bytearray) -> bytes:
         """Send ``payload`` as it is (no padding) and return the raw reply.
@@ -293,9 +313,11 @@ class SowfaStandIn:
             Reply values, shape ``(n_turbines, layout.n_outputs)``, ``float32`` precision.
         """
         count = self.n_turbines * self.layout.n_outputs
-        out = np.empty(count)
-        if _read_reply_floats()(np.frombuffer(reply, np.uint8), self._recv_view, out) == count:
-            return out.reshape(self.n_turbines, self.layout.n_outputs)
+        fast = self._fast_paths()
+        if fast is not None:
+            out = np.empty(count)
+            if fast[1](np.frombuffer(reply, np.uint8), self._recv_view, out) == count:
+                return out.reshape(self.n_turbines, self.layout.n_outputs)
         buf = self._recv_buffer
         n = min(len(reply), len(buf))
         buf[:n] = reply[:n]
@@ -359,6 +381,14 @@ class SowfaStandIn:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+def _numba_started() -> bool:
+    """Whether numba's CPU target is set up in this process (loading cached code is then
+    cheap); ``False`` where numba is not imported or its internals differ."""
+    registry = sys.modules.get("numba.core.registry")
+    target = getattr(registry, "cpu_target", None)
+    return target is not None and "_toplevel_target_context" in vars(target)
 
 
 @functools.cache

@@ -92,7 +92,7 @@ def python_request(time_s: float, values: np.ndarray, buffer: bytearray) -> byte
                                                 ("2019+direction", 9)])
 def test_standin_requests_are_the_python_bytes(layout, n_turbines):
     rng = np.random.default_rng(n_turbines)
-    with SowfaStandIn("inproc://nowhere", n_turbines, layout, seed=4) as sowfa:
+    with SowfaStandIn("inproc://nowhere", n_turbines, layout, seed=4, compiled=True) as sowfa:
         shadow = bytearray(sowfa._send_buffer)
         n_in = sowfa.layout.n_inputs
         for k in range(60):
@@ -108,7 +108,7 @@ def test_standin_requests_are_the_python_bytes(layout, n_turbines):
 def test_standin_refuses_a_request_too_long_for_its_buffer():
     from robustwf.errors import InputError
 
-    with SowfaStandIn("inproc://nowhere", 3, request_bytes=30) as sowfa:
+    with SowfaStandIn("inproc://nowhere", 3, request_bytes=30, compiled=True) as sowfa:
         before = bytes(sowfa._send_buffer)
         with pytest.raises(InputError, match="values_tm"):
             sowfa.format_request(20000.0, np.full((3, 3), 123456.0))
@@ -157,7 +157,7 @@ def test_reply_reader_equals_the_stream_reading(reply):
 
 def test_reply_reader_equals_the_stream_reading_on_replies():
     rng = np.random.default_rng(11)
-    with SowfaStandIn("inproc://nowhere", 100, seed=1) as sowfa:
+    with SowfaStandIn("inproc://nowhere", 100, seed=1, compiled=True) as sowfa:
         shadow = bytearray(sowfa._recv_buffer)
         for k in range(200):
             n_t = int(rng.integers(1, 101))
@@ -181,9 +181,59 @@ def test_reply_reader_equals_the_stream_reading_on_replies():
 
 def test_standin_exchange_round_trip_and_time(serve):
     server = serve(n_turbines=3)
-    with SowfaStandIn(server.endpoint, 3, timeout_s=10.0) as sowfa:
+    with SowfaStandIn(server.endpoint, 3, timeout_s=10.0, compiled=True) as sowfa:
         assert np.isnan(sowfa.last_round_trip_s)
         got = sowfa.exchange(20000.0, np.full((3, 3), 1e6))
         assert got.shape == (3, 2) and (got[:, 0] == 270.0).all()
         assert sowfa.last_round_trip_s > 0.0
         assert len(sowfa.last_reply) <= MAX_MESSAGE_BYTES
+
+
+def test_compiled_and_python_standins_exchange_the_same(serve):
+    from robustwf.link import LinkServer
+
+    class Echo:
+        """Yaw = the first power reading / 1e4 (so every reply differs)."""
+
+        def initial_setpoints(self):
+            from robustwf.link import Setpoints
+
+            return Setpoints.uniform(4)
+
+        def update(self, time_s, m):
+            from robustwf.link import Setpoints
+
+            return Setpoints(yaw_deg=m.generator_power_W / 1e4, pitch_deg=np.zeros(4))
+
+    rng = np.random.default_rng(2)
+    values = rng.uniform(1e3, 5e6, (30, 4, 3))
+    seen = {}
+    for compiled in (True, False):
+        server: LinkServer = serve(Echo(), n_turbines=4, budget_s=5.0)
+        requests, replies = [], []
+        with SowfaStandIn(server.endpoint, 4, timeout_s=10.0, compiled=compiled) as sowfa:
+            assert (sowfa._fast is not None) == compiled
+            for k in range(30):
+                replies.append(sowfa.exchange(100.0 + 0.5 * k, values[k]).tobytes())
+                requests.append(bytes(sowfa._send_buffer))
+            assert (sowfa._fast is not None) == compiled
+        seen[compiled] = (requests, replies)
+    assert seen[True] == seen[False]
+
+
+def test_compiled_must_be_a_flag():
+    from robustwf.errors import InputError
+
+    with pytest.raises(InputError, match="compiled"):
+        SowfaStandIn("inproc://nowhere", 3, compiled="yes")
+
+
+def test_default_standin_takes_the_compiled_path_once_numba_runs():
+    from robustwf.link.protocol import warm_up
+    from robustwf.link.sowfa_standin import _numba_started
+
+    warm_up()  # the server's compiled code: numba is running in this process
+    assert _numba_started()
+    with SowfaStandIn("inproc://nowhere", 3) as sowfa:
+        sowfa.format_request(1.0, np.ones((3, 3)))
+        assert sowfa._fast is not None
