@@ -936,15 +936,18 @@ class LinkServer:
         """Check a decoded request against the run; the step for the controller, if any."""
         time_s, values_tm = request
         last = self._session_times.get(self._session)
-        try:
-            self._check_time(time_s, last)
-        except RequestError:
-            if last is None:
-                raise
-            # the loop takes the monitor's events after each reply: one that came since (a
-            # new connection on a closed one's descriptor) may clear this session's clock
-            self._drain_monitor()
-            self._check_time(time_s, self._session_times.get(self._session))
+        # in order and in range (decoded times are finite): _check_time's test, without the call
+        in_order = last is None or (last <= time_s and time_s - last <= self.max_time_jump_s)
+        if not (in_order and abs(time_s) <= self.max_time_s):
+            try:
+                self._check_time(time_s, last)
+            except RequestError:
+                if last is None:
+                    raise
+                # the loop takes the monitor's events after each reply: one that came since
+                # (a new connection on a closed one's descriptor) may clear this session's clock
+                self._drain_monitor()
+                self._check_time(time_s, self._session_times.get(self._session))
         self._session_times[self._session] = time_s
         wind = self._held.setpoints.wind_direction_deg
         if self._yaw_input is None:
