@@ -1,10 +1,12 @@
 """Round-trip latency of the SOWFA and ROSCO links on loopback.
 
 The SOWFA stand-in runs in a separate process (as SOWFA does) and times each request/reply:
-from handing the 9,900-byte request to ZeroMQ until the reply is back. That round trip covers
-the server's work: receive, decode (parse), controller hand-off to the worker thread and back,
-encode, send. Formatting the request and parsing the reply on the client side are done outside
-the timed region (they are SOWFA's cost, not ours).
+from handing the 9,900-byte request to ZeroMQ until the reply is back (the stand-in's own
+``last_round_trip_s``: what SOWFA's ``zmq_send`` ... ``zmq_recv`` takes). That round trip covers
+the server's work: receive, decode (parse), controller (inline, or handed to the worker thread
+and back), encode, send. Every step is a whole ``exchange`` as in a run: the request formatted
+into the run's send buffer and the reply read by the stand-in's compiled code (SOWFA's sprintf
+and sscanf), outside the timed region; the measurements are drawn before the loop.
 
 Controllers
 -----------
