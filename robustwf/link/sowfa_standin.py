@@ -20,9 +20,12 @@ Unlike SOWFA it does not block forever: a receive waits at most ``timeout_s`` an
 
 from __future__ import annotations
 
+import functools
 import re
+import sys
+import time
 from types import TracebackType
-from typing import Self
+from typing import Any, Self
 
 import numpy as np
 import zmq
@@ -32,6 +35,9 @@ from robustwf.errors import InputError, LinkError, ProtocolError
 from robustwf.link.protocol import MAX_MESSAGE_BYTES, FieldLayout, encode_request, get_layout
 
 __all__ = ["SowfaStandIn", "stream_extract_floats"]
+
+# Room for one number of the compiled request formatter ("-1.23456e+27" and a space).
+_REQUEST_CHARS_PER_NUMBER = 16
 
 # What ``std::istream >> float`` consumes after skipping whitespace.
 _FLOAT_RE = re.compile(rb"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
@@ -103,6 +109,12 @@ class SowfaStandIn:
         Seed of the generator for the padding garbage.
     context
         ZeroMQ context to use; by default a private one, terminated by :meth:`close`.
+    compiled
+        Whether requests are formatted and replies read by compiled code (the same bytes and
+        values as the Python code, faster): ``True`` loads it now, ``False`` never; ``None``
+        (default) uses it from the first exchange on at which numba has compiled or loaded
+        code in this process anyway (a plant's process: the wake kernels), so that no request
+        waits for numba's start-up (0.5-1 s).
 
     Examples
     --------
@@ -123,6 +135,7 @@ class SowfaStandIn:
         request_bytes: int = MAX_MESSAGE_BYTES,
         seed: int | None = 0,
         context: zmq.Context | None = None,
+        compiled: bool | None = None,
     ):
         if isinstance(n_turbines, bool) or not isinstance(n_turbines, (int, np.integer)):
             raise InputError("n_turbines", "a positive integer", n_turbines)
@@ -154,6 +167,19 @@ class SowfaStandIn:
         # drawn once: later requests overwrite their text and NUL only (SOWFA's memory)
         self._send_buffer = bytearray(self._rng.integers(0, 256, request_bytes, dtype=np.uint8))
         self._recv_buffer = bytearray(self._rng.integers(1, 256, MAX_MESSAGE_BYTES, dtype=np.uint8))
+        # what SOWFA's sprintf / sscanf work with: buffers set up once, written in place by
+        # compiled code (the plain Python code below stays the reference and the fallback)
+        self._send_view = np.frombuffer(self._send_buffer, np.uint8)
+        self._recv_view = np.frombuffer(self._recv_buffer, np.uint8)
+        self._scratch = np.empty(
+            _REQUEST_CHARS_PER_NUMBER * (1 + self.n_turbines * self.layout.n_inputs), np.uint8
+        )
+        if compiled not in (None, True, False):
+            raise InputError("compiled", "True, False or None", compiled)
+        self._compiled = compiled
+        self._fast: tuple[Any, Any] | None = None
+        if compiled:
+            self._fast = (_format_request_text(), _read_reply_floats())
         self._socket: zmq.Socket | None = None
         self._closed = False
         #: Number of completed :meth:`exchange` calls.
@@ -164,6 +190,9 @@ class SowfaStandIn:
         #: Setpoints received in the last exchange; SOWFA applies them from the next step on.
         self.latest_to: np.ndarray | None = None
         self.last_reply: bytes = b""
+        #: Time [s] from handing the last request to ZeroMQ until its reply was back (what
+        #: SOWFA's ``zmq_send`` ... ``zmq_recv`` takes); ``nan`` before the first exchange.
+        self.last_round_trip_s = float("nan")
         self._open_socket()
 
     # ------------------------------------------------------------------ sockets
@@ -206,10 +235,21 @@ class SowfaStandIn:
         values_tm
             Request values, shape ``(n_turbines, layout.n_inputs)``, in layout units.
         """
+        self._write_request(time_s, values_tm)
+        return bytes(self._send_buffer)
+
+    def _write_request(self, time_s: float, values_tm: ArrayLike) -> None:
+        """Write a request's text and NUL into the send buffer (:meth:`format_request`)."""
         values = np.asarray(values_tm, dtype=np.float64)
         expected = (self.n_turbines, self.layout.n_inputs)
         if values.shape != expected and values.shape != (expected[0] * expected[1],):
             raise InputError("values_tm", f"shape {expected}", values.shape)
+        fast = self._fast_paths()
+        if fast is not None and isinstance(time_s, float):
+            # the compiled "%g" of float32, byte for byte encode_request's text where it
+            # answers (finite numbers of everyday magnitudes); else the Python path below
+            if fast[0](float(time_s), values.ravel(), self._scratch, self._send_view) >= 0:
+                return
         text = encode_request(time_s, values).encode("ascii")
         if len(text) + 1 > self.request_bytes:
             raise InputError(
@@ -221,10 +261,17 @@ class SowfaStandIn:
         buf = self._send_buffer
         buf[: len(text)] = text
         buf[len(text)] = 0
-        return bytes(buf)
 
-    def exchange_raw(self, payload: bytes) -> bytes:
+    def _fast_paths(self) -> tuple[Any, Any] | None:
+        """The compiled formatter and reader, or ``None`` (see the ``compiled`` parameter)."""
+        if self._fast is None and self._compiled is None and _numba_started():
+            self._fast = (_format_request_text(), _read_reply_floats())
+        return self._fast
+
+    def exchange_raw(self, payload: bytes | bytearray) -> bytes:
         """Send ``payload`` as it is (no padding) and return the raw reply.
+
+        The time from the send until the reply is back is :attr:`last_round_trip_s`.
 
         Parameters
         ----------
@@ -239,8 +286,10 @@ class SowfaStandIn:
         if self._closed or self._socket is None:
             raise LinkError("exchange: the stand-in is closed")
         try:
+            start = time.perf_counter()
             self._socket.send(payload)
             reply = self._socket.recv()
+            self.last_round_trip_s = time.perf_counter() - start
         except zmq.Again:
             self._reset_socket()
             raise LinkError(
@@ -263,12 +312,17 @@ class SowfaStandIn:
         numpy.ndarray
             Reply values, shape ``(n_turbines, layout.n_outputs)``, ``float32`` precision.
         """
+        count = self.n_turbines * self.layout.n_outputs
+        fast = self._fast_paths()
+        if fast is not None:
+            out = np.empty(count)
+            if fast[1](np.frombuffer(reply, np.uint8), self._recv_view, out) == count:
+                return out.reshape(self.n_turbines, self.layout.n_outputs)
         buf = self._recv_buffer
         n = min(len(reply), len(buf))
         buf[:n] = reply[:n]
         end = buf.find(0)
         text = bytes(buf if end < 0 else buf[:end])
-        count = self.n_turbines * self.layout.n_outputs
         return stream_extract_floats(text, count).reshape(self.n_turbines, self.layout.n_outputs)
 
     def exchange(self, time_s: float, values_tm: ArrayLike) -> np.ndarray:
@@ -296,8 +350,9 @@ class SowfaStandIn:
         ProtocolError
             If the reply would make SOWFA's ``stringstream`` fail.
         """
-        payload = self.format_request(time_s, values_tm)
-        reply = self.exchange_raw(payload)
+        self._write_request(time_s, values_tm)
+        # the buffer itself goes out (ZeroMQ copies it), as SOWFA's zmq_send does
+        reply = self.exchange_raw(self._send_buffer)
         setpoints_to = self.read_reply(reply)
         self.n_exchanges += 1
         self.applied_to = self.latest_to
@@ -326,3 +381,27 @@ class SowfaStandIn:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+def _numba_started() -> bool:
+    """Whether numba's CPU target is set up in this process (loading cached code is then
+    cheap); ``False`` where numba is not imported or its internals differ."""
+    registry = sys.modules.get("numba.core.registry")
+    target = getattr(registry, "cpu_target", None)
+    return target is not None and "_toplevel_target_context" in vars(target)
+
+
+@functools.cache
+def _format_request_text() -> Any:
+    """The compiled request formatter (:mod:`robustwf.link._fastformat`), loaded on first use."""
+    from robustwf.link._fastformat import format_request_text
+
+    return format_request_text
+
+
+@functools.cache
+def _read_reply_floats() -> Any:
+    """The compiled reply reader (:mod:`robustwf.link._fastparse`), loaded on first use."""
+    from robustwf.link._fastparse import read_reply_floats
+
+    return read_reply_floats
