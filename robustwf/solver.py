@@ -39,6 +39,8 @@ __all__ = [
     "evaluate",
     "FarmEvaluator",
     "rotate_to_wind_frame",
+    "BACKENDS",
+    "NUMPY_MAX_WORK",
 ]
 
 
@@ -52,6 +54,18 @@ MAX_WIND_SPEED = 113.0
 
 #: largest |blade pitch| [deg]: a blade is feathered at 90 deg, so a larger angle is no pitch
 MAX_PITCH_DEG = 90.0
+
+#: the sweeps :func:`evaluate` and :class:`FarmEvaluator` may run: ``"numba"``, the compiled
+#: kernels (:mod:`robustwf.wake.kernel`; fastest per call, but a fresh process pays ~0.5-1 s for
+#: numba's import and first-call set-up); ``"numpy"``, the same algorithm in NumPy
+#: (:mod:`robustwf.wake.sweep_numpy`; no numba, a few ms for one 9-turbine scenario, equal to
+#: rounding); ``"auto"``, NumPy for problems of at most :data:`NUMPY_MAX_WORK` and a formulation
+#: whose pieces all have NumPy twins, else numba
+BACKENDS = ("numba", "numpy", "auto")
+
+#: the largest ``S T^2 P`` (scenarios, turbines squared, rotor points) that ``backend="auto"``
+#: gives the NumPy sweep: ~0.05 s of NumPy, well below numba's start-up in a fresh process
+NUMPY_MAX_WORK = 100_000
 
 
 def _as_1d(name: str, value: ArrayLike) -> np.ndarray:
@@ -354,6 +368,7 @@ def evaluate(
     model: str | WakeModel | None = None,
     rotor_grid: RotorGrid | CubatureGrid | PolarGrid | None = None,
     params: ArrayLike | None = None,
+    backend: str = "numba",
 ) -> FarmResult:
     """Evaluate the steady-state surrogate for every scenario.
 
@@ -378,11 +393,19 @@ def evaluate(
         ``n_params`` (10 for both shipped ones), in the order of
         :func:`robustwf.wake.models.param_vector` (used to evaluate many parameter sets in one
         call, e.g. in calibration); default: the model's own parameters.
+    backend
+        Which sweep runs (:data:`BACKENDS`): ``"numba"`` (default), ``"numpy"`` or ``"auto"``
+        (NumPy for small problems, :data:`NUMPY_MAX_WORK`); the results agree to rounding.
 
     Returns
     -------
     FarmResult
         Turbine quantities (S, T) and the farm power (S,).
+
+    Raises
+    ------
+    InputError
+        Inflow, set-points or parameters out of range, or an unknown ``backend``.
 
     See Also
     --------
@@ -397,7 +420,7 @@ def evaluate(
         u_s, wd_s, ti_s = (np.broadcast_to(a, (n_s,)).copy() for a in (u_s, wd_s, ti_s))
     yaw_st, pitch_st = _controls(controls, n_s, n_t, wd_s)
     params_sn = _param_matrix(model, n_s, params)
-    prepared = FarmEvaluator._prepared(farm, model, rotor_grid, inflow)
+    prepared = FarmEvaluator._prepared(farm, model, rotor_grid, inflow, backend)
     return prepared._solve(u_s, wd_s, ti_s, yaw_st, pitch_st, params_sn)
 
 
@@ -423,6 +446,8 @@ class FarmEvaluator:
         Power-law shear exponent [-].
     reference_height
         Height of the wind speed [m]; ``None`` means the hub height.
+    backend
+        Which sweep :meth:`solve` runs, as for :func:`evaluate` (default ``"numba"``).
     """
 
     def __init__(
@@ -433,23 +458,27 @@ class FarmEvaluator:
         air_density: float = 1.225,
         shear_exponent: float = 0.12,
         reference_height: float | None = None,
+        backend: str = "numba",
     ):
         model = get_model(model)
         inflow = Inflow(air_density=air_density, shear_exponent=shear_exponent,
                         reference_height=reference_height)
         inflow.arrays()  # validates the density, the shear and the reference height
-        self._setup(farm, model, rotor_grid or RotorGrid(), inflow)
+        self._setup(farm, model, rotor_grid or RotorGrid(), inflow, backend)
 
     @classmethod
     def _prepared(cls, farm: Farm, model: WakeModel, rotor_grid: RotorGrid | CubatureGrid |
-                  PolarGrid, inflow: Inflow) -> FarmEvaluator:
+                  PolarGrid, inflow: Inflow, backend: str = "numba") -> FarmEvaluator:
         """An evaluator of already validated arguments (:func:`evaluate`'s)."""
         self = cls.__new__(cls)
-        self._setup(farm, model, rotor_grid, inflow)
+        self._setup(farm, model, rotor_grid, inflow, backend)
         return self
 
     def _setup(self, farm: Farm, model: WakeModel, rotor_grid: RotorGrid | CubatureGrid |
-               PolarGrid, inflow: Inflow) -> None:
+               PolarGrid, inflow: Inflow, backend: str) -> None:
+        if backend not in BACKENDS:
+            raise InputError("backend", f"one of {list(BACKENDS)}", backend)
+        self.backend = backend
         self.farm, self.model, self.rotor_grid = farm, model, rotor_grid
         self.air_density = inflow.air_density
         self.shear_exponent = inflow.shear_exponent
@@ -572,6 +601,18 @@ class FarmEvaluator:
         return Inflow(wind_speed, wind_direction, turbulence_intensity, self.air_density,
                       self.shear_exponent, self.reference_height).arrays()
 
+    def _sweep(self, n_s: int, n_t: int, n_p: int):
+        """The sweep of :attr:`backend` for S scenarios, T turbines and P rotor points."""
+        pieces = self.model.formulation.pieces
+        if self.backend == "numba":
+            return pieces.sweep
+        from robustwf.wake import sweep_numpy
+
+        if self.backend == "auto" and (n_s * n_t * n_t * n_p > NUMPY_MAX_WORK
+                                       or not sweep_numpy.available(pieces)):
+            return pieces.sweep
+        return sweep_numpy.make_sweep(pieces)
+
     def _solve(
         self,
         u_s: np.ndarray,
@@ -610,7 +651,7 @@ class FarmEvaluator:
         u_init_sp = u_s[:, None] * self._profile_p[None, :]
         dudz_sp = u_s[:, None] * self._dudz_p
         turbine = farm.turbine
-        model.formulation.pieces.sweep(
+        self._sweep(n_s, n_t, dy_p.size)(
             params_sn if params_sn.flags.c_contiguous and params_sn.flags.writeable
             else np.array(params_sn, order="C"),
             order,

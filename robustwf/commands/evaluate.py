@@ -43,6 +43,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(FLORIS sign: positive deflects the wake to -y for wind from 270)",
     )
     p.add_argument("--pitch", type=float_list, help="blade pitch per turbine [deg]")
+    p.add_argument(
+        "--backend",
+        choices=("auto", "numba", "numpy"),
+        default="auto",
+        help="the solver's sweep: 'auto' (default) NumPy for a small farm, which spares a "
+        "one-shot run numba's start-up, else the compiled numba kernels; the results agree "
+        "to rounding",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
@@ -70,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     pitch = check_pitch("--pitch", args.pitch, farm.turbine)
     controls = Controls(yaw=np.asarray(args.yaw or [0.0]),
                         pitch=np.asarray([0.0] if pitch is None else pitch))
-    r = evaluate(farm, inflow, controls, model)
+    r = evaluate(farm, inflow, controls, model, backend=args.backend)
     payload = {
         "model": model.name,
         "turbine_power_W": r.power[0],

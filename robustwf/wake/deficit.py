@@ -17,9 +17,7 @@ from __future__ import annotations
 
 import math
 
-import numba
-
-from robustwf.wake._jit import elementwise
+from robustwf.wake._jit import elementwise, inline
 
 __all__ = [
     "near_wake_length_bastankhah2016",
@@ -223,7 +221,7 @@ def deficit_floris(dx, dy, dz, yaw_deg, ct, ti, diameter, alpha, beta, ka, kb):
         diameter)
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def floris_source_terms(diameter, yaw_deg, ct, ti, alpha, beta, ka, kb):
     """The source's part of :func:`deficit_floris`, the same at every point of its wake.
 
@@ -258,7 +256,7 @@ def floris_source_terms(diameter, yaw_deg, ct, ti, alpha, beta, ka, kb):
             ka * ti + kb)
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def floris_deficit_from_terms(dx, dy, dz, ct, terms, diameter):
     """:func:`deficit_floris` at ``dx > 0.1`` m from its source's :func:`floris_source_terms`
     (the same arithmetic, so the same bits).

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-import numba
+from robustwf.wake._jit import inline
 
 __all__ = [
     "NUM_EPS",
@@ -35,7 +35,7 @@ NUM_EPS = 0.001
 _KAPPA = 0.41
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def vortex_strengths(yaw_deg, ct, ai, u_rotor, u_inf, diameter, hub, shear, tsr, eps_gain):
     """Strengths of a source's vortices [m^2/s] and their core radius [m].
 
@@ -81,7 +81,7 @@ def vortex_strengths(yaw_deg, ct, ai, u_rotor, u_inf, diameter, hub, shear, tsr,
 _CORE_EXACT_ONE = 40.0
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def _vortex(gamma, yl, zc, eps, decay):
     """(v, w) of one vortex at lateral ``yl`` and vertical ``zc`` from its axis [m/s]."""
     r2 = yl * yl + zc * zc
@@ -91,7 +91,7 @@ def _vortex(gamma, yl, zc, eps, decay):
     return f * zc, -f * yl
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def transverse_velocity(src, dx, dy, z, hub, diameter, u_inf, dudz):
     """Lateral and vertical velocity [m/s] a source induces at a point ``dx >= 0`` downstream.
 
@@ -129,7 +129,7 @@ def transverse_velocity(src, dx, dy, z, hub, diameter, u_inf, dudz):
     return v1 + v2 + v3 + v4 + v5 + v6, w if w >= 0.0 else 0.0
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def steering_velocity(src, dy, z, hub, diameter):
     """Lateral velocities [m/s] of the source's own edge and rotation vortices (no decay, no
     ground images) at one point of its rotor, for the secondary steering.
@@ -158,7 +158,7 @@ def steering_velocity(src, dy, z, hub, diameter):
     return v_top, v_bottom, v_core
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def added_yaw(v_mean, v_top, v_bottom, v_core):
     """Secondary steering [deg]: the yaw whose edge vortices give the rotor's mean lateral speed.
 
@@ -176,7 +176,7 @@ def added_yaw(v_mean, v_top, v_bottom, v_core):
     return math.degrees(0.5 * math.asin(val))
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def mixing_ti(u_rotor, ti, v_mean, w_mean):
     """Yaw-added turbulence [-]: the TI of ``k = 3/2 (u I)^2 + (v^2 + w^2)/2`` less ``ti``.
 

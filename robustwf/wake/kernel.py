@@ -32,9 +32,12 @@ import numpy as np
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from robustwf.errors import ConfigError
+from robustwf.wake import _jit
 from robustwf.wake.formulation import Pieces
 
 __all__ = ["make_sweep", "make_sample", "ct_lookup"]
+
+_jit.activate()  # the physics modules' compiled functions in place before anything compiles
 
 #: Placeholder of the pieces in the templates; each specialisation binds its own.
 pieces = types.ModuleType("robustwf.wake.kernel.pieces")
@@ -369,7 +372,8 @@ def _specialise(template: Callable, p: Pieces) -> Callable:
     if p.n_params is None:
         raise ConfigError("pieces.n_params", "the length of the parameter vector", None)
     namespace = types.ModuleType(f"{__name__}.pieces[{p.label}]")
-    values = {**p.namespace(), "unpack": _unpacker(p.n_params)}
+    values = {**{k: _jit.compiled(v) for k, v in p.namespace().items()},
+              "unpack": _unpacker(p.n_params)}
     for name, value in values.items():
         setattr(namespace, name, value)
     modules = tuple(sorted({getattr(v, "__module__", "") or "" for v in values.values()} - {""}))

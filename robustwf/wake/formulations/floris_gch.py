@@ -15,12 +15,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-import numba
-
 from robustwf.errors import ConfigError
 from robustwf.wake import combination as _c
 from robustwf.wake import gch as _g
 from robustwf.wake import turbulence as _t
+from robustwf.wake import vectorised as _v
+from robustwf.wake._jit import inline, twin
 from robustwf.wake.formulation import Formulation, Pieces
 from robustwf.wake.formulations import floris_gauss as _fg
 from robustwf.wake.params import CRESPO_HERNANDEZ_FLORIS, WakeParams
@@ -52,28 +52,52 @@ class GchParams(WakeParams):
             raise ConfigError("params.tip_speed_ratio", "a positive number", self.tip_speed_ratio)
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def _transverse_source(prm, yaw_deg, ct, ai, u_rotor, u_inf, diameter, hub, shear):
     """Vortex strengths [m^2/s] and core [m] (:func:`~robustwf.wake.gch.vortex_strengths`)."""
     return _g.vortex_strengths(yaw_deg, ct, ai, u_rotor, u_inf, diameter, hub, shear,
                                prm[_TSR], _EPS_GAIN)
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def _mixing(u_rotor, ti_point0, v_mean, w_mean):
     """FLORIS's gain 2 times the yaw-added TI [-] (:func:`~robustwf.wake.gch.mixing_ti`)."""
     return _GCH_GAIN * _g.mixing_ti(u_rotor, ti_point0, v_mean, w_mean)
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def _no_added_yaw(v_mean, v_top, v_bottom, v_core):
     """No secondary steering [deg]."""
     return 0.0
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def _no_mixing(u_rotor, ti_point0, v_mean, w_mean):
     """No yaw-added recovery [-]."""
+    return 0.0
+
+
+# NumPy twins of the pieces (robustwf.wake.sweep_numpy): the same formulas on arrays
+
+
+@twin(_transverse_source)
+def _transverse_source_np(prm, yaw_deg, ct, ai, u_rotor, u_inf, diameter, hub, shear):
+    return _v.vortex_strengths(yaw_deg, ct, ai, u_rotor, u_inf, diameter, hub, shear,
+                               prm[_TSR], _EPS_GAIN)
+
+
+@twin(_mixing)
+def _mixing_np(u_rotor, ti_point0, v_mean, w_mean):
+    return _GCH_GAIN * _v.mixing_ti(u_rotor, ti_point0, v_mean, w_mean)
+
+
+@twin(_no_added_yaw)
+def _no_added_yaw_np(v_mean, v_top, v_bottom, v_core):
+    return 0.0
+
+
+@twin(_no_mixing)
+def _no_mixing_np(u_rotor, ti_point0, v_mean, w_mean):
     return 0.0
 
 
