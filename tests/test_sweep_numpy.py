@@ -299,3 +299,18 @@ def test_lazy_functions_become_compiled_ones_when_numba_starts():
     )
     assert _run(code).strip() == "ok"
 
+
+
+def test_pieces_pickle_before_and_after_numba_starts():
+    code = (
+        "import pickle\n"
+        "from robustwf.wake.registry import formulations\n"
+        "pieces = [f.pieces for f in formulations()]\n"
+        "before = [pickle.loads(pickle.dumps(p)) for p in pieces]\n"
+        "assert before == pieces\n"
+        "from robustwf.wake import kernel\n"
+        "after = [pickle.loads(pickle.dumps(p)) for p in pieces]\n"
+        "assert [a.label for a in after] == [p.label for p in pieces]\n"
+        "print(type(after[0].thrust).__name__)\n"
+    )
+    assert _run(code).strip() == "CPUDispatcher"

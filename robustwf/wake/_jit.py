@@ -5,8 +5,8 @@ Python it accepts scalars and broadcast arrays; the compiled solver kernels call
 with scalars, which numba inlines. :func:`inline` makes a scalar function a numba function the
 kernels inline (``njit(cache=True, inline="always")``).
 
-Neither imports numba: until a compiled function is needed, each decorated function is a plain
-Python function (a *lazy* one, keeping the scalar function as ``__wrapped__``), so that a
+Neither imports numba: until a compiled function is needed, each decorated function is a
+*lazy* one (a callable keeping the scalar function as ``__wrapped__``), so that a
 process that never runs a compiled kernel (``robustwf evaluate`` of one operating point, which
 takes the NumPy sweep of :mod:`robustwf.wake.vectorised`) does not pay numba's import and set-up.
 :func:`activate` -- called by :mod:`robustwf.wake.kernel`, or by the first call of a lazy
@@ -45,17 +45,40 @@ def _inline(fn: Callable) -> Callable:
     return numba.njit(cache=True, inline="always")(fn)
 
 
+class _Lazy:
+    """A scalar function standing in for its compiled version until numba is activated.
+
+    Calling it activates numba and calls the compiled version; pickled, it is the module
+    attribute of its name (the compiled version once numba is active there).
+    """
+
+    def __init__(self, fn: Callable, make: Callable[[Callable], Callable]):
+        functools.update_wrapper(self, fn)
+        self._rwf_make = make
+        self._rwf_compiled = None
+
+    def __call__(self, *args):
+        return compiled(self)(*args)
+
+    def __reduce__(self):
+        return _restore, (self.__module__, self.__name__)
+
+    def __repr__(self) -> str:
+        return f"<lazy numba function {self.__module__}.{self.__qualname__}>"
+
+
+def _restore(module: str, name: str) -> Callable:
+    """The function ``module.name`` (unpickling a lazy function)."""
+    import importlib
+
+    return getattr(importlib.import_module(module), name)
+
+
 def _lazy(fn: Callable, make: Callable[[Callable], Callable]) -> Callable:
     """``make(fn)`` if numba is active, else a lazy function registered for :func:`activate`."""
     if _ACTIVE:
         return make(fn)
-
-    @functools.wraps(fn)
-    def lazy(*args):
-        return compiled(lazy)(*args)
-
-    lazy._rwf_make = make
-    lazy._rwf_compiled = None
+    lazy = _Lazy(fn, make)
     _REGISTRY.append(lazy)
     return lazy
 
@@ -91,7 +114,7 @@ def activate() -> None:
 
 def compiled(fn: Callable) -> Callable:
     """The compiled function of a lazy one (activating numba); any other function as it is."""
-    if getattr(fn, "_rwf_make", None) is None:
+    if not isinstance(fn, _Lazy):
         return fn
     activate()
     return fn._rwf_compiled
@@ -99,7 +122,7 @@ def compiled(fn: Callable) -> Callable:
 
 def python_function(fn: Callable) -> Callable:
     """The scalar Python function behind a lazy function, a numba dispatcher or a ufunc."""
-    if getattr(fn, "_rwf_make", None) is not None:
+    if isinstance(fn, _Lazy):
         return fn.__wrapped__
     dispatcher = getattr(fn, "_dispatcher", None)  # numba's DUFunc
     if dispatcher is not None:
