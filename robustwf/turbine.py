@@ -399,10 +399,17 @@ def axial_induction(ct: ArrayLike, yaw: ArrayLike = 0.0) -> np.ndarray:
     return 0.5 / c * (1.0 - np.sqrt(1.0 - np.asarray(ct, dtype=float) * c))
 
 
+def _sorted_unique(values: np.ndarray) -> np.ndarray:
+    """``np.unique`` of finite values (the same sort and mask; ``np.unique`` itself imports
+    ``numpy.ma``, ~20 ms of a one-shot command's start-up)."""
+    a = np.sort(values)
+    return a[np.concatenate(([True], a[1:] != a[:-1]))]
+
+
 def _nrel5mw_pitch_table() -> PitchTable:
     cols, _ = read_table("nrel5mw_cpct_pitch.csv")
-    pitch = np.unique(cols["pitch_deg"])
-    ws = np.unique(cols["wind_speed_m_s"])
+    pitch = _sorted_unique(cols["pitch_deg"])
+    ws = _sorted_unique(cols["wind_speed_m_s"])
     shape = (pitch.size, ws.size)
     order = np.lexsort((cols["wind_speed_m_s"], cols["pitch_deg"]))
     if order.size != pitch.size * ws.size:
