@@ -64,7 +64,8 @@ MAX_PITCH_DEG = 90.0
 BACKENDS = ("numba", "numpy", "auto")
 
 #: the largest ``S T^2 P`` (scenarios, turbines squared, rotor points) that ``backend="auto"``
-#: gives the NumPy sweep: ~0.05 s of NumPy, well below numba's start-up in a fresh process
+#: gives the NumPy sweep: at most ~0.1-0.2 s of NumPy (100 turbines, one scenario), below
+#: numba's ~0.9 s CPU of import and first-call set-up in a fresh process
 NUMPY_MAX_WORK = 100_000
 
 
