@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import sys
+import threading
 from typing import Callable
 
 __all__ = ["elementwise", "inline", "activate", "active", "compiled", "python_function", "twin",
@@ -31,6 +32,7 @@ __all__ = ["elementwise", "inline", "activate", "active", "compiled", "python_fu
 
 _REGISTRY: list[Callable] = []
 _ACTIVE = False
+_LOCK = threading.RLock()
 
 
 def _vectorize(fn: Callable) -> Callable:
@@ -103,13 +105,16 @@ def activate() -> None:
     global _ACTIVE
     if _ACTIVE:
         return
-    for lazy in _REGISTRY:
-        lazy._rwf_compiled = lazy._rwf_make(lazy.__wrapped__)
-    _ACTIVE = True
-    for lazy in _REGISTRY:
-        module = sys.modules.get(lazy.__module__)
-        if module is not None and getattr(module, lazy.__name__, None) is lazy:
-            setattr(module, lazy.__name__, lazy._rwf_compiled)
+    with _LOCK:  # one thread builds; another one waiting finds them built
+        if _ACTIVE:
+            return
+        for lazy in _REGISTRY:
+            lazy._rwf_compiled = lazy._rwf_make(lazy.__wrapped__)
+        for lazy in _REGISTRY:
+            module = sys.modules.get(lazy.__module__)
+            if module is not None and getattr(module, lazy.__name__, None) is lazy:
+                setattr(module, lazy.__name__, lazy._rwf_compiled)
+        _ACTIVE = True
 
 
 def compiled(fn: Callable) -> Callable:
