@@ -79,7 +79,11 @@ class Pieces:
 
     Two equal ``Pieces`` share one compiled kernel. Every function is a numba function (or a
     numba ufunc called with scalars), best ``@numba.njit(cache=True, inline="always")`` so that
-    the kernels inline it; see the module docstring for their signatures.
+    the kernels inline it; see the module docstring for their signatures. The registered
+    formulations decorate with :func:`robustwf.wake._jit.inline` (the same, but numba is
+    imported only when a kernel is needed) and give each piece a NumPy twin
+    (:func:`robustwf.wake._jit.twin`) for the numba-free sweep of
+    :mod:`robustwf.wake.sweep_numpy`; pieces without twins run with numba only.
 
     Parameters
     ----------
