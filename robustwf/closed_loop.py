@@ -471,6 +471,7 @@ def run_benchmark(
     link: str | WireEntry = "sowfa",
     layout: str | None = None,
     direction_readings: str | None = None,
+    on_run: Callable[[str, ClosedLoopRun], None] | None = None,
 ) -> dict[str, ClosedLoopRun]:
     """Run several controller variants on the same seeded inflow.
 
@@ -510,6 +511,9 @@ def run_benchmark(
     direction_readings
         The controllers' readings (:data:`robustwf.control.DIRECTION_READINGS`); ``None``:
         the case's, or ``"auto"``.
+    on_run
+        Called with (variant, run) as each run ends (from the thread that ran it), e.g. to
+        start its figure while the other runs go on.
 
     Returns
     -------
@@ -538,13 +542,23 @@ def run_benchmark(
 
         seed = (emulator or RunSettings()).seed
 
+        def settings_of(variant: str) -> ControllerSettings:
+            return ControllerSettings.from_case(case, variant=variant, estimator=estimator,
+                                                seed=seed, direction_readings=direction_readings)
+
+        # the lut table is built in a pool child from the start, beside the other runs
+        table = _table_in_pool(pool, case, settings_of("lut")) if "lut" in variants else None
+
         def one(variant: str) -> ClosedLoopRun:
-            settings = ControllerSettings.from_case(case, variant=variant, estimator=estimator,
-                                                    seed=seed,
-                                                    direction_readings=direction_readings)
-            return run_closed_loop(case, variant, emulator, settings, out_dir, plant, progress,
-                                   plant_options=plant_options, pool=pool, link=link,
-                                   layout=layout)
+            settings = settings_of(variant)
+            if variant == "lut" and table is not None:
+                _keep_pool_table(case, settings, table)
+            run = run_closed_loop(case, variant, emulator, settings, out_dir, plant, progress,
+                                  plant_options=plant_options, pool=pool, link=link,
+                                  layout=layout)
+            if on_run is not None:
+                on_run(variant, run)
+            return run
 
         if not concurrent:
             return {variant: one(variant) for variant in variants}
@@ -552,7 +566,36 @@ def run_benchmark(
 
         with ThreadPoolExecutor(max_workers=min(jobs, len(variants)),
                                 thread_name_prefix="closed-loop") as executor:
-            # the longest first (lut builds its table before its run), so no run starts last
-            first = sorted(variants, key=lambda v: v != "lut")
+            # a lut run whose table is still being built starts last, else first (it builds
+            # its table before its run), so that no run waits for a slot behind it
+            first = sorted(variants, key=lambda v: (v == "lut") == (table is not None))
             futures = {variant: executor.submit(one, variant) for variant in first}
             return {variant: futures[variant].result() for variant in variants}
+
+
+def _table_in_pool(pool: PlantPool | None, case: Case, settings: ControllerSettings) -> Any:
+    """The ``lut`` table's build started in a child of ``pool`` (a
+    :class:`~robustwf.plant.pool.PoolCall`), or ``None`` where it is read from a file, is
+    already in this process's cache or there is no pool (the lut controller builds it)."""
+    from robustwf.control import build_controller_table, cached_table, table_build_args
+
+    if pool is None or settings.lut_file is not None or cached_table(case, settings):
+        return None
+    return pool.call(build_controller_table, *table_build_args(case, settings))
+
+
+def _keep_pool_table(case: Case, settings: ControllerSettings, call: Any) -> None:
+    """Wait for the pool child's table and put it in this process's cache (same bits as a
+    build here); a child that ended without one leaves the build to the controller."""
+    from robustwf.control import keep_table
+    from robustwf.errors import RobustWFError
+
+    try:
+        table = call.result()
+    except RobustWFError as exc:
+        if isinstance(exc, InputError):  # the build's own error, as a build here raises it
+            raise
+        sys.stderr.write(f"lut: the table's build in the plant pool failed ({exc}); "
+                         "building it here\n")
+        return
+    keep_table(case, settings, table)

@@ -90,8 +90,12 @@ __all__ = [
     "ControllerSettings",
     "UpdateRecord",
     "WindFarmController",
+    "build_controller_table",
+    "cached_table",
     "controller_table",
+    "keep_table",
     "lut_grid",
+    "table_build_args",
 ]
 
 log = logging.getLogger(__name__)
@@ -457,8 +461,6 @@ def controller_table(case: Case, settings: ControllerSettings) -> YawTable:
         turbine type differ from the case's (field ``<file>.turbine``, ``<file>.x, y``,
         ``<file>.turbine_type``).
     """
-    from dataclasses import replace
-
     from robustwf.lut import build_table
 
     if settings.lut_file is not None:
@@ -466,13 +468,7 @@ def controller_table(case: Case, settings: ControllerSettings) -> YawTable:
         table = YawTable.load(path)
         table.check_farm(case.farm, source=path.name)
         return table
-    lut_settings = replace(settings, variant="lut")
-    sigma = lut_settings.robust_sigma(case.n_turbines)
-    wd, ws, ti = lut_grid(case)
-    kwargs = {"sigma": sigma, "n_points": settings.robust_points,
-              "bounds": tuple(float(b) for b in settings.yaw_bounds), "base": case.inflow}
-    key = hashlib.sha256(pickle.dumps((case.farm, case.model.name, case.model.params,
-                                       wd, ws, ti, kwargs))).hexdigest()
+    key, (wd, ws, ti), kwargs = _table_inputs(case, settings)
     with _TABLES_LOCK:
         table = _TABLES.get(key)
         if table is None:
@@ -481,6 +477,105 @@ def controller_table(case: Case, settings: ControllerSettings) -> YawTable:
             log.info("lut: built a %s table in %.1f s", "x".join(map(str, table.shape)),
                      table.attrs["wall_time_s"])
         return table
+
+
+def _table_inputs(case: Case, settings: ControllerSettings
+                  ) -> tuple[str, tuple[np.ndarray, ...], dict[str, Any]]:
+    """The cache key, grid axes and :func:`robustwf.lut.build_table` keywords of a built
+    table (see :func:`controller_table`)."""
+    from dataclasses import replace
+
+    lut_settings = replace(settings, variant="lut")
+    sigma = lut_settings.robust_sigma(case.n_turbines)
+    wd, ws, ti = lut_grid(case)
+    kwargs = {"sigma": sigma, "n_points": settings.robust_points,
+              "bounds": tuple(float(b) for b in settings.yaw_bounds), "base": case.inflow}
+    key = hashlib.sha256(pickle.dumps((case.farm, case.model.name, case.model.params,
+                                       wd, ws, ti, kwargs))).hexdigest()
+    return key, (wd, ws, ti), kwargs
+
+
+def cached_table(case: Case, settings: ControllerSettings) -> YawTable | None:
+    """The built table :func:`controller_table` would return from this process's cache, or
+    ``None`` (not built yet, or ``settings.lut_file`` is set: a file is read, not cached).
+
+    Parameters
+    ----------
+    case
+        The case.
+    settings
+        The controller settings.
+    """
+    if settings.lut_file is not None:
+        return None
+    with _TABLES_LOCK:
+        return _TABLES.get(_table_inputs(case, settings)[0])
+
+
+def table_build_args(case: Case, settings: ControllerSettings) -> tuple[Any, ...]:
+    """The arguments of :func:`build_controller_table` for the table :func:`controller_table`
+    builds for this case and settings: picklable (the farm, the model's name and parameters,
+    the grid, the keywords), so that another process builds it (:func:`keep_table`).
+
+    Parameters
+    ----------
+    case
+        The case.
+    settings
+        The controller settings.
+    """
+    _, (wd, ws, ti), kwargs = _table_inputs(case, settings)
+    return case.farm, (case.model.name, case.model.params), wd, ws, ti, kwargs
+
+
+def build_controller_table(farm: Any, model_spec: tuple[str, Any], wind_direction: np.ndarray,
+                           wind_speed: np.ndarray, turbulence_intensity: np.ndarray,
+                           kwargs: dict[str, Any]) -> YawTable:
+    """The table of :func:`controller_table` from :func:`table_build_args` (the model rebuilt
+    from its name and parameters, as :func:`robustwf.lut.steering_yaw`'s workers do).
+
+    Parameters
+    ----------
+    farm
+        Layout and turbine.
+    model_spec
+        The wake model's name and parameters.
+    wind_direction, wind_speed, turbulence_intensity
+        The grid axes [deg], [m/s], [-].
+    kwargs
+        Keywords of :func:`robustwf.lut.build_table`.
+    """
+    from robustwf.lut import build_table
+    from robustwf.wake.models import get_model
+
+    return build_table(farm, get_model(*model_spec), wind_direction, wind_speed,
+                       turbulence_intensity, **kwargs)
+
+
+def keep_table(case: Case, settings: ControllerSettings, table: YawTable) -> None:
+    """Put a table that :func:`controller_table` built for this case and settings in another
+    process (a plant-pool child, beside the closed loops) into this process's cache, so that
+    the ``lut`` controller uses it instead of building it again.
+
+    Parameters
+    ----------
+    case
+        The case.
+    settings
+        The controller settings it was built for.
+    table
+        What ``controller_table(case, settings)`` returned there.
+
+    Raises
+    ------
+    InputError
+        ``settings.lut_file`` is set (such a table is read from its file, field ``lut_file``).
+    """
+    if settings.lut_file is not None:
+        raise InputError("lut_file", "None (a table file is read, not kept)", settings.lut_file)
+    key = _table_inputs(case, settings)[0]
+    with _TABLES_LOCK:
+        _TABLES.setdefault(key, table)
 
 
 class WindFarmController:

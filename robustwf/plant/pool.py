@@ -8,9 +8,17 @@ one request a line on standard input (``ID<TAB>ARGS_FILE<TAB>LOG_FILE``; ``ARGS_
 :func:`robustwf.plant.driver.run_plant` on it with its console output in ``LOG_FILE``, and
 writes ``started ID PID`` and, when the child ends, ``exit ID CODE`` (a negative code: killed by
 that signal) on standard output. It ends when standard input closes and its children have
-ended. Before its first fork it imports the driver and the SOWFA stand-in and steps a throwaway
-copy of the first emulator plant once, so that the children inherit the loaded modules and
-numba's compiled kernels.
+ended. Before its first fork it imports the driver and the SOWFA stand-in, steps a throwaway
+copy of the first emulator plant once and writes its one-step time series to a scratch file, so
+that the children inherit the loaded modules, numba's compiled kernels, xarray (and the dask
+module xarray probes for) and the NetCDF writer.
+
+Two more requests use the same fork: ``call<TAB>ID<TAB>TASK_FILE<TAB>LOG_FILE`` runs a pickled
+``(function, args, kwargs)`` in a child and pickles its outcome to ``TASK_FILE + ".out"``
+(:meth:`PlantPool.call`: a table build, figures, beside the plants), and
+``prepare<TAB>MODULE:FUNCTION`` calls that function in the pool process itself (no fork), so
+that later children inherit what it imported (:meth:`PlantPool.prepare`: matplotlib for the
+figure children).
 
 :class:`PlantPool` is the controller's side; :meth:`PlantPool.start` returns a
 :class:`PlantHandle` with the part of :class:`subprocess.Popen`'s interface that
@@ -30,11 +38,13 @@ import select
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Callable
 
-__all__ = ["PlantHandle", "PlantPool", "pool_supported", "serve_pool", "shared_pool"]
+__all__ = ["PlantHandle", "PlantPool", "PoolCall", "pool_supported", "serve_pool",
+           "shared_pool"]
 
 _shared: PlantPool | None = None
 _shared_lock = threading.Lock()
@@ -58,7 +68,21 @@ def _warm(kwargs: dict[str, Any]) -> None:
             return
         run, own = split_settings(entry, kwargs.get("settings"), kwargs.get("plant_settings"))
         with entry.build(kwargs["farm"], run, own) as plant:
-            plant.step()
+            rows = [plant.step()]
+            attrs = plant.time_series_attrs()
+        _warm_outputs(rows, run, attrs)
+
+
+def _warm_outputs(rows: list[dict[str, Any]], run: Any, attrs: dict[str, Any]) -> None:
+    """Build a plant time series of ``rows`` and write it to a scratch file: imports xarray, the
+    dask module xarray probes for when it wraps arrays, and the NetCDF writer (~1.5 s of a
+    plant child's CPU when each child paid them)."""
+    from robustwf.io import write_netcdf
+    from robustwf.plant.outputs import plant_time_series
+
+    ds = plant_time_series(rows, run, complete=True, attrs=attrs)
+    with tempfile.TemporaryDirectory(prefix="robustwf-pool-") as tmp:
+        write_netcdf(ds, Path(tmp) / "warm.nc")
 
 
 def _run_child(args_path: str, log_path: str) -> int:
@@ -86,11 +110,54 @@ def _run_child(args_path: str, log_path: str) -> int:
     return code
 
 
+def _run_call(task_path: str, log_path: str) -> int:
+    """A ``call`` child's work: its console output to ``log_path``, the pickled ``(function,
+    args, kwargs)`` of ``task_path`` called, ``("ok", value)`` or ``("error", exception)``
+    pickled to ``task_path + ".out"`` (written atomically)."""
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    try:
+        fn, args, kwargs = pickle.loads(Path(task_path).read_bytes())
+        outcome: tuple[str, Any] = ("ok", fn(*args, **kwargs))
+    except BaseException as exc:  # noqa: BLE001  (handed to the caller, who raises it)
+        import traceback
+
+        traceback.print_exc()
+        outcome = ("error", exc)
+    try:
+        data = pickle.dumps(outcome)
+    except Exception as exc:  # an unpicklable value or exception: its text instead
+        data = pickle.dumps(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
+    tmp = f"{task_path}.out.tmp"
+    Path(tmp).write_bytes(data)
+    os.replace(tmp, f"{task_path}.out")
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    return 0 if outcome[0] == "ok" else 1
+
+
+def _prepare(target: str) -> None:
+    """Call ``MODULE:FUNCTION`` in the pool process (errors go to its stderr; the children
+    then pay what it would have imported)."""
+    import importlib
+
+    try:
+        module, _, name = target.partition(":")
+        getattr(importlib.import_module(module), name)()
+    except Exception as exc:  # noqa: BLE001  (a failed preparation costs time, not results)
+        sys.stderr.write(f"robustwf plant pool: prepare {target!r} failed: {exc}\n")
+
+
 def _fork(line: str, warmed: bool, children: dict[int, str]) -> str:
     """Fork the child of one request line (warming up first if not ``warmed``); returns
     ``"ID PID"``."""
-    job, args_path, log_path = line.rstrip("\n").split("\t")
-    if not warmed:
+    fields = line.rstrip("\n").split("\t")
+    call = fields[0] == "call"
+    job, args_path, log_path = fields[1:] if call else fields
+    if not warmed and not call:
         with contextlib.suppress(Exception):
             _warm(pickle.loads(Path(args_path).read_bytes()))
     sys.stdout.flush()
@@ -99,7 +166,7 @@ def _fork(line: str, warmed: bool, children: dict[int, str]) -> str:
     if pid == 0:  # the child never returns into the loop
         code = 1
         try:
-            code = _run_child(args_path, log_path)
+            code = (_run_call if call else _run_child)(args_path, log_path)
         finally:
             os._exit(code)
     children[pid] = job
@@ -137,9 +204,12 @@ def serve_pool(stdin: IO[str] | None = None, stdout: IO[str] | None = None) -> i
                 pending += data
                 *lines, pending = pending.split(b"\n")
                 for line in lines:
-                    if line.strip():
-                        job = _fork(line.decode(), warmed=warmed, children=children)
-                        warmed = True
+                    text = line.decode()
+                    if text.startswith("prepare\t"):
+                        _prepare(text.rstrip("\n").split("\t", 1)[1])
+                    elif text.strip():
+                        job = _fork(text, warmed=warmed, children=children)
+                        warmed = warmed or not text.startswith("call\t")
                         say(f"started {job}")
         else:
             select.select([], [], [], 0.05)
@@ -212,6 +282,67 @@ class PlantHandle:
         self._signal(signal.SIGKILL)
 
 
+class PoolCall:
+    """A function running in a child of a :class:`PlantPool` (:meth:`PlantPool.call`).
+
+    Parameters
+    ----------
+    handle
+        The child's handle.
+    task_path
+        The pickled ``(function, args, kwargs)``; the outcome comes back in ``task_path +
+        ".out"``.
+    log_path
+        The child's console output.
+    name
+        The function's name, for errors.
+    """
+
+    def __init__(self, handle: PlantHandle, task_path: Path, log_path: Path, name: str):
+        self.handle = handle
+        self._task = task_path
+        self._log = log_path
+        self._name = name
+
+    def done(self) -> bool:
+        """Whether the child has ended."""
+        return self.handle.poll() is not None
+
+    def result(self, timeout: float | None = None) -> Any:
+        """The function's return value (its exception raised here, as if called here).
+
+        Parameters
+        ----------
+        timeout
+            Longest wait [s]; ``None`` waits for ever.
+
+        Raises
+        ------
+        subprocess.TimeoutExpired
+            The child still runs after ``timeout``.
+        RobustWFError
+            The child ended without an outcome (killed, or the pool died); the message holds
+            its exit code and last output.
+        """
+        code = self.handle.wait(timeout)
+        out = Path(f"{self._task}.out")
+        try:
+            status, value = pickle.loads(out.read_bytes())
+        except (OSError, pickle.UnpicklingError, EOFError, ValueError):
+            from robustwf.errors import RobustWFError
+
+            try:
+                tail = "\n".join(self._log.read_text(errors="replace").splitlines()[-8:])
+            except OSError:
+                tail = ""
+            raise RobustWFError(f"{self._name} in a plant-pool child ended with code {code} "
+                                "and no result" + (f"; its last output:\n{tail}" if tail
+                                                   else "")) from None
+        if status == "error":
+            raise value
+        return value
+
+
 class PlantPool:
     """The controller's side of a pool process (see the module docstring); a context manager
     that ends the pool on exit.
@@ -230,6 +361,8 @@ class PlantPool:
         self._handles: dict[str, PlantHandle] = {}
         self._lock = threading.Lock()
         self._count = 0
+        self._scratch: tempfile.TemporaryDirectory | None = None
+        self._calls = 0
         self._reader = threading.Thread(target=self._read, name="plant-pool", daemon=True)
         self._reader.start()
 
@@ -265,16 +398,63 @@ class PlantPool:
         log_path
             File for the plant's console output.
         """
+        return self._request("", args_path, log_path)
+
+    def _request(self, kind: str, path: str | Path, log_path: str | Path) -> PlantHandle:
         with self._lock:
             self._count += 1
             handle = PlantHandle(str(self._count))
             self._handles[handle.job] = handle
-            try:
-                self._proc.stdin.write(f"{handle.job}\t{args_path}\t{log_path}\n")  # type: ignore
-                self._proc.stdin.flush()  # type: ignore[union-attr]
-            except (BrokenPipeError, OSError, ValueError):
+            line = f"{handle.job}\t{path}\t{log_path}\n"
+            if not self._send(f"{kind}\t{line}" if kind else line):
                 handle._finish(self._proc.poll() or -1)
         return handle
+
+    def _send(self, line: str) -> bool:
+        try:
+            self._proc.stdin.write(line)  # type: ignore[union-attr]
+            self._proc.stdin.flush()  # type: ignore[union-attr]
+        except (BrokenPipeError, OSError, ValueError):
+            return False
+        return True
+
+    def call(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> PoolCall:
+        """Run ``fn(*args, **kwargs)`` in a child of the pool, beside the plants.
+
+        The child inherits the pool's imports (the plant side, numba's kernels, and whatever
+        :meth:`prepare` loaded); ``fn``, the arguments and the return value travel as pickles
+        (``fn`` by reference: a module-level function), so the value is the one a call here
+        would return, bit for bit, when ``fn`` is deterministic.
+
+        Parameters
+        ----------
+        fn
+            A module-level function.
+        *args, **kwargs
+            Its arguments.
+        """
+        with self._lock:
+            if self._scratch is None:
+                self._scratch = tempfile.TemporaryDirectory(prefix="robustwf-pool-calls-")
+            self._calls += 1
+            task = Path(self._scratch.name) / f"call{self._calls}.pkl"
+        task.write_bytes(pickle.dumps((fn, args, kwargs)))
+        log = task.with_suffix(".log")
+        return PoolCall(self._request("call", task, log), task, log,
+                        getattr(fn, "__qualname__", repr(fn)))
+
+    def prepare(self, target: str) -> None:
+        """Have the pool process call ``target`` (``"MODULE:FUNCTION"``) itself, before it
+        forks its next child, so that later children inherit what it imports; errors are
+        reported on the pool's standard error and otherwise ignored.
+
+        Parameters
+        ----------
+        target
+            ``"module:function"`` of a function without arguments.
+        """
+        with self._lock:
+            self._send(f"prepare\t{target}\n")
 
     @property
     def alive(self) -> bool:
@@ -291,6 +471,8 @@ class PlantPool:
             self._proc.kill()
             self._proc.wait()
         self._reader.join(5.0)
+        if self._scratch is not None:
+            self._scratch.cleanup()
 
     def __enter__(self) -> PlantPool:
         return self
