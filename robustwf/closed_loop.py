@@ -472,6 +472,7 @@ def run_benchmark(
     layout: str | None = None,
     direction_readings: str | None = None,
     on_run: Callable[[str, ClosedLoopRun], None] | None = None,
+    pool: PlantPool | None = None,
 ) -> dict[str, ClosedLoopRun]:
     """Run several controller variants on the same seeded inflow.
 
@@ -514,6 +515,9 @@ def run_benchmark(
     on_run
         Called with (variant, run) as each run ends (from the thread that ran it), e.g. to
         start its figure while the other runs go on.
+    pool
+        The :class:`~robustwf.plant.pool.PlantPool` to fork the plants (and the lut table's
+        build) from, left open; default a pool of this call's own where the platform allows.
 
     Returns
     -------
@@ -538,7 +542,8 @@ def run_benchmark(
     from robustwf.plant.pool import PlantPool, pool_supported
 
     with contextlib.ExitStack() as stack:
-        pool = stack.enter_context(PlantPool(_plant_env())) if pool_supported() else None
+        if pool is None and pool_supported():
+            pool = stack.enter_context(PlantPool(_plant_env()))
 
         seed = (emulator or RunSettings()).seed
 

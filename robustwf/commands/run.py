@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import threading
 import time
 from pathlib import Path
 
@@ -169,11 +172,12 @@ def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from robustwf.cases import load_case
-    from robustwf.closed_loop import WINDOWS, run_benchmark
+    from robustwf.closed_loop import WINDOWS, _plant_env, run_benchmark
     from robustwf.control import VARIANTS
     from robustwf.conventions import paper_wind_direction
     from robustwf.errors import InputError
     from robustwf.plant.emulator import EmulatorPhysics
+    from robustwf.plant.pool import PlantPool, pool_supported
     from robustwf.plant.registry import plant_settings_from_case
 
     names = tuple(n.strip() for n in args.controllers.split(",") if n.strip())
@@ -207,25 +211,30 @@ def _run(args: argparse.Namespace) -> int:
         from robustwf.control import controller_table
 
         controller_table(case, lut_settings)
-    runs = run_benchmark(
-        case,
-        names,
-        emulator,
-        out,
-        args.estimator,
-        args.plant,
-        show_progress=not args.json,
-        plant_options=physics,
-        jobs=args.jobs,
-        link=args.link,
-        layout=args.layout,
-        direction_readings=args.readings,
-    )
-    wall = time.perf_counter() - start
-    figures = {}
-    if not args.no_figures:
-        flow_physics = physics if isinstance(physics, EmulatorPhysics) else None
-        figures = _figures(case, runs, names, emulator, out, flow_physics)
+    with contextlib.ExitStack() as stack:
+        pool = stack.enter_context(PlantPool(_plant_env())) if pool_supported() else None
+        work = None
+        if not args.no_figures:
+            flow_physics = physics if isinstance(physics, EmulatorPhysics) else None
+            work = _FigureWork(case, names, emulator, out, flow_physics, pool)
+        runs = run_benchmark(
+            case,
+            names,
+            emulator,
+            out,
+            args.estimator,
+            args.plant,
+            show_progress=not args.json,
+            plant_options=physics,
+            jobs=_jobs(args.jobs, len(names)),
+            link=args.link,
+            layout=args.layout,
+            direction_readings=args.readings,
+            on_run=None if work is None else work.run_ended,
+            pool=pool,
+        )
+        wall = time.perf_counter() - start
+        figures = {} if work is None else work.finish(runs)
     means = {n: runs[n].window_means_W() for n in names}
     if args.json:
         payload = {
@@ -337,45 +346,143 @@ def _true_directions(plant, time_s: float) -> dict[str, float]:
     return out
 
 
-def _figures(case, runs, names, emulator, out: Path, physics=None) -> dict[str, str]:
-    """Time-series figures, and (with the emulator's ``physics``: its own wake model) the
-    hub-height flow of 900-1200 s."""
-    from robustwf.flowfield import hub_plane
-    from robustwf.plotting import plot_closed_loop, plot_farm_power, plot_flow_field
-    from robustwf.solver import Controls, Inflow
+def _jobs(jobs: int | None, n_runs: int) -> int:
+    """The runs at the same time: ``--jobs``, by default all of them up to ``2 x cores + 1``
+    (a closed loop in lockstep keeps a core about half busy; with all five at once the lut
+    run, whose table is built beside them, does not start last)."""
+    if jobs is not None:
+        return jobs
+    return max(1, min(n_runs, 2 * (os.cpu_count() or 1) + 1))
 
-    figures = {
-        "farm_power": str(plot_farm_power({n: runs[n] for n in names}, out / "farm_power.png"))
-    }
-    greedy = runs.get("greedy")
-    for n in names:
-        figures[f"{n}_timeseries"] = str(
-            plot_closed_loop(runs[n], out / f"{n}_timeseries.png", greedy)
-        )
-    show = "robust" if "robust" in names else names[-1]  # the paper's flow figure
-    ds = runs[show].plant.sel(time=slice(900.0, 1200.0))
-    if physics is not None and ds.sizes.get("time", 0) > 0:
-        inflow = Inflow(
-            wind_speed=float(ds["wind_speed"].mean()),
-            wind_direction=float(ds["wind_direction"].mean()),
-            turbulence_intensity=emulator.turbulence_intensity,
-            shear_exponent=emulator.shear_exponent,
-        )
-        plane = hub_plane(
-            case.farm,
-            inflow,
-            Controls(yaw=ds["yaw_deg"].mean("time").values),
-            model=_plant_model(physics),
-        )
-        figures["flow_field"] = str(
-            plot_flow_field(
-                plane,
-                out / f"{show}_flow_900-1200s.png",
-                case.farm,
-                f"{show}: plant model, mean yaw and inflow of 900-1200 s",
-            )
-        )
-    return figures
+
+class _FigureWork:
+    """The figures of ``robustwf run``, each drawn as soon as the runs it shows have ended, in a
+    child of the plant pool (beside the runs still going); without a pool all are drawn here
+    at the end, one after another.
+
+    Parameters
+    ----------
+    case, names, emulator, out, physics
+        As for the figures: the case, the controllers in order, the run settings, the output
+        folder, the emulator's physics (``None``: no flow figure).
+    pool
+        The plant pool, or ``None``.
+    """
+
+    def __init__(self, case, names, emulator, out: Path, physics, pool):
+        self.case, self.names, self.emulator, self.out = case, names, emulator, out
+        self.physics, self.pool = physics, pool
+        self.show = "robust" if "robust" in names else names[-1]  # the paper's flow figure
+        self._runs: dict[str, object] = {}
+        self._jobs: dict[str, object] = {}  # figure key -> PoolCall (or path)
+        self._lock = threading.Lock()
+        if pool is not None:
+            pool.prepare("robustwf.plotting.common:warm_up")
+
+    def _submit(self, key: str, fn, *args) -> None:
+        self._jobs[key] = fn(*args) if self.pool is None else self.pool.call(fn, *args)
+
+    def _timeseries(self, name: str) -> None:
+        from robustwf.plotting import plot_closed_loop
+
+        greedy = self._runs.get("greedy")
+        self._submit(f"{name}_timeseries", plot_closed_loop, self._runs[name],
+                     self.out / f"{name}_timeseries.png", greedy)
+
+    def _ready(self, name: str) -> None:
+        """Submit what the ended run ``name`` completes (with the lock held)."""
+        if "greedy" not in self.names or "greedy" in self._runs:  # drawn beside greedy's
+            for n in self._runs:
+                if f"{n}_timeseries" not in self._jobs:
+                    self._timeseries(n)
+        if name == self.show and "flow_field" not in self._jobs:
+            flow = _flow_inputs(self.case, self._runs[name], self.emulator, self.physics)
+            if flow is not None:
+                self._submit("flow_field", _flow_figure, *flow,
+                             self.out / f"{name}_flow_900-1200s.png",
+                             f"{name}: plant model, mean yaw and inflow of 900-1200 s")
+
+    def run_ended(self, name: str, run) -> None:
+        """Take an ended run (from the thread that ran it); its figures start at once.
+
+        Parameters
+        ----------
+        name
+            The controller.
+        run
+            Its :class:`~robustwf.closed_loop.ClosedLoopRun`.
+        """
+        with self._lock:
+            self._runs[name] = run
+            if self.pool is not None:
+                self._ready(name)
+
+    def finish(self, runs) -> dict[str, str]:
+        """Draw what is left, wait for every figure; their paths, in the figures' order.
+
+        Parameters
+        ----------
+        runs
+            Every run by controller.
+        """
+        from robustwf.plotting import plot_farm_power
+
+        with self._lock:
+            if self.pool is None:  # drawn here, one after another, in the figures' order
+                self._runs = {}
+                for n in self.names:
+                    self._runs[n] = runs[n]
+                self._submit("farm_power", plot_farm_power, {n: runs[n] for n in self.names},
+                             self.out / "farm_power.png")
+                for n in self.names:
+                    self._ready(n)
+            else:
+                for n in self.names:
+                    if n not in self._runs:
+                        self._runs[n] = runs[n]
+                        self._ready(n)
+                self._submit("farm_power", plot_farm_power, {n: runs[n] for n in self.names},
+                             self.out / "farm_power.png")
+            jobs = dict(self._jobs)
+        order = ["farm_power", *(f"{n}_timeseries" for n in self.names), "flow_field"]
+        return {key: str(_figure_path(jobs[key])) for key in order if key in jobs}
+
+
+def _figure_path(job) -> Path:
+    """A figure's path: drawn here already, or when its pool child has drawn it."""
+    return job if isinstance(job, Path) else job.result(_FIGURE_TIMEOUT_S)
+
+
+#: longest wait for one figure drawn in a pool child [s]
+_FIGURE_TIMEOUT_S = 600.0
+
+
+def _flow_inputs(case, run, emulator, physics):
+    """The flow figure's farm, inflow, mean yaw and physics (mean inflow and yaw of 900-1200
+    s), or ``None`` (not the emulator, or no samples there)."""
+    from robustwf.solver import Inflow
+
+    ds = run.plant.sel(time=slice(900.0, 1200.0))
+    if physics is None or ds.sizes.get("time", 0) == 0:
+        return None
+    inflow = Inflow(
+        wind_speed=float(ds["wind_speed"].mean()),
+        wind_direction=float(ds["wind_direction"].mean()),
+        turbulence_intensity=emulator.turbulence_intensity,
+        shear_exponent=emulator.shear_exponent,
+    )
+    return case.farm, inflow, ds["yaw_deg"].mean("time").values, physics
+
+
+def _flow_figure(farm, inflow, yaw, physics, path: Path, title: str) -> Path:
+    """The hub-height flow of the plant's own wake model at ``inflow`` and ``yaw``, drawn to
+    ``path`` (module level: it runs in a pool child)."""
+    from robustwf.flowfield import hub_plane
+    from robustwf.plotting import plot_flow_field
+    from robustwf.solver import Controls
+
+    plane = hub_plane(farm, inflow, Controls(yaw=yaw), model=_plant_model(physics))
+    return plot_flow_field(plane, path, farm, title)
 
 
 def _plant_model(physics):

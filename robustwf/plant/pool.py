@@ -18,7 +18,9 @@ Two more requests use the same fork: ``call<TAB>ID<TAB>TASK_FILE<TAB>LOG_FILE`` 
 (:meth:`PlantPool.call`: a table build, figures, beside the plants), and
 ``prepare<TAB>MODULE:FUNCTION`` calls that function in the pool process itself (no fork), so
 that later children inherit what it imported (:meth:`PlantPool.prepare`: matplotlib for the
-figure children).
+figure children). A preparation waits until the pool has forked its first plant and then for a
+moment without requests, or for the next ``call`` (whichever is first), so that it does not
+delay the plants of a benchmark.
 
 :class:`PlantPool` is the controller's side; :meth:`PlantPool.start` returns a
 :class:`PlantHandle` with the part of :class:`subprocess.Popen`'s interface that
@@ -40,11 +42,16 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from pathlib import Path
 from typing import IO, Any, Callable
 
 __all__ = ["PlantHandle", "PlantPool", "PoolCall", "pool_supported", "serve_pool",
            "shared_pool"]
+
+#: a preparation runs once the pool has had no request for this long [s] (the plants of a
+#: benchmark are requested within a moment: they start first) or before the next ``call``
+_PREPARE_IDLE_S = 0.5
 
 _shared: PlantPool | None = None
 _shared_lock = threading.Lock()
@@ -195,6 +202,8 @@ def serve_pool(stdin: IO[str] | None = None, stdout: IO[str] | None = None) -> i
 
     fd = stdin.fileno()
     pending = b""
+    prepares: list[str] = []  # run once warmed, when no request came for _PREPARE_IDLE_S
+    last_request = time.monotonic()
     while open_input or children:
         if open_input:
             ready, _, _ = select.select([fd], [], [], 0.05)
@@ -203,16 +212,25 @@ def serve_pool(stdin: IO[str] | None = None, stdout: IO[str] | None = None) -> i
                 open_input = bool(data)
                 pending += data
                 *lines, pending = pending.split(b"\n")
+                last_request = time.monotonic()
                 for line in lines:
                     text = line.decode()
                     if text.startswith("prepare\t"):
-                        _prepare(text.rstrip("\n").split("\t", 1)[1])
-                    elif text.strip():
-                        job = _fork(text, warmed=warmed, children=children)
-                        warmed = warmed or not text.startswith("call\t")
-                        say(f"started {job}")
+                        prepares.append(text.rstrip("\n").split("\t", 1)[1])
+                        continue
+                    if not text.strip():
+                        continue
+                    call = text.startswith("call\t")
+                    if call and warmed:  # a call forked after a preparation inherits it
+                        while prepares:
+                            _prepare(prepares.pop(0))
+                    job = _fork(text, warmed=warmed, children=children)
+                    warmed = warmed or not call
+                    say(f"started {job}")
         else:
             select.select([], [], [], 0.05)
+        if prepares and warmed and time.monotonic() - last_request > _PREPARE_IDLE_S:
+            _prepare(prepares.pop(0))
         while children:
             pid, status = os.waitpid(-1, os.WNOHANG)
             if pid == 0:
@@ -444,9 +462,11 @@ class PlantPool:
                         getattr(fn, "__qualname__", repr(fn)))
 
     def prepare(self, target: str) -> None:
-        """Have the pool process call ``target`` (``"MODULE:FUNCTION"``) itself, before it
-        forks its next child, so that later children inherit what it imports; errors are
-        reported on the pool's standard error and otherwise ignored.
+        """Have the pool process call ``target`` (``"MODULE:FUNCTION"``) itself, so that the
+        children forked after it inherit what it imports: once the pool has forked a plant,
+        at the first moment without requests or before the next :meth:`call`, whichever is
+        first (see the module docstring); errors are reported on the pool's standard error and
+        otherwise ignored.
 
         Parameters
         ----------

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["moving_average", "new_figure"]
+__all__ = ["moving_average", "new_figure", "warm_up"]
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] | None = None,
@@ -58,3 +58,21 @@ def moving_average(values: np.ndarray, dt_s: float, half_window_s: float = 50.0)
     num = np.stack([np.convolve(c, kernel, mode="same") for c in flat.T], axis=1)
     den = np.convolve(np.ones(arr.shape[0]), kernel, mode="same")[:, None]
     return (num / den).reshape(arr.shape)
+
+
+def warm_up() -> None:
+    """Import matplotlib's figure and Agg canvas and draw a small figure with text into memory.
+
+    It loads the font cache, the fonts and the renderer, so that a process forked afterwards (a
+    figure child of the plant pool, :meth:`robustwf.plant.pool.PlantPool.prepare`) draws its
+    first figure without paying them; nothing is written.
+    """
+    import io
+
+    fig, ax = new_figure(figsize=(2, 2))
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="T1")
+    ax.legend(fontsize=7)
+    ax.set_xlabel("time [s]")
+    fig.suptitle("warm-up")
+    fig.tight_layout()
+    fig.savefig(io.BytesIO(), format="png", dpi=30)
