@@ -41,10 +41,14 @@ outputs (equal digests: equal outputs)::
     python benchmarks/startup.py plant-step --tree base=/tmp/base --tree new=. --runs 5
 
 The main job alone, trees and ``--jobs`` settings alternately, each run's table checked against
-a reference ``--json`` output::
+a reference ``--json`` output (``--figures``: with the figures, as a user runs it)::
 
     python benchmarks/startup.py main-job --variant base=/tmp/base --variant new=. \
         --variant new-seq=.=1 --runs 3 --reference /work/baseline/acc2019.json
+
+A study, trees alternately, outputs compared between the trees::
+
+    python benchmarks/startup.py study --variant old=/tmp/ss_old --variant new=. --size medium
 """
 
 from __future__ import annotations
@@ -425,7 +429,8 @@ def main_job(args: argparse.Namespace) -> None:
         for r in range(args.runs):
             for label, path, extra, walls, cpus, same in variants:
                 out = Path(tmp) / f"run-{label}"
-                argv = robustwf_argv() + ["run", "acc2019", "--out", str(out), "--no-figures",
+                figures = [] if args.figures else ["--no-figures"]
+                argv = robustwf_argv() + ["run", "acc2019", "--out", str(out), *figures,
                                           "--json", *extra]
                 with tempfile.TemporaryFile() as stdout:
                     start = time.perf_counter()
@@ -452,6 +457,63 @@ def main_job(args: argparse.Namespace) -> None:
         print(f"| {label} {' '.join(extra)} | {len(walls)} | {min(walls):.1f} | "
               f"{statistics.median(walls):.1f} | {max(walls):.1f} | "
               f"{statistics.median(cpus):.1f} | {equal} |")
+
+
+def study_outputs(path: Path) -> dict[str, object]:
+    """The gathered sigma sweep's variables but the wall times, as lists (for equality)."""
+    import xarray as xr
+
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return {name: ds[name].values.tolist() for name in sorted(ds.data_vars)
+                if "wall" not in name}
+
+
+def study_job(args: argparse.Namespace) -> None:
+    """The ``study`` command: ``robustwf study sigma-sweep --size SIZE --no-figures --quiet``
+    per tree (``LABEL=PATH``), run alternately from an empty folder; prints wall and CPU (user
+    + system of the study and every process it waited for: its dask workers, their plant
+    pools and plants) per run, the load before and after each, and whether every tree's
+    outputs (all variables but the wall times, NaN = NaN) equal the first tree's."""
+    import math
+
+    variants = [(spec.split("=", 1)[0], Path(spec.split("=", 1)[1]).resolve())
+                for spec in args.variant]
+    rows, outputs = [], {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.runs):
+            for label, path in variants:
+                out = Path(tmp) / f"{label}-{r}"
+                argv = robustwf_argv() + ["study", "sigma-sweep", "--size", args.size, "--out",
+                                          str(out), "--no-figures", "--quiet"]
+                load0, started = load_average(), time.strftime("%H:%M:%S", time.gmtime())
+                start = time.perf_counter()
+                proc = subprocess.Popen(argv, env=tree_env(path), stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.DEVNULL, cwd=NEUTRAL_CWD)
+                _, status, usage = os.wait4(proc.pid, 0)
+                wall = time.perf_counter() - start
+                if os.waitstatus_to_exitcode(status) != 0:
+                    raise RuntimeError(f"robustwf study ({label}) failed")
+                outputs.setdefault(label, study_outputs(out / "sigma-sweep.nc"))
+                rows.append((label, started, load0, load_average(), wall,
+                             usage.ru_utime + usage.ru_stime))
+                print(f"{label}: {wall:.1f} s", file=sys.stderr)
+
+    def same(a: object, b: object) -> bool:
+        if isinstance(a, list) and isinstance(b, list):
+            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+        if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+            return True
+        return a == b
+
+    first = variants[0][0]
+    print(f"{time.strftime('%Y-%m-%d', time.gmtime())}, {os.cpu_count()} cores; "
+          f"`sigma-sweep --size {args.size}`\n")
+    print("| tree | started (UTC) | load at start / end | wall [s] | CPU (user + sys) [s] | "
+          f"outputs = {first}'s |")
+    print("|---|---|---|---|---|---|")
+    for label, started, l0, l1, wall, cpu in rows:
+        equal = "yes" if same(outputs[label], outputs[first]) else "NO"
+        print(f"| {label} | {started} | {l0} / {l1} | {wall:.1f} | {cpu:.1f} | {equal} |")
 
 
 def main() -> None:
@@ -482,7 +544,15 @@ def main() -> None:
                    help="LABEL=PATH or LABEL=PATH=JOBS (repeatable)")
     m.add_argument("--runs", type=int, default=3)
     m.add_argument("--reference", help="a `robustwf run acc2019 --json` output to compare with")
+    m.add_argument("--figures", action="store_true",
+                   help="with the figures (the command as a user types it; default --no-figures)")
     m.set_defaults(func=main_job)
+    st = sub.add_parser("study", help="alternate timings of `robustwf study sigma-sweep`")
+    st.add_argument("--variant", action="append", required=True,
+                    help="LABEL=PATH of a source tree (repeatable)")
+    st.add_argument("--size", default="medium")
+    st.add_argument("--runs", type=int, default=1)
+    st.set_defaults(func=study_job)
     ps = sub.add_parser("plant-step", help="alternate per-step times of the emulator")
     ps.add_argument("--tree", action="append", required=True,
                     help="LABEL=PATH of a source tree (repeatable)")
@@ -490,8 +560,8 @@ def main() -> None:
     ps.add_argument("--steps", type=int, default=2000)
     ps.set_defaults(func=plant_step)
     argv = sys.argv[1:]
-    if not argv or argv[0] not in ("time", "imports", "kernels", "main-job", "plant-step", "-h",
-                                   "--help"):
+    if not argv or argv[0] not in ("time", "imports", "kernels", "main-job", "plant-step",
+                                   "study", "-h", "--help"):
         argv = ["time", *argv]
     args = parser.parse_args(argv)
     args.func(args)
