@@ -402,9 +402,10 @@ def plant_step(args: argparse.Namespace) -> None:
 
 def run_table(result: object) -> object:
     """A ``robustwf run --json`` output without what differs between equal runs: the wall
-    time and the output paths (``wall_s`` and ``paths`` at any depth)."""
+    time and the output paths (``wall_s``, ``paths`` and ``figures`` at any depth)."""
     if isinstance(result, dict):
-        return {k: run_table(v) for k, v in result.items() if k not in ("wall_s", "paths")}
+        return {k: run_table(v) for k, v in result.items()
+                if k not in ("wall_s", "paths", "figures")}
     if isinstance(result, list):
         return [run_table(v) for v in result]
     return result
