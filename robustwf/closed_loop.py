@@ -480,8 +480,11 @@ def run_benchmark(
     server (a thread of this process) and plant process; every run is seeded alike and
     answered in lockstep, so the results equal those of ``jobs=1`` (one after another). The
     plants are forked from one :class:`~robustwf.plant.pool.PlantPool` where the platform
-    allows, so the plant side's imports are paid once. Every controller gets the run's seed
-    (``emulator.seed``) as its own.
+    allows, so the plant side's imports are paid once. A ``lut`` run's table (when built, not
+    read from a file, and not yet in this process's cache) is built in a child of that pool
+    from the start, beside the other runs, and handed to the lut controller (the same table
+    bit for bit: :func:`robustwf.control.keep_table`); a lut run waiting for it starts after
+    the others. Every controller gets the run's seed (``emulator.seed``) as its own.
 
     Parameters
     ----------

@@ -86,8 +86,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--jobs",
         type=int,
         default=None,
-        help="controllers run at the same time (default min(4, 2 x cores)); 1 runs them one "
-        "after another (same results)",
+        help="controllers run at the same time (default: all of them, at most 2 x cores + 1); "
+        "1 runs them one after another (same results)",
     )
     from robustwf.plant.wires import WIRES
 
