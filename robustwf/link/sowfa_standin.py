@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 from robustwf.errors import InputError, LinkError, ProtocolError
 from robustwf.link.protocol import MAX_MESSAGE_BYTES, FieldLayout, encode_request, get_layout
 
-__all__ = ["SowfaStandIn", "stream_extract_floats"]
+__all__ = ["SowfaStandIn", "stream_extract_floats", "warm_fast_paths"]
 
 # Room for one number of the compiled request formatter ("-1.23456e+27" and a space).
 _REQUEST_CHARS_PER_NUMBER = 16
@@ -112,9 +112,11 @@ class SowfaStandIn:
     compiled
         Whether requests are formatted and replies read by compiled code (the same bytes and
         values as the Python code, faster): ``True`` loads it now, ``False`` never; ``None``
-        (default) uses it from the first exchange on at which numba has compiled or loaded
-        code in this process anyway (a plant's process: the wake kernels), so that no request
-        waits for numba's start-up (0.5-1 s).
+        (default) uses it once numba has started in this process anyway (a plant's process:
+        the wake kernels), so that no request waits for numba's start-up (0.5-1 s). It is
+        loaded (:func:`warm_fast_paths`; compiled on a fresh install, seconds) when the
+        stand-in is made, or at the first exchange after numba started, never in between
+        two exchanges of a run that already uses it.
 
     Examples
     --------
@@ -178,8 +180,8 @@ class SowfaStandIn:
             raise InputError("compiled", "True, False or None", compiled)
         self._compiled = compiled
         self._fast: tuple[Any, Any] | None = None
-        if compiled:
-            self._fast = (_format_request_text(), _read_reply_floats())
+        if compiled or (compiled is None and _numba_started()):
+            self._fast = warm_fast_paths()
         self._socket: zmq.Socket | None = None
         self._closed = False
         #: Number of completed :meth:`exchange` calls.
@@ -265,7 +267,7 @@ class SowfaStandIn:
     def _fast_paths(self) -> tuple[Any, Any] | None:
         """The compiled formatter and reader, or ``None`` (see the ``compiled`` parameter)."""
         if self._fast is None and self._compiled is None and _numba_started():
-            self._fast = (_format_request_text(), _read_reply_floats())
+            self._fast = warm_fast_paths()
         return self._fast
 
     def exchange_raw(self, payload: bytes | bytearray) -> bytes:
@@ -389,6 +391,25 @@ def _numba_started() -> bool:
     registry = sys.modules.get("numba.core.registry")
     target = getattr(registry, "cpu_target", None)
     return target is not None and "_toplevel_target_context" in vars(target)
+
+
+@functools.cache
+def warm_fast_paths() -> tuple[Any, Any]:
+    """The compiled request formatter and reply reader, each called once on scratch buffers so
+    that its machine code is loaded (or compiled: seconds on a fresh install) now and no
+    request waits for it.
+
+    Returns
+    -------
+    tuple
+        The formatter and the reader (:mod:`robustwf.link._fastformat`,
+        :mod:`robustwf.link._fastparse`).
+    """
+    fmt, read = _format_request_text(), _read_reply_floats()
+    scratch = np.empty(_REQUEST_CHARS_PER_NUMBER * 2, np.uint8)
+    fmt(1.0, np.ones(1), scratch, np.zeros(64, np.uint8))
+    read(np.frombuffer(b"1 \x00", np.uint8), np.ones(16, np.uint8), np.empty(1))
+    return fmt, read
 
 
 @functools.cache

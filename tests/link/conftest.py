@@ -12,6 +12,18 @@ from link_helpers import WAIT_S
 from robustwf.link import GreedyController, LinkServer, SowfaStandIn
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_link_code_loaded() -> None:
+    """Load (on a fresh install: compile, seconds) the link's compiled parser, formatter and
+    the stand-in's request formatter and reply reader once, before any test, so that this
+    one-off cost never falls inside a test's timeouts (a server's 0.2-0.5 s idle timeout)."""
+    from robustwf.link.protocol import warm_up
+    from robustwf.link.sowfa_standin import warm_fast_paths
+
+    warm_up()
+    warm_fast_paths()
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)

@@ -74,7 +74,10 @@ def finish(proc: subprocess.Popen) -> tuple[int, str, str]:
 
 def test_serve_runs_until_idle_timeout_and_records(tmp_path, rng):
     record = tmp_path / "serve.nc"
-    proc, endpoint = start_serve("--idle-timeout", "0.5", "--record", str(record))
+    # the first request may wait for this process's stand-in (its compiled code loads when it
+    # is made); the idle timeout under test is the one after the last request
+    proc, endpoint = start_serve("--idle-timeout", "0.5", "--first-request-timeout", "60",
+                                 "--record", str(record))
     try:
         with SowfaStandIn(endpoint, N, timeout_s=WAIT_S) as sowfa:
             for k in range(20):
