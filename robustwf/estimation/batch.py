@@ -227,20 +227,9 @@ class BatchEstimator:
         n_t = self.case.n_turbines
         powers = np.array([s.powers_W if usable_powers(s.powers_W) else np.full(n_t, np.nan)
                            for s in samples])
-        valid = np.isfinite(powers)
-        n_valid = np.count_nonzero(valid, axis=0)
-        used = n_valid > 0
-        if not np.any(used):
-            raise InputError("powers_W", "at least one finite, positive power in the window",
-                             powers)
-        mean_power = np.where(used, np.nansum(powers, axis=0) / np.maximum(n_valid, 1), np.nan)
-
+        mean_power, valid, n_valid, used = _window_means(powers)
         settings = np.array([np.concatenate([s.yaw_deg, s.pitch_deg]) for s in samples])
-        unique, inverse = np.unique(settings, axis=0, return_inverse=True)
-        inverse = np.asarray(inverse).reshape(-1)
-        counts = np.zeros((unique.shape[0], n_t))
-        np.add.at(counts, inverse, valid.astype(float))
-        share = counts / np.maximum(n_valid, 1)[None, :]
+        unique, share = _setpoint_shares(settings, valid, n_valid)
         yaw_k, pitch_k = unique[:, :n_t], unique[:, n_t:]
         n_k = unique.shape[0]
 
@@ -346,14 +335,7 @@ class BatchEstimator:
         pitch = np.array([m.pitch_deg for m in history])
         window = times > times[-1] - self.window_s * (1.0 - 1e-12)
 
-        valid = np.isfinite(powers[window])
-        n_valid = np.count_nonzero(valid, axis=0)
-        used = n_valid > 0
-        if not np.any(used):
-            raise InputError("powers_W", "at least one finite, positive power in the window",
-                             powers[window])
-        mean_power = np.where(used, np.nansum(powers[window], axis=0) / np.maximum(n_valid, 1),
-                              np.nan)
+        mean_power, valid, n_valid, used = _window_means(powers[window])
 
         farm = case.farm
         measured = np.isfinite(readings)
@@ -379,12 +361,8 @@ class BatchEstimator:
                                st.wake_convection_factor)
         in_force = np.concatenate([delayed_setpoints(times, heading, delays, window),
                                    delayed_setpoints(times, pitch, delays, window)], axis=2)
-        unique, inverse = np.unique(in_force.reshape(in_force.shape[0], -1), axis=0,
-                                    return_inverse=True)
-        inverse = np.asarray(inverse).reshape(-1)
-        counts = np.zeros((unique.shape[0], n_t))
-        np.add.at(counts, inverse, valid.astype(float))
-        share = counts / np.maximum(n_valid, 1)[None, :]
+        unique, share = _setpoint_shares(in_force.reshape(in_force.shape[0], -1), valid,
+                                         n_valid)
         unique = unique.reshape(-1, n_t, 2 * n_t)
         heading_k, pitch_k = unique[:, :, :n_t], unique[:, :, n_t:]
         n_k = unique.shape[0]
@@ -439,12 +417,16 @@ class BatchEstimator:
             r = (sqrt_w * (mean_power - predict(full(p)[None, :])[0]))[used]
             return np.concatenate([r, prior_jac @ full(p) - prior_centre])
 
-        def jacobian(p: np.ndarray, n: int = n_par) -> np.ndarray:
-            q = full(p)
+        def linearise(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """Predicted powers at [I, U, offset] ``q`` and the residuals' Jacobian (data rows
+            then prior rows, all three parameters), from one batched surrogate call."""
             h = np.where(q + steps <= upper, 1.0, -1.0) * steps
             pred = predict(np.vstack([q, q + np.diag(h)]))
             jac = (-(pred[1:] - pred[0]) / h[:, None] * sqrt_w).T[used]
-            return np.vstack([jac, prior_jac])[:, :n]
+            return pred[0], np.vstack([jac, prior_jac])
+
+        def jacobian(p: np.ndarray) -> np.ndarray:
+            return linearise(full(p))[1][:, :n_par]
 
         best = None
         offsets = (0.0, -1.5 * direction_std, 1.5 * direction_std) if n_par == 3 else (0.0,)
@@ -458,15 +440,16 @@ class BatchEstimator:
                 best = sol
         sol = best
         x = full(sol.x)
-        jac3 = jacobian(x, 3)[: int(np.count_nonzero(used))]  # the data rows
         m_used = int(np.count_nonzero(used))
+        pred_x, jac_all = linearise(x)
+        jac3 = jac_all[:m_used]  # the data rows
         if s2 is None:
             dof = m_used - 2
             s2 = 2.0 * sol.cost / dof if dof > 0 else (1.0e5 / 1.0e6) ** 2
             if dof <= 0:
                 sigma_source = "assumed 1e5 W"
         if n_par == 3:
-            cov_ipd = s2 * np.linalg.pinv(jacobian(x, 3).T @ jacobian(x, 3))
+            cov_ipd = s2 * np.linalg.pinv(jac_all.T @ jac_all)
         else:
             jac, jac_phi = jac3[:, :2], jac3[:, 2]
             normal_inv = np.linalg.pinv(jac.T @ jac)
@@ -485,7 +468,7 @@ class BatchEstimator:
         direction = float(circular_mean(direction_t[front] + x[2]))
         self._guess = x[:2].copy()
         residual_full = np.full(n_t, np.nan)
-        residual_full[used] = mean_power[used] - predict(x[None, :])[0][used]
+        residual_full[used] = mean_power[used] - pred_x[used]
         diagnostics = {
             "iterations": int(sol.nfev), "njev": int(sol.njev) if sol.njev is not None else 0,
             "status": int(sol.status), "message": str(sol.message), "success": bool(sol.success),
@@ -539,6 +522,37 @@ class BatchEstimator:
                     "direction_source": "fused", "direction_rejected": fused.rejected}
         return float(wrap_360(self.prior_direction_deg)), self.settings.prior_direction_std_deg, {
             "direction_source": "prior"}
+
+
+def _window_means(powers_kt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray]:
+    """Each turbine's mean of its valid window samples [W] (NaN where it has none), the valid
+    mask (K, T), each turbine's count of valid samples and which turbines have any.
+
+    Raises
+    ------
+    InputError
+        No turbine has a finite power in the window (field ``powers_W``).
+    """
+    valid = np.isfinite(powers_kt)
+    n_valid = np.count_nonzero(valid, axis=0)
+    used = n_valid > 0
+    if not np.any(used):
+        raise InputError("powers_W", "at least one finite, positive power in the window",
+                         powers_kt)
+    mean = np.where(used, np.nansum(powers_kt, axis=0) / np.maximum(n_valid, 1), np.nan)
+    return mean, valid, n_valid, used
+
+
+def _setpoint_shares(settings_k: np.ndarray, valid: np.ndarray, n_valid: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct set-point rows of the window's samples (K, X), and the share (N_k, T) of
+    each turbine's valid samples taken under each."""
+    unique, inverse = np.unique(settings_k, axis=0, return_inverse=True)
+    inverse = np.asarray(inverse).reshape(-1)
+    counts = np.zeros((unique.shape[0], valid.shape[1]))
+    np.add.at(counts, inverse, valid.astype(float))
+    return unique, counts / np.maximum(n_valid, 1)[None, :]
 
 
 def _window_mean_error(time_s: np.ndarray, powers_kt: np.ndarray, used: np.ndarray,
