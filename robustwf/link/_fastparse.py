@@ -76,6 +76,44 @@ def parse_request(buf: bytes, values: np.ndarray) -> float:
 
 
 @numba.njit(cache=True, nogil=True)
+def _scan_decimal(buf: np.ndarray, i: int, end: int) -> tuple[int, bool, int, int, bool]:
+    """Read ``[+-]digits[.digits]`` from ``buf[i:end]``: the index after it, the sign, the
+    significant digits as an integer, how many of them follow the dot, and whether it is a
+    number the fast paths read exactly (at least one digit, at most 15 significant ones)."""
+    negative = False
+    c = buf[i]
+    if c == 43 or c == 45:
+        negative = c == 45
+        i += 1
+    mantissa = 0
+    n_digits = 0
+    n_fraction = 0
+    seen_digit = False
+    seen_dot = False
+    while i < end:
+        c = buf[i]
+        if c >= 48 and c <= 57:
+            seen_digit = True
+            if mantissa == 0 and c == 48:
+                if seen_dot:
+                    n_fraction += 1
+            else:
+                if n_digits >= 15:
+                    return i, negative, mantissa, n_fraction, False
+                mantissa = mantissa * 10 + (c - 48)
+                n_digits += 1
+                if seen_dot:
+                    n_fraction += 1
+            i += 1
+        elif c == 46 and not seen_dot:
+            seen_dot = True
+            i += 1
+        else:
+            break
+    return i, negative, mantissa, n_fraction, seen_digit
+
+
+@numba.njit(cache=True, nogil=True)
 def _scan_numbers(buf: np.ndarray, n: int, out: np.ndarray) -> int:  # noqa: C901 - one scanner
     """:func:`parse_numbers` of ``buf[:n]``."""
     pow10 = _POW10
@@ -89,37 +127,8 @@ def _scan_numbers(buf: np.ndarray, n: int, out: np.ndarray) -> int:  # noqa: C90
             return k
         if k >= cap:
             return -1
-        negative = False
-        c = buf[i]
-        if c == 43 or c == 45:
-            negative = c == 45
-            i += 1
-        mantissa = 0
-        n_digits = 0
-        n_fraction = 0
-        seen_digit = False
-        seen_dot = False
-        while i < n:
-            c = buf[i]
-            if c >= 48 and c <= 57:
-                seen_digit = True
-                if mantissa == 0 and c == 48:
-                    if seen_dot:
-                        n_fraction += 1
-                else:
-                    if n_digits >= 15:
-                        return -1
-                    mantissa = mantissa * 10 + (c - 48)
-                    n_digits += 1
-                    if seen_dot:
-                        n_fraction += 1
-                i += 1
-            elif c == 46 and not seen_dot:
-                seen_dot = True
-                i += 1
-            else:
-                break
-        if not seen_digit:
+        i, negative, mantissa, n_fraction, ok = _scan_decimal(buf, i, n)
+        if not ok:
             return -1
         exponent = 0
         if i < n and (buf[i] == 101 or buf[i] == 69):
@@ -193,37 +202,8 @@ def read_reply_floats(reply: np.ndarray, buf: np.ndarray, out: np.ndarray) -> in
             i += 1
         if i >= end:
             return -1
-        negative = False
-        c = buf[i]
-        if c == 43 or c == 45:
-            negative = c == 45
-            i += 1
-        mantissa = 0
-        n_digits = 0
-        n_fraction = 0
-        seen_digit = False
-        seen_dot = False
-        while i < end:
-            c = buf[i]
-            if c >= 48 and c <= 57:
-                seen_digit = True
-                if mantissa == 0 and c == 48:
-                    if seen_dot:
-                        n_fraction += 1
-                else:
-                    if n_digits >= 15:
-                        return -1
-                    mantissa = mantissa * 10 + (c - 48)
-                    n_digits += 1
-                    if seen_dot:
-                        n_fraction += 1
-                i += 1
-            elif c == 46 and not seen_dot:
-                seen_dot = True
-                i += 1
-            else:
-                break
-        if not seen_digit or n_fraction > 22:
+        i, negative, mantissa, n_fraction, ok = _scan_decimal(buf, i, end)
+        if not ok or n_fraction > 22:
             return -1
         if i < end and not _is_space(buf[i]):
             return -1
