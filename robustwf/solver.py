@@ -520,6 +520,9 @@ class FarmEvaluator:
         yaw: ArrayLike = 0.0,
         pitch: ArrayLike = 0.0,
         targets: ArrayLike | None = None,
+        *,
+        check: bool = True,
+        power: bool = True,
     ) -> FarmResult:
         """Evaluate S scenarios of the prepared farm.
 
@@ -538,6 +541,18 @@ class FarmEvaluator:
             the turbines before it in the scenario's upstream-to-downstream order, all that its
             state depends on); the other turbines' entries are NaN. The solved entries equal
             those of a full solve bit for bit.
+        check
+            ``True`` (default): check and broadcast the arguments as :func:`evaluate` does.
+            ``False``: for a caller that steps the same solve thousands of times with arrays
+            valid by construction (the plant emulator): the inflow must be (S,) float arrays
+            (wind speed in [0, 100] m/s, TI in [0, 1], finite directions), the set-points
+            (S, T) float arrays with ``|yaw| < 90`` and ``|pitch| <= 90`` [deg], ``targets``
+            ``None`` or (S,) integer indices; nothing is checked, and the results of other
+            input are undefined. The results of valid input are those of ``check=True`` bit
+            for bit.
+        power
+            ``False``: leave the power out (``power`` is NaN), for a caller that computes it
+            itself.
 
         Returns
         -------
@@ -550,6 +565,17 @@ class FarmEvaluator:
             Inflow or set-points :func:`evaluate` refuses, or ``targets`` that are not one
             turbine index per scenario (field ``targets``).
         """
+        if not check:
+            wd_s = np.asarray(wind_direction)
+            outside = (wd_s < 0.0) | (wd_s >= 360.0)
+            if outside.any():
+                wd_s = np.where(outside, np.mod(wd_s, 360.0), wd_s)
+            params_sn = self._default_params.get(wd_s.size)
+            if params_sn is None:
+                params_sn = self._params(wd_s.size)
+            return self._solve(np.asarray(wind_speed), wd_s, np.asarray(turbulence_intensity),
+                               np.asarray(yaw), np.asarray(pitch), params_sn,
+                               None if targets is None else np.asarray(targets), power)
         u_s, wd_s, ti_s = self._inflow_arrays(wind_speed, wind_direction, turbulence_intensity)
         n_s, n_t = u_s.size, self.farm.n_turbines
         if n_s == 1 and (np.ndim(yaw) == 2 or np.ndim(pitch) == 2):  # as evaluate counts them
@@ -572,9 +598,14 @@ class FarmEvaluator:
                 raise InputError("targets", f"({n_s},) turbine indices in [0, {n_t})", targets)
         params_sn = self._default_params.get(n_s)
         if params_sn is None:
-            params_sn = np.array(_param_matrix(self.model, n_s, None), order="C")
-            self._default_params[n_s] = params_sn
-        return self._solve(u_s, wd_s, ti_s, yaw_st, pitch_st, params_sn, target_s)
+            params_sn = self._params(n_s)
+        return self._solve(u_s, wd_s, ti_s, yaw_st, pitch_st, params_sn, target_s, power)
+
+    def _params(self, n_s: int) -> np.ndarray:
+        """The model's parameters for S scenarios, (S, N), built once per S."""
+        params_sn = np.array(_param_matrix(self.model, n_s, None), order="C")
+        self._default_params[n_s] = params_sn
+        return params_sn
 
     def _inflow_arrays(self, wind_speed: ArrayLike, wind_direction: ArrayLike,
                        turbulence_intensity: ArrayLike) -> tuple[np.ndarray, ...]:
@@ -623,8 +654,10 @@ class FarmEvaluator:
         pitch_st: np.ndarray,
         params_sn: np.ndarray,
         target_s: np.ndarray | None = None,
+        power: bool = True,
     ) -> FarmResult:
-        """The sweep on validated (S,) and (S, T) arrays."""
+        """The sweep on validated (S,) and (S, T) arrays (the power left NaN if not
+        ``power``)."""
         farm, model = self.farm, self.model
         n_s, n_t = yaw_st.shape
         dy_p = self._dy_p
@@ -682,7 +715,9 @@ class FarmEvaluator:
         extra = {"thrust_speed": thrust_speed} if self._thrust_extra else {}
         if self._transverse:
             extra.update(effective_yaw=yaw_eff_st, deflection_ti=ti_pre_st)
-        if target_s is None:
+        if not power:
+            power_st = np.full((n_s, n_t), np.nan)
+        elif target_s is None:
             power_st = turbine_power(turbine, rotor_speed, yaw_st, pitch_st, self.air_density)
         else:
             solved = np.isfinite(rotor_speed)

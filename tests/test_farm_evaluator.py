@@ -65,6 +65,23 @@ def test_targets_solve_what_the_target_depends_on(model):
     assert np.isfinite(part.rotor_speed[rows, targets]).all()
 
 
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("with_targets", [False, True])
+def test_unchecked_solve_equals_the_checked_one(model, with_targets):
+    farm, (u, wd, ti), yaw, pitch = farm_and_scenarios(7, n_s=8, n_t=8)
+    wd[0] = -20.0  # outside [0, 360): wrapped on both paths
+    ev = FarmEvaluator(farm, model, CubatureGrid(3), shear_exponent=0.08)
+    targets = np.arange(8)[::-1].copy() if with_targets else None
+    want = ev.solve(u, wd, ti, yaw, pitch, targets=targets)
+    got = ev.solve(u, wd, ti, yaw, pitch, targets=targets, check=False)
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
+    np.testing.assert_array_equal(got.wind_direction, want.wind_direction)
+    no_power = ev.solve(u, wd, ti, yaw, pitch, targets=targets, check=False, power=False)
+    assert np.isnan(no_power.power).all()
+    np.testing.assert_array_equal(no_power.rotor_speed, want.rotor_speed)
+
+
 def test_the_most_upstream_target_solves_one_turbine():
     farm = Farm([0.0, 630.0, 1260.0], [0.0, 0.0, 0.0], T5)
     ev = FarmEvaluator(farm, "bastankhah2016")

@@ -111,3 +111,17 @@ def test_flat_settings_and_run_settings_with_physics_give_the_same_plant():
     assert not np.array_equal(ma["true_power_W"], mc["true_power_W"])
     assert a.time_series_attrs() == b.time_series_attrs()
     assert a.time_series_attrs()["emulator_rotor_grid"] == "cubature5"
+
+
+@pytest.mark.parametrize("heading, pitch, field", [
+    ([270.0, np.nan, 270.0], [0.0, 0.0, 0.0], "heading_deg"),
+    ([270.0, 270.0, 270.0], [0.0, 91.0, 0.0], "pitch_deg"),
+    ([270.0, 270.0, 270.0], [0.0, np.nan, 0.0], "pitch_deg"),
+])
+def test_set_points_the_steps_cannot_solve_are_refused_when_applied(heading, pitch, field):
+    plant = PlantEmulator(Farm([0.0, 630.0, 1260.0], [0.0, 0.0, 0.0], nrel5mw()),
+                          EmulatorSettings(duration_s=10.0))
+    with pytest.raises(InputError) as err:
+        plant.apply(np.array(heading), np.array(pitch))
+    assert err.value.field == field
+    assert np.isfinite(plant.step()["power_W"]).all()  # the previous set-points still hold

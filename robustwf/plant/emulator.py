@@ -55,7 +55,14 @@ from robustwf.farm import Farm
 from robustwf.plant.base import PlantBase, RunSettings
 from robustwf.plant.inflow import InflowRealisation
 from robustwf.plant.outputs import plant_time_series, rotor_loads, turbine_outputs, yaw_actuator
-from robustwf.solver import CubatureGrid, FarmEvaluator, PolarGrid, RotorGrid
+from robustwf.solver import (
+    MAX_PITCH_DEG,
+    CubatureGrid,
+    FarmEvaluator,
+    Inflow,
+    PolarGrid,
+    RotorGrid,
+)
 from robustwf.wake.models import WakeModel, get_model
 from robustwf.wake.rotor_grids import rotor_grid_from_spec
 
@@ -261,6 +268,36 @@ class PlantEmulator(PlantBase):
         self._evaluator = FarmEvaluator(self.farm, self.model, self.rotor_grid,
                                         air_density=s.air_density,
                                         shear_exponent=s.shear_exponent)
+        # the whole inflow realisation checked once, so that each step solves unchecked
+        Inflow(np.outer(self.inflow.wind_speed, self.inflow.speed_factor_t).ravel(),
+               np.add.outer(self.inflow.wind_direction, self.inflow.direction_offset_t).ravel(),
+               self._ti_t[0]).arrays()
+
+    def apply(self, heading_deg: np.ndarray, pitch_deg: np.ndarray) -> None:
+        """Set new targets (:meth:`PlantBase.apply`), checked here once instead of at every
+        step's solve.
+
+        Parameters
+        ----------
+        heading_deg
+            Target nacelle headings [deg, compass], (T,), finite.
+        pitch_deg
+            Blade pitch [deg], (T,), ``|pitch| <= 90``.
+
+        Raises
+        ------
+        InputError
+            Headings that are not finite (field ``heading_deg``) or pitch outside +-90 deg or
+            not finite (field ``pitch_deg``).
+        """
+        heading = np.asarray(heading_deg, dtype=float)
+        pitch = np.asarray(pitch_deg, dtype=float)
+        if not np.isfinite(heading).all():
+            raise InputError("heading_deg", "finite nacelle headings [deg]", heading_deg)
+        if not (np.abs(pitch) <= MAX_PITCH_DEG).all():
+            raise InputError("pitch_deg", f"blade pitch angles with |pitch| <= {MAX_PITCH_DEG:g} "
+                             "[deg]", pitch_deg)
+        super().apply(heading, pitch)
 
     def time_series_attrs(self) -> dict[str, Any]:
         """``plant`` and the physics as ``emulator_<field>`` attributes."""
@@ -294,7 +331,7 @@ class PlantEmulator(PlantBase):
 
         result = self._evaluator.solve(
             wind_t, dir_t, self._ti_t, yaw_ji, np.broadcast_to(self.pitch_t, (n_t, n_t)),
-            targets=diag,
+            targets=diag, check=False, power=False,
         )
         u_rot = result.rotor_speed[diag, diag] * (
             1.0 + self.inflow.rotor_factor_kt[k + self._n_extra]
