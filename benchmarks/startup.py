@@ -44,6 +44,7 @@ The main job alone, trees and ``--jobs`` settings alternately, each run's table 
 a reference ``--json`` output (``--figures``: with the figures, as a user runs it)::
 
     python benchmarks/startup.py main-job --variant base=/tmp/base --variant new=. \
+        --variant new-cold=.==cold --variant new-warm=.==warm \
         --variant new-seq=.=1 --runs 3 --reference /work/baseline/acc2019.json
 
 A study, trees alternately, outputs compared between the trees::
@@ -69,6 +70,8 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the disk cache's variable (robustwf.cache): ``off`` for trees that have none, or a folder
+CACHE_ENV = "ROBUSTWF_CACHE_DIR"
 RESULTS = ROOT / "benchmarks" / "RESULTS_startup.md"
 START, END = "<!-- timings:start -->", "<!-- timings:end -->"
 #: working directory of every timed process: ``python -c`` and ``python -m`` (the plant and
@@ -422,20 +425,33 @@ def main_job(args: argparse.Namespace) -> None:
     reference = json.loads(Path(args.reference).read_text()) if args.reference else None
     variants = []
     for spec in args.variant:
-        label, path, *jobs = spec.split("=")
-        extra = ["--jobs", jobs[0]] if jobs else []
-        variants.append((label, Path(path).resolve(), extra, [], [], []))
+        label, path, *more = spec.split("=")
+        jobs, cache = (more + ["", "off"])[:2]
+        if cache not in ("off", "cold", "warm"):
+            raise SystemExit(f"variant {spec!r}: the cache is off, cold or warm, not {cache!r}")
+        extra = ["--jobs", jobs] if jobs else []
+        variants.append((label, Path(path).resolve(), extra, [], [], [], cache))
     loads = [load_average()]
+    figures = [] if args.figures else ["--no-figures"]
     with tempfile.TemporaryDirectory() as tmp:
+        for label, path, extra, *_, cache in variants:
+            if cache == "warm":  # one untimed run fills the variant's cache
+                env = {**tree_env(path), CACHE_ENV: str(Path(tmp) / f"cache-{label}")}
+                subprocess.run(robustwf_argv() + ["run", "acc2019", "--out",
+                               str(Path(tmp) / "prime"), "--no-figures", "--json", *extra],
+                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               cwd=NEUTRAL_CWD, check=True)
         for r in range(args.runs):
-            for label, path, extra, walls, cpus, same in variants:
+            for label, path, extra, walls, cpus, same, cache in variants:
                 out = Path(tmp) / f"run-{label}"
-                figures = [] if args.figures else ["--no-figures"]
                 argv = robustwf_argv() + ["run", "acc2019", "--out", str(out), *figures,
                                           "--json", *extra]
+                env = tree_env(path)
+                env[CACHE_ENV] = {"off": "off", "warm": str(Path(tmp) / f"cache-{label}"),
+                                  "cold": tempfile.mkdtemp(dir=tmp)}[cache]
                 with tempfile.TemporaryFile() as stdout:
                     start = time.perf_counter()
-                    proc = subprocess.Popen(argv, env=tree_env(path), stdout=stdout,
+                    proc = subprocess.Popen(argv, env=env, stdout=stdout,
                                             stderr=subprocess.DEVNULL, cwd=NEUTRAL_CWD)
                     _, status, usage = os.wait4(proc.pid, 0)
                     walls.append(time.perf_counter() - start)
@@ -453,9 +469,9 @@ def main_job(args: argparse.Namespace) -> None:
     print("| variant | runs | wall min [s] | median [s] | max [s] | CPU median [s] | "
           "= reference |")
     print("|---|---|---|---|---|---|---|")
-    for label, _path, extra, walls, cpus, same in variants:
+    for label, _path, extra, walls, cpus, same, cache in variants:
         equal = ("-" if reference is None else "yes" if all(same) else "NO")
-        print(f"| {label} {' '.join(extra)} | {len(walls)} | {min(walls):.1f} | "
+        print(f"| {label} {' '.join(extra)} (cache {cache}) | {len(walls)} | {min(walls):.1f} | "
               f"{statistics.median(walls):.1f} | {max(walls):.1f} | "
               f"{statistics.median(cpus):.1f} | {equal} |")
 
@@ -542,7 +558,9 @@ def main() -> None:
     k.set_defaults(func=kernels)
     m = sub.add_parser("main-job", help="alternate timings of `robustwf run acc2019`")
     m.add_argument("--variant", action="append", required=True,
-                   help="LABEL=PATH or LABEL=PATH=JOBS (repeatable)")
+                   help="LABEL=PATH, LABEL=PATH=JOBS or LABEL=PATH=JOBS=CACHE (JOBS may be "
+                        "empty; CACHE: off (default), cold: an empty disk cache per run, "
+                        "warm: one filled by an untimed run first) (repeatable)")
     m.add_argument("--runs", type=int, default=3)
     m.add_argument("--reference", help="a `robustwf run acc2019 --json` output to compare with")
     m.add_argument("--figures", action="store_true",

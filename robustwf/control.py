@@ -444,7 +444,9 @@ def controller_table(case: Case, settings: ControllerSettings) -> YawTable:
     surrogate, the settings' yaw bounds, ``robust_sigma`` (as the robust variant's) and
     ``robust_points``, and the case's air density, shear and reference height. A built table
     is kept for the process, keyed by all of these inputs, so later controllers (the seeds of
-    a study, the runs of ``robustwf run``) reuse it; its build time is its
+    a study, the runs of ``robustwf run``) reuse it, and in the disk cache of
+    :mod:`robustwf.cache` (keyed by the inputs and the code that builds it), so later
+    processes read it instead of building it again; its build time is its
     ``attrs["wall_time_s"]``.
 
     Parameters
@@ -472,11 +474,55 @@ def controller_table(case: Case, settings: ControllerSettings) -> YawTable:
     with _TABLES_LOCK:
         table = _TABLES.get(key)
         if table is None:
+            table = _stored_table(key)
+        if table is None:
             table = build_table(case.farm, case.model, wd, ws, ti, **kwargs)
-            _TABLES[key] = table
             log.info("lut: built a %s table in %.1f s", "x".join(map(str, table.shape)),
                      table.attrs["wall_time_s"])
+            _store_table(key, table)
+        _TABLES[key] = table
         return table
+
+
+#: the modules whose code a built table depends on (its disk cache entry's code digest)
+_TABLE_CODE = ("robustwf.lut", "robustwf.solver", "robustwf.wake", "robustwf.turbine",
+               "robustwf.farm", "robustwf.optimization")
+
+
+def _table_entry(key: str) -> Path | None:
+    """The disk cache file of the table of ``key`` (:mod:`robustwf.cache`), or ``None``."""
+    from robustwf.cache import code_digest, entry_path
+
+    digest = hashlib.sha256(f"{key}:{code_digest(*_TABLE_CODE)}".encode()).hexdigest()
+    return entry_path("lut", digest)
+
+
+def _stored_table(key: str) -> YawTable | None:
+    """The table of ``key`` from the disk cache, or ``None`` (cache off, no entry, or an entry
+    that cannot be read)."""
+    path = _table_entry(key)
+    if path is None or not path.is_file():
+        return None
+    try:
+        table = YawTable.load(path)
+    except (ConfigError, OSError, ValueError, KeyError) as exc:
+        log.warning("lut: the cached table %s cannot be read (%s); building it again", path, exc)
+        return None
+    log.info("lut: the %s table read from the cache %s", "x".join(map(str, table.shape)), path)
+    return table
+
+
+def _store_table(key: str, table: YawTable) -> None:
+    """Write a built table to the disk cache (a folder that cannot be written costs only the
+    next build)."""
+    path = _table_entry(key)
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        table.save(path)
+    except OSError as exc:
+        log.warning("lut: the table could not be cached in %s (%s)", path, exc)
 
 
 def _table_inputs(case: Case, settings: ControllerSettings
@@ -496,8 +542,9 @@ def _table_inputs(case: Case, settings: ControllerSettings
 
 
 def cached_table(case: Case, settings: ControllerSettings) -> YawTable | None:
-    """The built table :func:`controller_table` would return from this process's cache, or
-    ``None`` (not built yet, or ``settings.lut_file`` is set: a file is read, not cached).
+    """The built table :func:`controller_table` would return from this process's cache or the
+    disk cache, or ``None`` (not built yet, or ``settings.lut_file`` is set: a file is read, not
+    cached).
 
     Parameters
     ----------
@@ -508,8 +555,14 @@ def cached_table(case: Case, settings: ControllerSettings) -> YawTable | None:
     """
     if settings.lut_file is not None:
         return None
+    key = _table_inputs(case, settings)[0]
     with _TABLES_LOCK:
-        return _TABLES.get(_table_inputs(case, settings)[0])
+        table = _TABLES.get(key)
+        if table is None:
+            table = _stored_table(key)
+            if table is not None:
+                _TABLES[key] = table
+        return table
 
 
 def table_build_args(case: Case, settings: ControllerSettings) -> tuple[Any, ...]:
@@ -575,7 +628,9 @@ def keep_table(case: Case, settings: ControllerSettings, table: YawTable) -> Non
         raise InputError("lut_file", "None (a table file is read, not kept)", settings.lut_file)
     key = _table_inputs(case, settings)[0]
     with _TABLES_LOCK:
-        _TABLES.setdefault(key, table)
+        if key not in _TABLES:
+            _TABLES[key] = table
+            _store_table(key, table)
 
 
 class WindFarmController:

@@ -7,6 +7,7 @@ suite runs (and is fast) without it.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -16,6 +17,10 @@ import pytest
 if TYPE_CHECKING:
     from robustwf.cases import Case
     from robustwf.turbine import Turbine
+
+# the tests (and the processes they start) never read or write the user's disk cache
+# (robustwf.cache); tests of the cache point it at a temporary folder
+os.environ["ROBUSTWF_CACHE_DIR"] = "off"
 
 
 @pytest.fixture(scope="session")

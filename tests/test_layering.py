@@ -26,8 +26,8 @@ PACKAGE = ROOT / "robustwf"
 #: implements the link's interface (robustwf.link.controller's Measurements and Setpoints), and
 #: the issue itself calls link/cli.py importing robustwf.control "the link layer reaching up".
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", ("robustwf", "robustwf.conventions", "robustwf.errors", "robustwf.io",
-                    "robustwf.datafiles")),
+    ("foundation", ("robustwf", "robustwf.cache", "robustwf.conventions", "robustwf.errors",
+                    "robustwf.io", "robustwf.datafiles")),
     ("physics", ("robustwf.wake", "robustwf.turbine", "robustwf.turbine_library",
                  "robustwf.farm")),
     ("solver", ("robustwf.solver", "robustwf.flowfield")),

@@ -15,7 +15,9 @@ module xarray probes for) and the NetCDF writer.
 
 Two more requests use the same fork: ``call<TAB>ID<TAB>TASK_FILE<TAB>LOG_FILE`` runs a pickled
 ``(function, args, kwargs)`` in a child and pickles its outcome to ``TASK_FILE + ".out"``
-(:meth:`PlantPool.call`: a table build, figures, beside the plants), and
+(:meth:`PlantPool.call`: a table build, figures, beside the plants; a call that comes before
+the first plant is unpickled in the pool before the fork, so that the modules it imports are
+imported once, for it and every later child), and
 ``prepare<TAB>MODULE:FUNCTION`` calls that function in the pool process itself (no fork), so
 that later children inherit what it imported (:meth:`PlantPool.prepare`: matplotlib for the
 figure children). A preparation waits until the pool has forked its first plant and then for a
@@ -164,9 +166,13 @@ def _fork(line: str, warmed: bool, children: dict[int, str]) -> str:
     fields = line.rstrip("\n").split("\t")
     call = fields[0] == "call"
     job, args_path, log_path = fields[1:] if call else fields
-    if not warmed and not call:
+    if not warmed:
         with contextlib.suppress(Exception):
-            _warm(pickle.loads(Path(args_path).read_bytes()))
+            task = pickle.loads(Path(args_path).read_bytes())
+            if not call:
+                _warm(task)
+            # a call's unpickling imported its function's modules here, in the pool: the
+            # call's child and every later child inherit them instead of importing them again
     sys.stdout.flush()
     sys.stderr.flush()
     pid = os.fork()
