@@ -56,7 +56,8 @@ def plot_closed_loop(
             ax.axvline(upd.time_s, color="0.8", lw=0.8, zorder=0)
     plant = run.plant.attrs.get("plant", "emulator")
     fig.suptitle(f"closed loop on the {plant} plant: {run.variant}")
-    fig.tight_layout()
+    # fixed margins [inch] for these labels: tight_layout would draw the figure twice
+    _margins(fig, left=1.0, right=0.2, bottom=0.6, top=0.55, hspace=0.08)
     path = Path(path)
     fig.savefig(path, dpi=120)
     return path
@@ -87,7 +88,16 @@ def plot_farm_power(runs: dict[str, ClosedLoopRun], path: str | Path) -> Path:
     ax.set_xlabel("time [s]")
     ax.set_ylabel("farm power [MW] (50 s centred mean)")
     ax.legend()
-    fig.tight_layout()
+    _margins(fig, left=0.8, right=0.2, bottom=0.6, top=0.2)
     path = Path(path)
     fig.savefig(path, dpi=120)
     return path
+
+
+def _margins(fig, *, left: float, right: float, bottom: float, top: float,
+             hspace: float = 0.2) -> None:
+    """Set the subplot margins of ``fig`` in inches (``hspace`` as a fraction of the mean
+    axes height, as :meth:`matplotlib.figure.Figure.subplots_adjust` takes it)."""
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(left=left / width, right=1.0 - right / width, bottom=bottom / height,
+                        top=1.0 - top / height, hspace=hspace)
