@@ -716,7 +716,7 @@ class WindFarmController:
         t = time_s - self._t0
         dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
-        control_step = t + 1e-9 >= self._next_update and self.settings.variant != "greedy"
+        control_step = self._control_step(t)
         if self._estimator is not None:
             if control_step:
                 readings = self._wind_direction_readings(measurements)
@@ -741,6 +741,26 @@ class WindFarmController:
             pitch_deg=self._pitch,
             wind_direction_deg=self._direction,
         )
+
+    def _control_step(self, t: float) -> bool:
+        """Whether the update at ``t`` [s] from the first request is a control update."""
+        return t + 1e-9 >= self._next_update and self.settings.variant != "greedy"
+
+    def runs_inline_at(self, time_s: float) -> bool:
+        """Whether :meth:`update` for a request at ``time_s`` [s] returns at once: it is no
+        control update, and the estimator (if any) is the batch one, which only stores the
+        sample. The link server then calls it in its own thread instead of handing it to its
+        worker (:class:`~robustwf.link.controller.SupervisoryController`); the results are the
+        same either way.
+
+        Parameters
+        ----------
+        time_s
+            Simulation time of the request [s].
+        """
+        t = 0.0 if self._t0 is None else time_s - self._t0
+        quick_estimator = self._estimator is None or self.settings.estimator == "batch"
+        return quick_estimator and not self._control_step(t)
 
     def _yaw_relative_to(self, direction: float) -> np.ndarray:
         """Current set-points [deg] as misalignments from ``direction`` [deg]."""

@@ -254,3 +254,21 @@ def test_robustwf_run_takes_a_table_written_by_robustwf_lut(row3, tmp_path):
     np.testing.assert_allclose(u["table_yaw_deg"], table.yaw(270.0, 8.0, 0.06))
     np.testing.assert_allclose(u["yaw_deg"], table.yaw(270.0, 8.0, 0.06))
     assert "lut_inflow" not in out["controllers"]["greedy"]
+
+
+@pytest.mark.parametrize("variant, estimator", [("closed-loop", "batch"), ("greedy", "batch"),
+                                                ("closed-loop", "ukf")])
+def test_runs_inline_at_is_false_exactly_at_the_control_updates(row3, variant, estimator):
+    settings = ControllerSettings.from_case(row3, variant=variant, estimator=estimator, seed=1)
+    ctrl = WindFarmController(row3, settings)
+    quick, updated = [], []
+    for t in np.arange(20.0, 20.0 + 250.0 + 1e-9, 1.0):  # the first request's time is t0
+        quick.append(ctrl.runs_inline_at(t))
+        before = len(ctrl.updates)
+        ctrl.update(t, measurements(row3, t))
+        updated.append(len(ctrl.updates) > before)
+    if estimator == "ukf":  # each sample runs the filter: never called quick
+        assert not any(quick)
+    else:
+        assert quick == [not u for u in updated]
+    assert any(updated) == (variant != "greedy")

@@ -314,7 +314,11 @@ class SupervisoryController(Protocol):
     server waits for it at most its time budget and otherwise replies the held setpoints.
     A controller whose ``update`` returns at once (a few microseconds, never blocking) may set
     the class attribute ``runs_inline = True``; the server then calls it in its own thread,
-    which saves the hand-off to the worker. Its time is then not bounded by the budget.
+    which saves the hand-off to the worker. Its time is then not bounded by the budget. One
+    whose updates are mostly quick may instead define ``runs_inline_at(time_s) -> bool``,
+    asked before each update (never while one runs): ``True`` means that update returns at
+    once and is called in the server's thread, anything else (or an exception) hands it to
+    the worker.
     """
 
     def initial_setpoints(self) -> Setpoints:

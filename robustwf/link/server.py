@@ -9,7 +9,10 @@ Guarantees
 * **The controller never delays a reply past** ``budget_s``. Its ``update`` runs in one worker
   thread; if the result is not ready by the deadline, the held setpoints go out (zero-order
   hold) and the result is used from the next request on. While an update is still running,
-  new measurements are not queued for it (counted as ``n_controller_busy``).
+  new measurements are not queued for it (counted as ``n_controller_busy``). An update the
+  controller declares quick (``runs_inline``, or ``runs_inline_at(time_s)`` true for that
+  request: :class:`~robustwf.link.controller.SupervisoryController`) is called in the serving
+  thread instead, without the hand-off.
 * **End of run** is detected by an idle timeout (SOWFA sends no end message). The server then
   shuts down cleanly: sockets closed with linger 0, authenticator stopped, recording written
   with ``complete = 1``.
@@ -476,6 +479,9 @@ class LinkServer:
         # a controller that promises to return at once is called in the serving thread: no
         # hand-off to the worker (about 30 us per request on a 2-core machine)
         self._inline = getattr(controller, "runs_inline", False) is True
+        # one that says, request by request, when its update returns at once
+        inline_at = getattr(controller, "runs_inline_at", None)
+        self._inline_at = inline_at if callable(inline_at) else None
         logger.info(
             "%s link serving on %s: %d turbines, layout %s, budget %.3g s, idle timeout %.3g s",
             self.protocol,
@@ -888,7 +894,7 @@ class LinkServer:
                 ok = self._absorb()
         if self._pending is None:
             self._stats.n_controller_updates += 1
-            if self._inline:
+            if self._inline or self._quick(time_s):
                 # called here, in the serving thread: no future, no hand-off
                 try:
                     result = self.controller.update(time_s, measurements)
@@ -909,6 +915,16 @@ class LinkServer:
         else:
             self._stats.n_controller_busy += 1
         return fresh, ok
+
+    def _quick(self, time_s: float) -> bool:
+        """Whether the controller says its update at ``time_s`` returns at once
+        (``runs_inline_at``); a controller that cannot say (it raises) gets the worker."""
+        if self._inline_at is None:
+            return False
+        try:
+            return self._inline_at(time_s) is True
+        except Exception:  # noqa: BLE001 - the worker path is always safe
+            return False
 
     # ------------------------------------------------------------------ protocol hooks
     # The SOWFA wire; :class:`~robustwf.link.rosco_server.RoscoServer` overrides these.

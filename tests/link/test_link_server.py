@@ -529,3 +529,52 @@ def test_ipv6_loopback(standin, rng):
         assert server.endpoint.startswith("tcp://[::1]:")
         reply = standin(server.endpoint, 2).exchange(1.0, values_2019(2, rng))
     np.testing.assert_allclose(reply[:, 0], 270.0)
+
+
+class SaysWhenQuick(HoldController):
+    """Holds, notes the thread of each update, and calls every other request quick (or
+    raises when asked, which must send the update to the worker)."""
+
+    def __init__(self, setpoints: Setpoints, raises: bool = False):
+        super().__init__(setpoints)
+        self.threads: list[tuple[float, str]] = []
+        self.raises = raises
+
+    runs_inline = False
+
+    def runs_inline_at(self, time_s: float) -> bool:
+        if self.raises:
+            raise RuntimeError("cannot say")
+        return int(time_s) % 2 == 0
+
+    def update(self, time_s, measurements):
+        self.threads.append((time_s, threading.current_thread().name))
+        return Setpoints(yaw_deg=np.full(N, time_s), pitch_deg=np.zeros(N))
+
+
+@pytest.mark.parametrize("raises", [False, True])
+def test_updates_declared_quick_run_in_the_serving_thread_the_others_in_the_worker(raises):
+    rng = np.random.default_rng(3)
+    ctrl = SaysWhenQuick(Setpoints(yaw_deg=np.zeros(N), pitch_deg=np.zeros(N)), raises=raises)
+    server = LinkServer(ctrl, N, bind="tcp://127.0.0.1:0", budget_s=5.0)
+    # the same controller behind a server that never asks: every update in the worker
+    plain = SaysWhenQuick(Setpoints(yaw_deg=np.zeros(N), pitch_deg=np.zeros(N)))
+    plain.runs_inline_at = None
+    reference = LinkServer(plain, N, bind="tcp://127.0.0.1:0", budget_s=5.0)
+    me = threading.current_thread().name
+    requests = [[encode_request(float(t), values_2019(N, rng)).encode()] for t in range(1, 7)]
+    try:
+        replies = [server.handle_request(frames) for frames in requests]
+        expected = [reference.handle_request(frames) for frames in requests]
+    finally:
+        server.close()
+        reference.close()
+    assert [t for t, _ in ctrl.threads] == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    for t, thread in ctrl.threads:
+        quick = not raises and int(t) % 2 == 0
+        assert (thread == me) == quick, (t, thread)
+    assert all(thread != me for _, thread in plain.threads)
+    # either way each update's set-points are the reply to its own request
+    assert replies == expected
+    assert len(set(replies)) == 6
+    assert server.statistics().n_controller_errors == 0
