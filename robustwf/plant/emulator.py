@@ -43,6 +43,7 @@ inflow (a one-to-one comparison, as the paper's identical LES inflows).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, ClassVar
@@ -292,9 +293,10 @@ class PlantEmulator(PlantBase):
         """
         heading = np.asarray(heading_deg, dtype=float)
         pitch = np.asarray(pitch_deg, dtype=float)
-        if not np.isfinite(heading).all():
+        # on lists: a few values each step, cheaper than NumPy's reductions (NaN fails both)
+        if not all(map(math.isfinite, heading.ravel().tolist())):
             raise InputError("heading_deg", "finite nacelle headings [deg]", heading_deg)
-        if not (np.abs(pitch) <= MAX_PITCH_DEG).all():
+        if not all(abs(p) <= MAX_PITCH_DEG for p in pitch.ravel().tolist()):
             raise InputError("pitch_deg", f"blade pitch angles with |pitch| <= {MAX_PITCH_DEG:g} "
                              "[deg]", pitch_deg)
         super().apply(heading, pitch)
