@@ -17,13 +17,19 @@ same plant; only the estimator differs:
 - ``advected, 600 s, true directions``: the plant's true local directions instead of the
   readings (what better direction sensors would give);
 - ``advected, 600 s, TI prior``: the previous update's TI carried as a prior (random walk of
-  0.02 per sqrt(hour), ``ti_drift_std``).
+  0.02 per sqrt(hour), ``ti_drift_std``);
+- ``advected, 600 s, own readings``: each turbine's direction from its own readings alone
+  (``turbine_directions="own"``: its fixed offset kept, with its own reading error);
+- ``advected, 600 s, own true directions``: each turbine's own true local direction (offset
+  and all): the estimator's noise floor on this plant, what exact per-turbine direction sensors
+  would give.
 
 Usage::
 
     python studies/ti_estimator_ablation.py --seeds 10
 
-writes ``ti_estimator_ablation.md`` and ``.csv`` into ``--out``.
+writes ``ti_estimator_ablation.md`` and ``.csv`` into ``--out`` (the runs are kept in
+``--runs``, default ``--out``/runs).
 """
 
 from __future__ import annotations
@@ -45,6 +51,9 @@ VARIANTS = (
     ("advected, 600 s", {"window_s": 600.0}, False),
     ("advected, 600 s, true directions", {"window_s": 600.0}, True),
     ("advected, 600 s, TI prior", {"window_s": 600.0, "ti_drift_std": 0.02}, False),
+    ("advected, 600 s, own readings", {"window_s": 600.0, "turbine_directions": "own"}, False),
+    ("advected, 600 s, own true directions", {"window_s": 600.0, "turbine_directions": "own"},
+     True),
 )
 
 
@@ -58,8 +67,10 @@ def plant_run(case: str, seed: int, runs: Path) -> Path:
     return path
 
 
-def replay(case, path: Path, overrides: dict, true_directions: bool) -> list[float]:
-    """The TI [-] a batch estimator with ``overrides`` returns at each update."""
+def replay(case, path: Path, overrides: dict, true_directions: bool
+           ) -> list[tuple[float, float]]:
+    """The TI [-] a batch estimator with ``overrides`` returns at each update, with the
+    standard deviation [-] its fit gives it."""
     import xarray as xr
 
     from robustwf.conventions import yaw_from_heading
@@ -76,7 +87,8 @@ def replay(case, path: Path, overrides: dict, true_directions: bool) -> list[flo
     for k, tk in enumerate(t):
         est.update(tk, powers[k], yaw[k], pitch[k], wind_directions_deg=readings[k])
         if any(abs(tk - u) < 1e-6 for u in UPDATES_S):
-            out.append(est.estimate().turbulence_intensity)
+            e = est.estimate()
+            out.append((e.turbulence_intensity, float(np.sqrt(e.covariance[1, 1]))))
     return out
 
 
@@ -85,6 +97,8 @@ def main() -> None:
     parser.add_argument("--case", default="acc2019_plant_calibrated")
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--out", type=Path, default=Path("studies/results/ti-estimator-ablation"))
+    parser.add_argument("--runs", type=Path, default=None,
+                        help="where the recorded runs are kept and reused (default OUT/runs)")
     args = parser.parse_args()
     from robustwf.cases import load_case
     from robustwf.plant.registry import plant_settings_from_case
@@ -93,10 +107,11 @@ def main() -> None:
     case = load_case(args.case)
     truth = plant_settings_from_case(case.sections, "emulator")[0].turbulence_intensity
     ti = np.full((len(VARIANTS), args.seeds, len(UPDATES_S)), np.nan)
+    sigma = np.full_like(ti, np.nan)
     for seed in range(args.seeds):
-        path = plant_run(args.case, seed, args.out / "runs")
+        path = plant_run(args.case, seed, args.runs or args.out / "runs")
         for v, (_, overrides, true_dirs) in enumerate(VARIANTS):
-            ti[v, seed] = replay(case, path, overrides, true_dirs)
+            ti[v, seed], sigma[v, seed] = np.array(replay(case, path, overrides, true_dirs)).T
         print(f"seed {seed}: " + ", ".join(
             f"{label}: {np.round(100 * ti[v, seed], 1).tolist()}"
             for v, (label, _, _) in enumerate(VARIANTS)), flush=True)
@@ -110,21 +125,29 @@ def main() -> None:
         f"{', '.join(f'{u:.0f}' for u in UPDATES_S)} s. Truth TI {truth:.2f}. Wall time "
         f"{time.perf_counter() - start:.0f} s.",
         "",
-        "| estimator | within +-3 points | mean error [points] | within, per update |",
-        "|---|---|---|---|",
+        "The last two columns split the fits by the TI standard deviation the fit itself "
+        f"reports: those at most {100 * TOLERANCE:.0f} points (their share of all fits) and how "
+        "many of them are within the tolerance.",
+        "",
+        "| estimator | within +-3 points | mean error [points] | within, per update "
+        "| fits with sigma <= 3 points | within among them |",
+        "|---|---|---|---|---|---|",
     ]
     for v, (label, _, _) in enumerate(VARIANTS):
         per_update = " / ".join(f"{f:.0%}" for f in within[v].mean(axis=0))
+        sure = sigma[v] <= TOLERANCE
+        among = f"{within[v][sure].mean():.0%}" if np.any(sure) else "-"
         lines.append(f"| {label} | {within[v].mean():.0%} | "
-                     f"{100 * np.nanmean(ti[v] - truth):+.2f} | {per_update} |")
+                     f"{100 * np.nanmean(ti[v] - truth):+.2f} | {per_update} | "
+                     f"{sure.mean():.0%} | {among} |")
     args.out.mkdir(parents=True, exist_ok=True)
     text = "\n".join(lines) + "\n"
     (args.out / "ti_estimator_ablation.md").write_text(text)
     with open(args.out / "ti_estimator_ablation.csv", "w") as f:
-        f.write("estimator,seed,update_s,turbulence_intensity\n")
+        f.write("estimator,seed,update_s,turbulence_intensity,turbulence_intensity_std\n")
         for v, seed, u in np.ndindex(ti.shape):
             f.write(f"{VARIANTS[v][0].replace(',', ';')},{seed},{UPDATES_S[u]:.0f},"
-                    f"{ti[v, seed, u]:.6f}\n")
+                    f"{ti[v, seed, u]:.6f},{sigma[v, seed, u]:.6f}\n")
     print(text)
 
 

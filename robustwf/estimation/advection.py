@@ -19,6 +19,8 @@ each turbine, the window-mean inflow it saw:
   turbine j with its wake, ``(x_j - x_i) / (c U)`` later (c the wake's convection factor; the
   paper's LES shows about 110 s per 5-D row at 8 m/s, c = 0.7): the set-points each turbine's
   power answers to at each sample;
+- :func:`own_directions`: each turbine's window-mean direction from its own readings alone
+  (keeps each turbine's fixed offset, at the price of its own reading error);
 - :func:`window_mean_std`: the standard deviation of a window mean of a stationary
   Ornstein-Uhlenbeck error (the readings' error model), for the direction prior of a fit.
 
@@ -35,7 +37,8 @@ from robustwf.errors import InputError
 from robustwf.solver import rotate_to_wind_frame
 
 __all__ = ["advected_directions", "advected_speed_ratios", "advection_lags_s",
-           "delayed_setpoints", "front_row", "wake_delays_s", "window_mean_std"]
+           "delayed_setpoints", "front_row", "own_directions", "wake_delays_s",
+           "window_mean_std"]
 
 
 def _wind_frame_x(x_m: ArrayLike, y_m: ArrayLike, direction_deg: float) -> np.ndarray:
@@ -237,6 +240,40 @@ def advected_directions(time_s: ArrayLike, readings_deg: ArrayLike, lags_s: Arra
     edge = np.where(n > 0, np.nansum(aligned, axis=1) / np.maximum(n, 1), np.nan)
     window = t > t[-1] - window_s * (1.0 - 1e-12)
     return wrap_360(centre + _lagged_window_means(t, edge, window, lags))
+
+
+def own_directions(time_s: ArrayLike, readings_deg: ArrayLike, window_s: float) -> np.ndarray:
+    """Window-mean direction [deg] of each turbine's own readings, (T,); NaN for a turbine
+    without a reading in the window.
+
+    Unlike :func:`advected_directions`, which aligns all turbines' readings into one
+    upstream-edge series (the farm's direction, its error averaged over the turbines), this
+    keeps each turbine's fixed offset from the farm's direction (local flow turning: the
+    plant's ``direction_heterogeneity``) together with that turbine's own reading error.
+    Directions are averaged as offsets from their circular mean (wrap-safe for spreads below
+    180 deg).
+
+    Parameters
+    ----------
+    time_s
+        Sample times [s], (K,), increasing.
+    readings_deg
+        Per-turbine direction readings [deg], (K, T); NaN marks a missing one.
+    window_s
+        The window [s]: samples with ``t > t_last - window_s``.
+    """
+    t = np.asarray(time_s, dtype=float)
+    r = np.asarray(readings_deg, dtype=float)
+    window = t > t[-1] - window_s * (1.0 - 1e-12)
+    r = r[window]
+    finite = np.isfinite(r)
+    if not np.any(finite):
+        return np.full(r.shape[1], np.nan)
+    rad = np.deg2rad(r[finite])
+    centre = float(np.rad2deg(np.arctan2(np.sin(rad).mean(), np.cos(rad).mean())))
+    n = np.count_nonzero(finite, axis=0)
+    offsets = np.where(finite, wrap_180(r - centre), 0.0).sum(axis=0)
+    return np.where(n > 0, wrap_360(centre + offsets / np.maximum(n, 1)), np.nan)
 
 
 def window_mean_std(std: float, tau_s: float | None, window_s: float) -> float:

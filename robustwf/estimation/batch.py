@@ -36,6 +36,7 @@ from robustwf.estimation.advection import (
     advection_lags_s,
     delayed_setpoints,
     front_row,
+    own_directions,
     wake_delays_s,
     window_mean_std,
 )
@@ -344,6 +345,9 @@ class BatchEstimator:
         front = front_row(farm.x, farm.y, centre, farm.turbine.rotor_diameter)
         if np.any(measured):
             direction_t = advected_directions(times, readings, lags, self.window_s)
+            if st.turbine_directions == "own":
+                own = own_directions(times, readings, self.window_s)
+                direction_t = np.where(np.isfinite(own), own, direction_t)
             sigma_t = np.broadcast_to(np.asarray(self.direction_std_deg, dtype=float), (n_t,))
             readers = np.any(measured, axis=0)
             direction_std = window_mean_std(float(np.mean(sigma_t[readers])),

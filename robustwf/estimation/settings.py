@@ -29,6 +29,8 @@ _S = TypeVar("_S", bound="_Settings")
 
 #: what the batch estimator assumes of each turbine's inflow (:class:`BatchSettings` ``inflow``)
 BATCH_INFLOWS = ("uniform", "advected")
+#: where an ``"advected"`` batch fit takes each turbine's direction from
+TURBINE_DIRECTIONS = ("advected", "own")
 #: the yaw frames :class:`~robustwf.estimation.base.PowerModel` understands
 YAW_FRAMES = ("wind", "heading")
 
@@ -451,6 +453,14 @@ class BatchSettings(_Settings):
         the readings' direction as its Gaussian prior (std: the fused window mean's, see
         ``direction_error_tau_s``); the powers' scale is then the window means' standard error,
         from five block means of the window. Default ``False``.
+    turbine_directions
+        Where an ``"advected"`` fit takes each turbine's window-mean direction from:
+        ``"advected"`` (default): all turbines' readings aligned by their delays into the
+        farm's direction (:func:`~robustwf.estimation.advection.advected_directions`; the
+        reading errors averaged over the turbines, each turbine's fixed offset lost);
+        ``"own"``: its own readings alone (:func:`~robustwf.estimation.advection.
+        own_directions`: its fixed offset kept, with its own reading error; what a farm with
+        accurate per-turbine direction sensors would use).
     direction_error_tau_s
         Time scale [s] of each turbine's direction-reading error (an Ornstein-Uhlenbeck
         process): a window mean of readings then has the std of
@@ -491,6 +501,7 @@ class BatchSettings(_Settings):
     inflow: str = "uniform"
     fit_direction: bool = False
     direction_error_tau_s: float | None = None
+    turbine_directions: str = "advected"
     ti_drift_std: float | None = None
     wake_convection_factor: float = 0.7
     rotor_grid: str | None = None
@@ -507,6 +518,12 @@ class BatchSettings(_Settings):
         if self.fit_direction and self.inflow != "advected":
             raise InputError("fit_direction", "False unless inflow is 'advected'",
                              self.fit_direction)
+        if self.turbine_directions not in TURBINE_DIRECTIONS:
+            raise InputError("turbine_directions", f"one of {TURBINE_DIRECTIONS}",
+                             self.turbine_directions)
+        if self.turbine_directions != "advected" and self.inflow != "advected":
+            raise InputError("turbine_directions", "'advected' unless inflow is 'advected'",
+                             self.turbine_directions)
         if self.direction_error_tau_s is not None:
             s("direction_error_tau_s", _number("direction_error_tau_s",
                                                self.direction_error_tau_s, 0.0))
