@@ -493,15 +493,19 @@ def study_job(args: argparse.Namespace) -> None:
     outputs (all variables but the wall times, NaN = NaN) equal the first tree's."""
     import math
 
-    variants = [(spec.split("=", 1)[0], Path(spec.split("=", 1)[1]).resolve())
-                for spec in args.variant]
+    variants = []
+    for spec in args.variant:
+        label, path, *threads = spec.split("=")
+        variants.append((label, Path(path).resolve(), ["--threads", threads[0]] if threads
+                         else []))
     rows, outputs = [], {}
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as scratch:
+        tmp = args.keep or scratch
         for r in range(args.runs):
-            for label, path in variants:
+            for label, path, extra in variants:
                 out = Path(tmp) / f"{label}-{r}"
                 argv = robustwf_argv() + ["study", "sigma-sweep", "--size", args.size, "--out",
-                                          str(out), "--no-figures", "--quiet"]
+                                          str(out), "--no-figures", "--quiet", *extra]
                 load0, started = load_average(), time.strftime("%H:%M:%S", time.gmtime())
                 start = time.perf_counter()
                 proc = subprocess.Popen(argv, env=tree_env(path), stdout=subprocess.DEVNULL,
@@ -523,13 +527,21 @@ def study_job(args: argparse.Namespace) -> None:
         return a == b
 
     first = variants[0][0]
+    # variable by variable: a dict's == would call two NaN of different runs unequal
+    differ = {label: [name for name in outputs[first]
+                      if not same(outputs[label].get(name), outputs[first][name])]
+              for label in outputs}
+    for label, names in differ.items():
+        if names:
+            print(f"{label}: outputs differing from {first}'s: {', '.join(names)}",
+                  file=sys.stderr)
     print(f"{time.strftime('%Y-%m-%d', time.gmtime())}, {os.cpu_count()} cores; "
           f"`sigma-sweep --size {args.size}`\n")
     print("| tree | started (UTC) | load at start / end | wall [s] | CPU (user + sys) [s] | "
           f"outputs = {first}'s |")
     print("|---|---|---|---|---|---|")
     for label, started, l0, l1, wall, cpu in rows:
-        equal = "yes" if same(outputs[label], outputs[first]) else "NO"
+        equal = "NO" if differ[label] else "yes"
         print(f"| {label} | {started} | {l0} / {l1} | {wall:.1f} | {cpu:.1f} | {equal} |")
 
 
@@ -568,8 +580,10 @@ def main() -> None:
     m.set_defaults(func=main_job)
     st = sub.add_parser("study", help="alternate timings of `robustwf study sigma-sweep`")
     st.add_argument("--variant", action="append", required=True,
-                    help="LABEL=PATH of a source tree (repeatable)")
+                    help="LABEL=PATH of a source tree, or LABEL=PATH=THREADS (threads per "
+                         "worker) (repeatable)")
     st.add_argument("--size", default="medium")
+    st.add_argument("--keep", help="a folder to keep the studies' outputs in")
     st.add_argument("--runs", type=int, default=1)
     st.set_defaults(func=study_job)
     ps = sub.add_parser("plant-step", help="alternate per-step times of the emulator")
