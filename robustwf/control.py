@@ -505,7 +505,7 @@ def _stored_table(key: str) -> YawTable | None:
         return None
     try:
         table = YawTable.load(path)
-    except (ConfigError, OSError, ValueError, KeyError) as exc:
+    except Exception as exc:  # noqa: BLE001 - a bad cache entry must never fail a run
         log.warning("lut: the cached table %s cannot be read (%s); building it again", path, exc)
         return None
     log.info("lut: the %s table read from the cache %s", "x".join(map(str, table.shape)), path)
@@ -521,7 +521,7 @@ def _store_table(key: str, table: YawTable) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         table.save(path)
-    except OSError as exc:
+    except Exception as exc:  # noqa: BLE001 - nor a cache that cannot be written
         log.warning("lut: the table could not be cached in %s (%s)", path, exc)
 
 

@@ -100,3 +100,13 @@ def test_an_unreadable_entry_is_built_and_written_again(row3_lut, monkeypatch, t
     np.testing.assert_array_equal(again.values, built.values)
     monkeypatch.setattr(control, "_TABLES", {})
     assert cached_table(case, settings) is not None  # written again, readable
+
+
+def test_a_cache_that_cannot_be_written_costs_only_the_next_build(row3_lut, monkeypatch,
+                                                                  tmp_path, caplog):
+    case, settings = row3_lut
+    (tmp_path / "lut").write_text("a file where the folder should be")
+    with caplog.at_level(logging.WARNING, logger="robustwf.control"):
+        table = controller_table(case, settings)
+    assert "could not be cached" in caplog.text
+    assert table.values.shape[-1] == case.n_turbines
