@@ -263,6 +263,7 @@ class PlantEmulator(PlantBase):
         self._yaw_hist = np.zeros((self.history, n_t))
         # per-step constants, built once
         self._diag = np.arange(n_t)
+        self._pitch_tt = np.zeros((n_t, n_t))  # every scenario's pitch, refilled each step
         self._ti_t = np.full(n_t, s.turbulence_intensity)
         self._ti_t.flags.writeable = False
         # the farm, model and grid set up once; scenario j is solved as far as turbine j
@@ -316,7 +317,6 @@ class PlantEmulator(PlantBase):
             ``thrust_per_rho``, ``yaw_deg`` (misalignment), ``heading_deg``,
             ``wind_speed``/``wind_direction`` (farm-wide at the upstream edge), ``rotor_speed``.
         """
-        n_t = self.n_turbines
         k = self._k
         self._turn_nacelles()
         ws_t, wd_t = self._ambient_t(k)
@@ -329,10 +329,13 @@ class PlantEmulator(PlantBase):
         diag = self._diag
         yaw_ji = self._yaw_hist[rows.T, diag[None, :]]  # scenario j sees yaw_i(t - lag)
         yaw_ji[diag, diag] = yaw_t
-        yaw_ji = np.clip(yaw_ji, -89.0, 89.0)
+        # np.clip's values, without its Python wrapper's cost (a few us each step)
+        np.minimum(np.maximum(yaw_ji, -89.0, out=yaw_ji), 89.0, out=yaw_ji)
 
+        pitch_tt = self._pitch_tt
+        pitch_tt[...] = self.pitch_t
         result = self._evaluator.solve(
-            wind_t, dir_t, self._ti_t, yaw_ji, np.broadcast_to(self.pitch_t, (n_t, n_t)),
+            wind_t, dir_t, self._ti_t, yaw_ji, pitch_tt,
             targets=diag, check=False, power=False,
         )
         u_rot = result.rotor_speed[diag, diag] * (

@@ -106,7 +106,7 @@ def turbine_outputs(
     """
     u_rot = np.maximum(u_rot, 0.0)
     p_true = turbine_power(
-        turbine, u_rot, np.clip(yaw_t, -89.0, 89.0), pitch_t, settings.air_density
+        turbine, u_rot, np.minimum(np.maximum(yaw_t, -89.0), 89.0), pitch_t, settings.air_density
     )
     p_meas = p_true * (1.0 + settings.power_noise * rng.standard_normal(u_rot.size))
     torque, thrust = rotor_loads(turbine, u_rot, p_true, ct_t, settings.air_density)
@@ -141,7 +141,7 @@ def yaw_actuator(heading_t: np.ndarray, target_t: np.ndarray, max_step_deg: floa
         Largest change of one step [deg].
     """
     move = angle_difference(target_t, heading_t)
-    return heading_t + np.clip(move, -max_step_deg, max_step_deg)
+    return heading_t + np.minimum(np.maximum(move, -max_step_deg), max_step_deg)
 
 
 def rotor_loads(
