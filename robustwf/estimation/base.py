@@ -14,6 +14,7 @@ current estimate without new data, ``history()`` for every estimate so far as an
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -85,15 +86,16 @@ class AmbientEstimator(Protocol):
 
 
 def _turbine_vector(name: str, value: ArrayLike, n_turbines: int, *, allow_nan: bool) -> np.ndarray:
-    arr = np.atleast_1d(np.array(value, dtype=float))
-    if arr.size == 1 and n_turbines > 1 and np.ndim(value) == 0:
-        arr = np.full(n_turbines, float(arr[0]))
+    arr = np.array(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n_turbines if n_turbines > 1 else 1, float(arr))
     if arr.shape != (n_turbines,):
         raise InputError(name, f"one value per turbine, shape ({n_turbines},)", arr.shape)
-    if allow_nan:
+    # a list of a few values checks faster than NumPy's reductions (every sample comes here)
+    if not all(map(math.isfinite, arr.tolist())):
+        if not allow_nan:
+            raise InputError(name, "finite numbers (no NaN or inf)", value)
         arr[~np.isfinite(arr)] = np.nan
-    elif not np.all(np.isfinite(arr)):
-        raise InputError(name, "finite numbers (no NaN or inf)", value)
     return arr
 
 
