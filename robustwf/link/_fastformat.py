@@ -34,14 +34,7 @@ def _rounded_millionths(a: float) -> int:
     s = p1 + p2  # the exact product is s + e (Knuth's two-sum)
     bb = s - p1
     e = (p1 - (s - bb)) + (p2 - bb)
-    f = math.floor(s)
-    d = (s - f) - 0.5  # the fraction of s, minus one half (exact where it matters)
-    q = np.int64(f)
-    if d > -e:
-        q += 1
-    elif d == -e and q % 2 == 1:
-        q += 1
-    return q
+    return _round_sum(s, e)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -122,7 +115,7 @@ def _two_product(a: float, b: float) -> tuple[float, float]:
 def _round_sum(s: float, e: float) -> int:
     """``round(s + e)`` of the exact sum, ties to even (``0 <= s < 2**52``, ``|e| <= ulp(s)``)."""
     f = math.floor(s)
-    d = (s - f) - 0.5
+    d = (s - f) - 0.5  # the fraction of s, minus one half (exact where it matters)
     q = np.int64(f)
     if d > -e:
         q += 1
