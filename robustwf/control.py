@@ -472,16 +472,25 @@ def controller_table(case: Case, settings: ControllerSettings) -> YawTable:
         return table
     key, (wd, ws, ti), kwargs = _table_inputs(case, settings)
     with _TABLES_LOCK:
-        table = _TABLES.get(key)
-        if table is None:
-            table = _stored_table(key)
+        table = _known_table(key)
         if table is None:
             table = build_table(case.farm, case.model, wd, ws, ti, **kwargs)
             log.info("lut: built a %s table in %.1f s", "x".join(map(str, table.shape)),
                      table.attrs["wall_time_s"])
+            _TABLES[key] = table
             _store_table(key, table)
-        _TABLES[key] = table
         return table
+
+
+def _known_table(key: str) -> YawTable | None:
+    """The table of ``key`` from this process's cache, else from the disk cache (then kept in
+    this process's too), else ``None``; the caller holds ``_TABLES_LOCK``."""
+    table = _TABLES.get(key)
+    if table is None:
+        table = _stored_table(key)
+        if table is not None:
+            _TABLES[key] = table
+    return table
 
 
 #: the modules whose code a built table depends on (its disk cache entry's code digest)
@@ -555,14 +564,8 @@ def cached_table(case: Case, settings: ControllerSettings) -> YawTable | None:
     """
     if settings.lut_file is not None:
         return None
-    key = _table_inputs(case, settings)[0]
     with _TABLES_LOCK:
-        table = _TABLES.get(key)
-        if table is None:
-            table = _stored_table(key)
-            if table is not None:
-                _TABLES[key] = table
-        return table
+        return _known_table(_table_inputs(case, settings)[0])
 
 
 def table_build_args(case: Case, settings: ControllerSettings) -> tuple[Any, ...]:

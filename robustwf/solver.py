@@ -570,11 +570,8 @@ class FarmEvaluator:
             outside = (wd_s < 0.0) | (wd_s >= 360.0)
             if outside.any():
                 wd_s = np.where(outside, np.mod(wd_s, 360.0), wd_s)
-            params_sn = self._default_params.get(wd_s.size)
-            if params_sn is None:
-                params_sn = self._params(wd_s.size)
             return self._solve(np.asarray(wind_speed), wd_s, np.asarray(turbulence_intensity),
-                               np.asarray(yaw), np.asarray(pitch), params_sn,
+                               np.asarray(yaw), np.asarray(pitch), self._params(wd_s.size),
                                None if targets is None else np.asarray(targets), power)
         u_s, wd_s, ti_s = self._inflow_arrays(wind_speed, wind_direction, turbulence_intensity)
         n_s, n_t = u_s.size, self.farm.n_turbines
@@ -596,15 +593,15 @@ class FarmEvaluator:
             if (target_s.shape != (n_s,) or target_s.dtype.kind not in "iu"
                     or np.any((target_s < 0) | (target_s >= n_t))):
                 raise InputError("targets", f"({n_s},) turbine indices in [0, {n_t})", targets)
-        params_sn = self._default_params.get(n_s)
-        if params_sn is None:
-            params_sn = self._params(n_s)
-        return self._solve(u_s, wd_s, ti_s, yaw_st, pitch_st, params_sn, target_s, power)
+        return self._solve(u_s, wd_s, ti_s, yaw_st, pitch_st, self._params(n_s), target_s,
+                           power)
 
     def _params(self, n_s: int) -> np.ndarray:
         """The model's parameters for S scenarios, (S, N), built once per S."""
-        params_sn = np.array(_param_matrix(self.model, n_s, None), order="C")
-        self._default_params[n_s] = params_sn
+        params_sn = self._default_params.get(n_s)
+        if params_sn is None:
+            params_sn = np.array(_param_matrix(self.model, n_s, None), order="C")
+            self._default_params[n_s] = params_sn
         return params_sn
 
     def _inflow_arrays(self, wind_speed: ArrayLike, wind_direction: ArrayLike,
