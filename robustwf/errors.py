@@ -18,6 +18,7 @@ The checks
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -32,6 +33,7 @@ __all__ = [
     "DataError",
     "LinkError",
     "ProtocolError",
+    "all_finite",
     "check_bounds",
     "check_count",
     "check_finite",
@@ -149,6 +151,27 @@ def _interval(low: float, high: float, closed: str
 
 def _unit(unit: str) -> str:
     return f" [{unit}]" if unit else ""
+
+
+#: up to this many values, :func:`all_finite` checks a list (cheaper than two NumPy calls)
+_SMALL = 64
+
+
+def all_finite(values: np.ndarray) -> bool:
+    """Whether every value of the float array ``values`` is finite (no NaN or inf): the
+    check of values that arrive every time step (set-points, measurements), on a list for
+    arrays of a few values, where NumPy's reductions cost more than the loop.
+
+    Parameters
+    ----------
+    values
+        A float array, any shape.
+    """
+    if values.size <= _SMALL:
+        return all(map(math.isfinite, values.ravel().tolist()))
+    import numpy as np
+
+    return bool(np.isfinite(values).all())
 
 
 def check_finite(field: str, value: Any, *, error: type[InputError] = InputError,

@@ -14,7 +14,6 @@ current estimate without new data, ``history()`` for every estimate so far as an
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robustwf.conventions import yaw_from_heading
-from robustwf.errors import ConfigError, InputError, check_bounds
+from robustwf.errors import ConfigError, InputError, all_finite, check_bounds
 from robustwf.solver import Controls, FarmEvaluator, evaluate
 from robustwf.wake.rotor_grids import rotor_grid_from_spec
 
@@ -91,8 +90,7 @@ def _turbine_vector(name: str, value: ArrayLike, n_turbines: int, *, allow_nan: 
         arr = np.full(n_turbines if n_turbines > 1 else 1, float(arr))
     if arr.shape != (n_turbines,):
         raise InputError(name, f"one value per turbine, shape ({n_turbines},)", arr.shape)
-    # a list of a few values checks faster than NumPy's reductions (every sample comes here)
-    if not all(map(math.isfinite, arr.tolist())):
+    if not all_finite(arr):
         if not allow_nan:
             raise InputError(name, "finite numbers (no NaN or inf)", value)
         arr[~np.isfinite(arr)] = np.nan

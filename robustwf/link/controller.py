@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robustwf.conventions import compass_from_standard, yaw_from_compass
-from robustwf.errors import InputError
+from robustwf.errors import InputError, all_finite
 from robustwf.link.protocol import YAW_INPUT_FIELDS, FieldLayout, get_layout
 
 __all__ = [
@@ -32,24 +32,13 @@ __all__ = [
 ]
 
 
-# Up to this many values, finiteness is checked on a list (cheaper than two NumPy calls).
-_SMALL = 64
-
-
-def _all_finite(arr: np.ndarray) -> bool:
-    """Whether every value of the 1-D float array ``arr`` is finite."""
-    if arr.shape[0] <= _SMALL:
-        return all(map(math.isfinite, arr.tolist()))
-    return bool(np.isfinite(arr).all())
-
-
 def _frozen_1d(name: str, value: ArrayLike, n: int | None = None) -> np.ndarray:
     arr = np.array(value, dtype=np.float64, copy=True)
     if arr.ndim != 1:
         raise InputError(name, "a 1-D array (one value per turbine)", value)
     if n is not None and arr.shape[0] != n:
         raise InputError(name, f"{n} values (one per turbine)", value)
-    if not _all_finite(arr):
+    if not all_finite(arr):
         raise InputError(name, "finite numbers (no NaN or inf)", value)
     arr.setflags(write=False)
     return arr

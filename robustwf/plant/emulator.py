@@ -43,7 +43,6 @@ inflow (a one-to-one comparison, as the paper's identical LES inflows).
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, ClassVar
@@ -51,7 +50,7 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar
 import numpy as np
 
 from robustwf.conventions import yaw_from_heading
-from robustwf.errors import InputError
+from robustwf.errors import InputError, all_finite
 from robustwf.farm import Farm
 from robustwf.plant.base import PlantBase, RunSettings
 from robustwf.plant.inflow import InflowRealisation
@@ -294,8 +293,8 @@ class PlantEmulator(PlantBase):
         """
         heading = np.asarray(heading_deg, dtype=float)
         pitch = np.asarray(pitch_deg, dtype=float)
-        # on lists: a few values each step, cheaper than NumPy's reductions (NaN fails both)
-        if not all(map(math.isfinite, heading.ravel().tolist())):
+        # checked every step: on lists, cheaper than NumPy's reductions (NaN fails both)
+        if not all_finite(heading):
             raise InputError("heading_deg", "finite nacelle headings [deg]", heading_deg)
         if not all(abs(p) <= MAX_PITCH_DEG for p in pitch.ravel().tolist()):
             raise InputError("pitch_deg", f"blade pitch angles with |pitch| <= {MAX_PITCH_DEG:g} "
